@@ -1,0 +1,119 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+Body parts from the 15 OpenNI skeleton joints (Klee et al., section 3.1).
+
+The vision module models a person as B = {head, torso, left_arm, right_arm}, each with a
+position (x, y, z) and an orientation computed from consecutive joints. Left and right are
+the person's own.
+
+Body-part frames: z runs along the part (neck to head for the head, torso to neck for the
+torso, shoulder to elbow for an arm); y points toward the person's left (for the arms:
+toward the forearm's bend); x completes a right-handed frame, so for head and torso it points
+out of the person's face and chest.
+"""
+
+from baxter_dressing.core.geometry import (
+    frame_from_axes, matrix_from_quaternion, quaternion_from_matrix, yaw_of_quaternion)
+from baxter_dressing.core.poses import Pose
+import numpy as np
+
+SKELETON_JOINTS = (
+    'head', 'neck', 'torso',
+    'left_shoulder', 'left_elbow', 'left_hand',
+    'right_shoulder', 'right_elbow', 'right_hand',
+    'left_hip', 'left_knee', 'left_foot',
+    'right_hip', 'right_knee', 'right_foot',
+)
+JOINT_INDEX = {name: index for index, name in enumerate(SKELETON_JOINTS)}
+
+BODY_PARTS = ('head', 'torso', 'left_arm', 'right_arm')
+
+# Further than this from the torso joint no joint of an adult can be.
+MAX_JOINT_DISTANCE_FROM_TORSO = 1.5
+
+
+class SkeletonError(ValueError):
+    """A skeleton that cannot be a tracked person; the message says why."""
+
+
+def check_body_part(name):
+    """Return ``name`` if it is a known body part, else raise ValueError naming the choices."""
+    if name not in BODY_PARTS:
+        raise ValueError(f'unknown body part {name!r}; expected one of {", ".join(BODY_PARTS)}')
+    return name
+
+
+def validate_skeleton(joints):
+    """Return the joints as a (15, 3) float array, or raise SkeletonError saying what is wrong."""
+    try:
+        array = np.asarray(joints, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise SkeletonError(f'joints are not numbers: {error}') from None
+    if array.shape != (len(SKELETON_JOINTS), 3):
+        raise SkeletonError(
+            f'expected {len(SKELETON_JOINTS)} joints of 3 coordinates, got shape {array.shape}')
+    bad = [SKELETON_JOINTS[i] for i in range(len(array)) if not np.all(np.isfinite(array[i]))]
+    if bad:
+        raise SkeletonError(f'NaN or infinite coordinates in joints: {", ".join(bad)}')
+    distances = np.linalg.norm(array - array[JOINT_INDEX['torso']], axis=1)
+    far = [SKELETON_JOINTS[i] for i in np.flatnonzero(distances > MAX_JOINT_DISTANCE_FROM_TORSO)]
+    if far:
+        raise SkeletonError(
+            f'joints further than {MAX_JOINT_DISTANCE_FROM_TORSO} m from the torso: '
+            f'{", ".join(far)}')
+    return array
+
+
+def _part_frame(primary_z, secondary_y, fallback_y):
+    try:
+        rotation = frame_from_axes(primary_z, secondary_y)
+    except ValueError:
+        try:
+            rotation = frame_from_axes(primary_z, fallback_y)
+        except ValueError:
+            raise SkeletonError('degenerate skeleton: consecutive joints coincide') from None
+    return tuple(quaternion_from_matrix(rotation))
+
+
+def body_parts_from_skeleton(joints):
+    """
+    Return {body part: Pose} from 15 joints, all in the frame the joints are given in.
+
+    Raises SkeletonError for a skeleton that fails ``validate_skeleton`` or is degenerate.
+    """
+    j = validate_skeleton(joints)
+
+    def joint(name):
+        return j[JOINT_INDEX[name]]
+
+    across = joint('left_shoulder') - joint('right_shoulder')
+    up = joint('neck') - joint('torso')
+    parts = {
+        'head': Pose(tuple(joint('head')),
+                     _part_frame(joint('head') - joint('neck'), across, -up)),
+        'torso': Pose(tuple(joint('torso')), _part_frame(up, across, -up)),
+    }
+    for side in ('left', 'right'):
+        shoulder, elbow, hand = (joint(f'{side}_{name}') for name in ('shoulder', 'elbow', 'hand'))
+        centre = (shoulder + elbow + hand) / 3.0
+        parts[f'{side}_arm'] = Pose(tuple(centre), _part_frame(elbow - shoulder, hand - elbow, up))
+    return parts
+
+
+def transform_pose(translation, quaternion, pose):
+    """Express ``pose`` in a parent frame, given the child frame's pose in that parent."""
+    rotation = matrix_from_quaternion(quaternion)
+    position = np.asarray(translation, dtype=float) + rotation @ np.asarray(pose.position)
+    orientation = quaternion_from_matrix(rotation @ matrix_from_quaternion(pose.orientation))
+    return Pose(tuple(position), tuple(orientation))
+
+
+def transform_joints(translation, quaternion, joints):
+    """Express an (N, 3) array of points in a parent frame."""
+    rotation = matrix_from_quaternion(quaternion)
+    return np.asarray(joints, dtype=float) @ rotation.T + np.asarray(translation, dtype=float)
+
+
+def heading(pose):
+    """Return the heading of a body part (yaw of its x axis, radians, in its frame)."""
+    return yaw_of_quaternion(pose.orientation)

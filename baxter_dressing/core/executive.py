@@ -1,0 +1,520 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+The turn-taking executive of Algorithms 1 and 2 as a steppable state machine.
+
+The machine takes one event at a time (``handle``) and answers with commands for the
+outside world. It never waits, sleeps or talks to ROS, so a test can drive a whole episode
+with fakes and a node can map events to topics and commands to publishers and service calls.
+
+Algorithm 1: instantiate the template from vision; plan and execute goals (Algorithm 2);
+when a goal is infeasible choose a new pose for the person that satisfies the active
+constraints, plan the repositioning requests (x, y, z, rotation), ask them one at a time,
+learn from vision's verdicts, and loop until every goal is done.
+
+Algorithm 2 and the safety rules: the arm moves only while the person is stopped. When
+vision says moving or lost, or body parts stop arriving (watchdog), the arm is halted at
+once; once the person is still again the goal is re-instantiated and replanned.
+"""
+
+from dataclasses import dataclass, field
+import random
+
+from baxter_dressing.core.actions import dimension_value, expectations_for
+from baxter_dressing.core.constraints import (
+    active_constraints, apply_evidence, Evidence, evidence_from_verdict)
+from baxter_dressing.core.motion import LOST, MOVING, STOPPED
+from baxter_dressing.core.records import (
+    EpisodeReportRecord, ExpectationRecord, RequestRecord, VerdictRecord)
+from baxter_dressing.core.repositioning import plan_interactions, select_pose
+from baxter_dressing.core.speech import request_sentence
+from baxter_dressing.core.templates import instantiate_goal
+
+# States
+IDLE = 'idle'
+WAITING_FOR_STILL = 'waiting_for_still'
+PLANNING = 'planning'
+EXECUTING = 'executing'
+REQUESTING = 'requesting'
+SUCCEEDED = 'succeeded'
+FAILED = 'failed'
+FINAL_STATES = (SUCCEEDED, FAILED)
+
+
+@dataclass
+class ExecutiveConfig:
+    """Tunables of the executive; the node fills them from ROS parameters."""
+
+    position_tolerance: float = 0.08
+    orientation_tolerance: float = 0.35
+    shortfall_threshold: float = 0.04
+    relax_margin: float = 0.03
+    initial_confidence: float = 1.0
+    selection_strategy: str = 'nearest'
+    min_move: float = 0.05
+    max_requests: int = 12
+    max_unanswered: int = 2
+    max_replans: int = 20
+    max_selection_attempts: int = 5
+    watchdog_timeout: float = 0.5
+    respond_within: float = 10.0
+    request_timeout: float = 60.0
+    seed: int = 0
+
+
+# Events (inputs)
+
+@dataclass
+class Start:
+    """Begin an episode for ``user_id`` with ``template`` and the feasible set for it."""
+
+    now: float
+    user_id: str
+    template: object
+    feasible: object
+    constraints: list = field(default_factory=list)
+    episode_id: str = 'episode'
+
+
+@dataclass
+class BodyParts:
+    """Vision's latest body parts in ``base``."""
+
+    stamp: float
+    parts: dict
+
+
+@dataclass
+class Motion:
+    """Vision's motion state: stopped, moving or lost."""
+
+    now: float
+    state: str
+
+
+@dataclass
+class PlanResult:
+    """The planner's answer for the plan with ``token``."""
+
+    token: int
+    feasible: bool
+    reason: str = ''
+    planning_time: float = 0.0
+
+
+@dataclass
+class ExecutionFinished:
+    """The arm finished (or stopped) the trajectory of the plan with ``token``."""
+
+    token: int
+    success: bool
+    reason: str = ''
+
+
+@dataclass
+class Verdict:
+    """Vision's verdict record for a request."""
+
+    now: float
+    record: VerdictRecord
+
+
+@dataclass
+class Constraints:
+    """The knowledge base's current constraints for the user."""
+
+    constraints: list
+
+
+@dataclass
+class Tick:
+    """Time passes: checks the watchdog."""
+
+    now: float
+
+
+@dataclass
+class Abort:
+    """Stop the episode now."""
+
+    now: float
+    reason: str
+
+
+# Commands (outputs)
+
+@dataclass
+class PlanGoal:
+    """Plan to ``goal`` (a PoseGoal in base) from the arm's current state."""
+
+    token: int
+    goal_index: int
+    goal: object
+    replan: bool
+
+
+@dataclass
+class ExecutePlan:
+    """Send the trajectory of the plan with ``token`` to the arm."""
+
+    token: int
+
+
+@dataclass
+class HaltArm:
+    """Stop the arm now."""
+
+    reason: str
+
+
+@dataclass
+class OpenGripper:
+    """Release what the gripper holds (the hat)."""
+
+    goal_index: int
+
+
+@dataclass
+class AskUser:
+    """Publish a request to the person and its expectation to vision."""
+
+    request: RequestRecord
+    expectation: ExpectationRecord
+
+
+@dataclass
+class SendEvidence:
+    """Send constraint evidence to the knowledge base."""
+
+    evidence: list
+
+
+@dataclass
+class Say:
+    """A transcript line."""
+
+    text: str
+
+
+@dataclass
+class Finished:
+    """The episode is over."""
+
+    report: EpisodeReportRecord
+
+
+class Executive:
+    """Algorithm 1 with Algorithm 2 inside it; see the module docstring."""
+
+    def __init__(self, config=None):
+        """Create an idle executive with ``config`` (ExecutiveConfig)."""
+        self.config = config or ExecutiveConfig()
+        self.rng = random.Random(self.config.seed)
+        self.state = IDLE
+        self.parts = None
+        self.parts_stamp = None
+        self.motion = LOST
+        self.clock = None
+        self.constraints = []
+        self._token = 0
+        self._reset_episode()
+
+    def _reset_episode(self):
+        self.template = None
+        self.feasible = None
+        self.user_id = ''
+        self.episode_id = ''
+        self.goal_index = 0
+        self.started = 0.0
+        self.pending_requests = []
+        self.current_request = None
+        self.request_start_parts = None
+        self.request_is_step = False
+        self.excluded = []
+        self.needs_replan = False
+        self.counts = {'interactions': 0, 'failed_requests': 0, 'unanswered_requests': 0,
+                       'pauses': 0, 'replans': 0}
+        self.planning_time = 0.0
+        self.learned = []
+        self.transcript = []
+        self.report = None
+
+    # ----------------------------------------------------------------- public interface
+
+    def handle(self, event):
+        """Process one event and return the list of commands it causes."""
+        handler = getattr(self, f'_on_{type(event).__name__.lower()}', None)
+        if handler is None:
+            raise TypeError(f'unknown event {type(event).__name__}')
+        stamp = getattr(event, 'now', getattr(event, 'stamp', None))
+        if stamp is not None:
+            self.clock = max(self.clock, stamp) if self.clock is not None else stamp
+        commands = []
+        handler(event, commands)
+        return commands
+
+    @property
+    def done(self):
+        """Return True once the episode succeeded or failed."""
+        return self.state in FINAL_STATES
+
+    # ----------------------------------------------------------------- event handlers
+
+    def _on_start(self, event, commands):
+        self._reset_episode()
+        self.template = event.template
+        self.feasible = event.feasible
+        self.user_id = event.user_id
+        self.episode_id = event.episode_id
+        self.constraints = list(event.constraints)
+        self.started = event.now
+        self.state = WAITING_FOR_STILL
+        self._say(commands, f'Episode {event.episode_id}: {event.template.name} for user '
+                            f'{event.user_id} ({len(self.constraints)} known constraints).')
+        self._try_plan(commands)
+
+    def _on_bodyparts(self, event, commands):
+        self.parts = event.parts
+        self.parts_stamp = event.stamp
+
+    def _on_motion(self, event, commands):
+        previous, self.motion = self.motion, event.state
+        if event.state in (MOVING, LOST):
+            if self.state in (PLANNING, EXECUTING):
+                self._pause(commands, f'the person is {event.state}')
+        elif event.state == STOPPED and previous != STOPPED:
+            self._try_plan(commands)
+
+    def _on_planresult(self, event, commands):
+        if self.state != PLANNING or event.token != self._token:
+            return
+        self.planning_time += event.planning_time
+        if self.motion != STOPPED:
+            self._pause(commands, 'the person moved while I planned')
+            return
+        goal = self.template.goals[self.goal_index]
+        if event.feasible:
+            self.state = EXECUTING
+            self._say(commands, f'Moving to goal {self.goal_index + 1}/'
+                                f'{len(self.template.goals)} ({goal.name}).')
+            commands.append(ExecutePlan(event.token))
+            return
+        self._say(commands, f'Goal {goal.name} is out of reach ({event.reason}).')
+        self._reposition(commands, "I can't reach you from here.")
+
+    def _on_executionfinished(self, event, commands):
+        if self.state != EXECUTING or event.token != self._token:
+            return
+        if not event.success:
+            self._say(commands, f'The arm stopped before the goal ({event.reason}).')
+            self.state = WAITING_FOR_STILL
+            self.needs_replan = True
+            self._try_plan(commands)
+            return
+        goal = self.template.goals[self.goal_index]
+        self._say(commands, f'Reached goal {goal.name}.')
+        if goal.release:
+            commands.append(OpenGripper(self.goal_index))
+            self._say(commands, 'Releasing the garment.')
+        if goal.user_step is not None:
+            self._ask(commands, goal.user_step, goal.user_step_text, is_step=True)
+            return
+        self._next_goal(commands)
+
+    def _on_verdict(self, event, commands):
+        record = event.record
+        if self.state != REQUESTING or self.current_request is None:
+            return
+        if record.id != self.current_request.id:
+            return
+        request = self.current_request.motion_request()
+        if record.outcome in ('timeout', 'cancelled'):
+            self.counts['unanswered_requests'] += 1
+            self._say(commands, f'No answer to the request ({record.detail or record.outcome}).')
+            if self.counts['unanswered_requests'] >= self.config.max_unanswered:
+                self._finish(commands, False,
+                             f'the person did not respond to '
+                             f'{self.counts["unanswered_requests"]} requests')
+                return
+            self._ask(commands, request, self.current_request.text, self.request_is_step)
+            return
+        if set(record.actual) != set(self.request_start_parts):
+            self._say(commands, 'The verdict lacks body parts; asking again.')
+            self._ask(commands, request, self.current_request.text, self.request_is_step)
+            return
+        self.parts = record.actual
+        evidence = evidence_from_verdict(
+            request, self.request_start_parts, record.actual, record.complied,
+            self.constraints, self.config.shortfall_threshold, self.config.relax_margin)
+        if evidence:
+            self._learn(evidence, commands)
+        if record.complied:
+            self._say(commands, 'The person did as asked.')
+            if self.request_is_step:
+                self.current_request = None
+                self._next_goal(commands)
+            elif self.pending_requests:
+                self._ask(commands, self.pending_requests.pop(0), '')
+            else:
+                self.current_request = None
+                self.state = WAITING_FOR_STILL
+                self._try_plan(commands)
+            return
+        self.counts['failed_requests'] += 1
+        self._say(commands, 'The person stopped short of where I asked.')
+        if self.request_is_step:
+            self._ask(commands, request, self.current_request.text, is_step=True)
+            return
+        self._reposition(commands, 'Thank you. Let us try another place.')
+
+    def _on_constraints(self, event, commands):
+        self.constraints = list(event.constraints)
+
+    def _on_tick(self, event, commands):
+        if self.state in (PLANNING, EXECUTING):
+            stale = (self.parts_stamp is None
+                     or event.now - self.parts_stamp > self.config.watchdog_timeout)
+            if stale:
+                self._pause(commands, 'body parts stopped arriving')
+        elif self.state == WAITING_FOR_STILL:
+            self._try_plan(commands)
+
+    def _on_abort(self, event, commands):
+        if self.state in (IDLE,) + FINAL_STATES:
+            return
+        commands.append(HaltArm(f'abort: {event.reason}'))
+        self._finish(commands, False, f'aborted: {event.reason}')
+
+    # ----------------------------------------------------------------- steps
+
+    def _say(self, commands, text):
+        self.transcript.append(text)
+        commands.append(Say(text))
+
+    def _pause(self, commands, reason):
+        commands.append(HaltArm(reason))
+        if self.state == EXECUTING:
+            self.counts['pauses'] += 1
+            self._say(commands, f'Halting the arm: {reason}.')
+        self.state = WAITING_FOR_STILL
+        self.needs_replan = True
+        self._token += 1  # whatever the planner or arm answers for the old plan is stale
+
+    def _try_plan(self, commands):
+        """Plan the current goal if the person is still and freshly seen."""
+        if self.state != WAITING_FOR_STILL or self.motion != STOPPED or self.parts is None:
+            return
+        if (self.parts_stamp is None
+                or self.clock - self.parts_stamp > self.config.watchdog_timeout):
+            return
+        replan = self.needs_replan
+        if replan:
+            self.counts['replans'] += 1
+            if self.counts['replans'] > self.config.max_replans:
+                self._finish(commands, False, f'gave up after {self.config.max_replans} replans')
+                return
+        self.needs_replan = False
+        self._check_passed_constraints(commands)
+        goal = instantiate_goal(self.template.goals[self.goal_index], self.parts)
+        self._token += 1
+        self.state = PLANNING
+        commands.append(PlanGoal(self._token, self.goal_index, goal, replan=replan))
+
+    def _check_passed_constraints(self, commands):
+        """Relax constraints the person now stands beyond (they were too strict)."""
+        evidence = []
+        for constraint in self.constraints:
+            pose = self.parts.get(constraint.body_part)
+            if pose is not None and not constraint.allows_pose(pose, self.config.relax_margin):
+                evidence.append(Evidence('passed', constraint.body_part, constraint.dimension,
+                                         constraint.relation,
+                                         dimension_value(pose, constraint.dimension)))
+        if evidence:
+            self._learn(evidence, commands)
+
+    def _learn(self, evidence, commands):
+        commands.append(SendEvidence(evidence))
+        for item in evidence:
+            before = {c.key: c for c in self.constraints}.get(item.key)
+            self.constraints = apply_evidence(self.constraints, item,
+                                              self.config.initial_confidence)
+            after = {c.key: c for c in self.constraints}[item.key]
+            if item.kind == 'shortfall' and before is None:
+                self.learned.append(after.describe())
+                self._say(commands, f'Learned: {after.describe()}.')
+            elif item.kind == 'shortfall':
+                self._say(commands, f'Confirmed: {after.describe()} '
+                                    f'(confidence {after.confidence:.2f}).')
+            else:
+                self._say(commands, f'Relaxed: {after.describe()} '
+                                    f'(confidence {after.confidence:.2f}).')
+
+    def _reposition(self, commands, reason):
+        anchor = self.template.anchor_part
+        self.excluded.append(self.parts[anchor].position)
+        target = None
+        for _ in range(self.config.max_selection_attempts):
+            active = active_constraints(self.constraints, self.rng)
+            target = select_pose(self.feasible, self.parts, active, self.rng,
+                                 self.config.selection_strategy, self.config.min_move,
+                                 excluded=self.excluded)
+            if target is not None:
+                break
+        if target is None:
+            self._finish(commands, False,
+                         'no known feasible pose satisfies what I know of the person')
+            return
+        requests = plan_interactions(self.parts[anchor], target)
+        if not requests:
+            self._finish(commands, False, 'the chosen pose needs no move; nothing to ask')
+            return
+        self._say(commands, 'New pose for the {}: ({:.2f}, {:.2f}, {:.2f}).'.format(
+            anchor, *target))
+        self.pending_requests = requests[1:]
+        self._ask(commands, requests[0], reason)
+
+    def _ask(self, commands, request, reason, is_step=False):
+        if self.counts['interactions'] >= self.config.max_requests:
+            self._finish(commands, False, f'gave up after {self.config.max_requests} requests')
+            return
+        self.counts['interactions'] += 1
+        request_id = f'{self.episode_id}-r{self.counts["interactions"]}'
+        text = reason if is_step and reason else request_sentence(request, reason)
+        expectations = expectations_for(request, self.parts, self.config.position_tolerance,
+                                        self.config.orientation_tolerance)
+        record = RequestRecord(request_id, request.action, request.body_part, request.amount,
+                               text, reason)
+        expectation = ExpectationRecord(
+            request_id,
+            [{'body_part': e.body_part, 'pose': e.goal.pose, 'tolerance': list(e.goal.tolerance)}
+             for e in expectations],
+            self.config.respond_within, self.config.request_timeout)
+        self.current_request = record
+        self.request_start_parts = dict(self.parts)
+        self.request_is_step = is_step
+        self.state = REQUESTING
+        self._say(commands, f'Request {self.counts["interactions"]}: "{text}"')
+        commands.append(AskUser(record, expectation))
+
+    def _next_goal(self, commands):
+        self.goal_index += 1
+        if self.goal_index >= len(self.template.goals):
+            self._finish(commands, True, 'every goal reached')
+            return
+        self.state = WAITING_FOR_STILL
+        self._try_plan(commands)
+
+    def _finish(self, commands, success, reason):
+        end = self.clock if self.clock is not None else self.started
+        self.state = SUCCEEDED if success else FAILED
+        self._say(commands, f'Episode {"succeeded" if success else "failed"}: {reason}.')
+        self.report = EpisodeReportRecord(
+            episode_id=self.episode_id, user_id=self.user_id, template=self.template.name,
+            success=success, reason=reason, duration=max(0.0, end - self.started),
+            interactions=self.counts['interactions'],
+            failed_requests=self.counts['failed_requests'],
+            unanswered_requests=self.counts['unanswered_requests'],
+            pauses=self.counts['pauses'], replans=self.counts['replans'],
+            goals_done=min(self.goal_index, len(self.template.goals)),
+            goals_total=len(self.template.goals), planning_time=self.planning_time,
+            constraints_learned=list(self.learned), transcript=list(self.transcript))
+        commands.append(Finished(self.report))

@@ -1,0 +1,132 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+Is the person stopped, moving or lost? (Klee et al., section 3.1).
+
+A body part b is stopped at time t when every sample b_k with k in [t - gamma, t] lies
+within epsilon of the newest sample b_t, and the part has been watched for at least gamma.
+Positions are compared in metres (``epsilon``) and orientations by rotation angle in radians
+(``angular_epsilon``), since one number cannot weigh metres against quaternion components.
+Times are timestamps in seconds, never sample counts, so a changing frame rate does not
+change what "stopped" means.
+"""
+
+from collections import deque
+from dataclasses import dataclass
+
+from baxter_dressing.core.body import BODY_PARTS
+from baxter_dressing.core.poses import angle_between, position_distance
+
+STOPPED = 'stopped'
+MOVING = 'moving'
+LOST = 'lost'
+MOTION_STATES = (STOPPED, MOVING, LOST)
+
+
+class StoppedDetector:
+    """The stopped test for one body part over a sliding window of timestamped poses."""
+
+    def __init__(self, gamma, epsilon, angular_epsilon=0.25):
+        """Create a detector; ``gamma`` in seconds, ``epsilon`` in metres."""
+        if gamma <= 0.0 or epsilon <= 0.0 or angular_epsilon <= 0.0:
+            raise ValueError('gamma, epsilon and angular_epsilon must be positive')
+        self.gamma = float(gamma)
+        self.epsilon = float(epsilon)
+        self.angular_epsilon = float(angular_epsilon)
+        self._samples = deque()
+
+    def reset(self):
+        """Forget every sample (after the person was lost)."""
+        self._samples.clear()
+
+    def add(self, stamp, pose):
+        """Add the pose seen at ``stamp`` seconds; raise ValueError if time went backwards."""
+        if self._samples and stamp < self._samples[-1][0]:
+            raise ValueError(f'timestamp {stamp:.3f} is before the last one '
+                             f'{self._samples[-1][0]:.3f}')
+        self._samples.append((float(stamp), pose))
+        window_start = stamp - self.gamma
+        # Keep exactly one sample at or before the window start: it proves coverage.
+        while len(self._samples) >= 2 and self._samples[1][0] <= window_start:
+            self._samples.popleft()
+
+    def is_stopped(self):
+        """Return True when the part has been still (within epsilon) for the last gamma s."""
+        if not self._samples:
+            return False
+        newest_stamp, newest = self._samples[-1]
+        window_start = newest_stamp - self.gamma
+        if self._samples[0][0] > window_start + 1e-9:
+            return False
+        for stamp, pose in self._samples:
+            if stamp < window_start - 1e-9:
+                continue
+            if position_distance(pose, newest) >= self.epsilon:
+                return False
+            if angle_between(pose, newest) >= self.angular_epsilon:
+                return False
+        return True
+
+
+@dataclass
+class MotionUpdate:
+    """What the monitor concluded from one frame."""
+
+    state: str
+    changed: bool
+
+
+class MotionMonitor:
+    """
+    The person's state from every body part: stopped only when all parts are stopped.
+
+    ``lost`` after ``lost_after_frames`` consecutive frames without a valid person, or when
+    no valid frame has arrived for ``lost_timeout`` seconds (checked by ``check_timeout``).
+    """
+
+    def __init__(self, gamma, epsilon, angular_epsilon=0.25, lost_after_frames=3,
+                 lost_timeout=0.2):
+        """Create a monitor; see the class docstring for the parameters."""
+        self.detectors = {
+            part: StoppedDetector(gamma, epsilon, angular_epsilon) for part in BODY_PARTS}
+        self.lost_after_frames = int(lost_after_frames)
+        self.lost_timeout = float(lost_timeout)
+        self.state = LOST
+        self._missing_frames = 0
+        self._last_valid_stamp = None
+
+    def _set(self, state):
+        changed = state != self.state
+        self.state = state
+        return MotionUpdate(state, changed)
+
+    def update(self, stamp, parts):
+        """Feed one valid frame of {body part: Pose}; return the resulting state."""
+        if self._last_valid_stamp is not None and stamp < self._last_valid_stamp:
+            raise ValueError(f'timestamp {stamp:.3f} is before the last one '
+                             f'{self._last_valid_stamp:.3f}')
+        self._missing_frames = 0
+        self._last_valid_stamp = stamp
+        for part, detector in self.detectors.items():
+            detector.add(stamp, parts[part])
+        still = all(detector.is_stopped() for detector in self.detectors.values())
+        return self._set(STOPPED if still else MOVING)
+
+    def missing(self):
+        """Record a frame with nobody tracked (or a rejected frame); return the state."""
+        self._missing_frames += 1
+        if self._missing_frames >= self.lost_after_frames:
+            return self._lose()
+        return MotionUpdate(self.state, False)
+
+    def check_timeout(self, now):
+        """Declare the person lost when no valid frame arrived for ``lost_timeout`` s."""
+        if self._last_valid_stamp is None or now - self._last_valid_stamp > self.lost_timeout:
+            return self._lose()
+        return MotionUpdate(self.state, False)
+
+    def _lose(self):
+        for detector in self.detectors.values():
+            detector.reset()
+        # A person seen again must be still for gamma before the arm may move.
+        self._last_valid_stamp = None
+        return self._set(LOST)

@@ -1,0 +1,176 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+Dressing templates T = <P_1, ..., P_n> and their instantiation (Klee et al., section 3.2).
+
+A template is a sequence of gripper pose goals relative to the person's body parts. It is
+instantiated with the body parts that vision sees, which turns each goal into the robot's
+``base`` frame, so one template fits people of every size and wherever they are.
+
+Each goal's ``offset`` and ``orientation`` are given in one of two frames:
+
+- ``base``: the robot's axes, centred on the body part (the hat: 10 cm above the head with
+  the gripper pointing straight out along +x, whichever way the person faces);
+- ``heading``: the person's heading frame (the torso's: x out of the chest, y to the
+  person's left, z up), centred on the body part, so the goal turns with the person.
+
+A goal may name a ``user_step``: a request the person is asked to do once the arm is there
+(put an arm through a strap), before the next goal.
+"""
+
+from dataclasses import dataclass
+import math
+
+from baxter_dressing.core.actions import MotionRequest
+from baxter_dressing.core.body import BODY_PARTS, heading
+from baxter_dressing.core.geometry import (
+    matrix_from_quaternion, normalize, quaternion_from_yaw, quaternion_multiply)
+from baxter_dressing.core.poses import Pose, POSE_DIMENSIONS, PoseGoal
+import numpy as np
+import yaml
+
+GOAL_FRAMES = ('base', 'heading')
+
+
+class TemplateError(ValueError):
+    """A template file that does not describe a valid dressing task."""
+
+
+@dataclass(frozen=True)
+class TemplateGoal:
+    """One goal of a template, relative to a body part."""
+
+    name: str
+    body_part: str
+    offset: tuple
+    orientation: tuple
+    tolerance: tuple
+    frame: str = 'base'
+    release: bool = False
+    user_step: MotionRequest = None
+    user_step_text: str = ''
+
+
+@dataclass(frozen=True)
+class Template:
+    """A dressing task: a name, the body part repositioning is planned for, and its goals."""
+
+    name: str
+    description: str
+    anchor_part: str
+    goals: tuple
+
+
+def _require(mapping, key, where):
+    if key not in mapping:
+        raise TemplateError(f'{where}: missing required key {key!r}')
+    return mapping[key]
+
+
+def _numbers(value, length, where):
+    if (not isinstance(value, (list, tuple)) or len(value) != length
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+        raise TemplateError(f'{where}: expected a list of {length} numbers, got {value!r}')
+    if not all(math.isfinite(v) for v in value):
+        raise TemplateError(f'{where}: numbers must be finite, got {value!r}')
+    return tuple(float(v) for v in value)
+
+
+def _check_keys(mapping, allowed, where):
+    unknown = sorted(set(mapping) - set(allowed))
+    if unknown:
+        raise TemplateError(f'{where}: unknown keys {unknown}; allowed: {sorted(allowed)}')
+
+
+def _parse_goal(data, index):
+    where = f'goal {index}'
+    if not isinstance(data, dict):
+        raise TemplateError(f'{where}: expected a mapping')
+    _check_keys(data, ('name', 'body_part', 'offset', 'orientation', 'tolerance', 'frame',
+                       'release', 'user_step'), where)
+    name = str(_require(data, 'name', where))
+    where = f'goal {index} ({name})'
+    body_part = _require(data, 'body_part', where)
+    if body_part not in BODY_PARTS:
+        raise TemplateError(f'{where}: unknown body part {body_part!r}; expected one of '
+                            f'{", ".join(BODY_PARTS)}')
+    frame = data.get('frame', 'base')
+    if frame not in GOAL_FRAMES:
+        raise TemplateError(f'{where}: frame must be one of {GOAL_FRAMES}, got {frame!r}')
+    orientation = _numbers(_require(data, 'orientation', where), 4, f'{where} orientation')
+    try:
+        orientation = tuple(normalize(orientation))
+    except ValueError:
+        raise TemplateError(f'{where}: orientation is not a rotation') from None
+    tolerance = _numbers(_require(data, 'tolerance', where), len(POSE_DIMENSIONS),
+                         f'{where} tolerance ({", ".join(POSE_DIMENSIONS)})')
+    if any(t <= 0.0 for t in tolerance):
+        raise TemplateError(f'{where}: tolerances must be positive')
+    step, step_text = None, ''
+    if data.get('user_step') is not None:
+        step_data = data['user_step']
+        if not isinstance(step_data, dict):
+            raise TemplateError(f'{where} user_step: expected a mapping')
+        _check_keys(step_data, ('action', 'body_part', 'amount', 'text'), f'{where} user_step')
+        try:
+            step = MotionRequest(str(_require(step_data, 'action', f'{where} user_step')),
+                                 str(_require(step_data, 'body_part', f'{where} user_step')),
+                                 float(_require(step_data, 'amount', f'{where} user_step')))
+        except (TypeError, ValueError) as error:
+            raise TemplateError(f'{where} user_step: {error}') from None
+        step_text = str(step_data.get('text', ''))
+    release = data.get('release', False)
+    if not isinstance(release, bool):
+        raise TemplateError(f'{where}: release must be true or false')
+    return TemplateGoal(name, body_part,
+                        _numbers(_require(data, 'offset', where), 3, f'{where} offset'),
+                        orientation, tolerance, frame, release, step, step_text)
+
+
+def parse_template(data, source='template'):
+    """Return a Template from parsed YAML data, or raise TemplateError saying what is wrong."""
+    if not isinstance(data, dict):
+        raise TemplateError(f'{source}: expected a mapping at the top level')
+    try:
+        _check_keys(data, ('name', 'description', 'anchor_part', 'goals'), source)
+        name = str(_require(data, 'name', source))
+        anchor = _require(data, 'anchor_part', source)
+        if anchor not in BODY_PARTS:
+            raise TemplateError(f'anchor_part: unknown body part {anchor!r}')
+        goals = _require(data, 'goals', source)
+        if not isinstance(goals, list) or not goals:
+            raise TemplateError('goals: expected a non-empty list')
+        parsed = tuple(_parse_goal(goal, index) for index, goal in enumerate(goals))
+    except TemplateError as error:
+        raise TemplateError(f'{source}: {error}') from None
+    return Template(name, str(data.get('description', '')), anchor, parsed)
+
+
+def load_template(path):
+    """Load and validate a template YAML file."""
+    try:
+        with open(path, encoding='utf-8') as stream:
+            data = yaml.safe_load(stream)
+    except OSError as error:
+        raise TemplateError(f'cannot read template {path}: {error}') from None
+    except yaml.YAMLError as error:
+        raise TemplateError(f'{path}: invalid YAML: {error}') from None
+    return parse_template(data, str(path))
+
+
+def instantiate_goal(goal, parts):
+    """Return the PoseGoal in ``base`` of one template goal for the observed body parts."""
+    part = parts[goal.body_part]
+    centre = np.asarray(part.position)
+    if goal.frame == 'heading':
+        yaw_quaternion = quaternion_from_yaw(heading(parts['torso']))
+        position = centre + matrix_from_quaternion(yaw_quaternion) @ np.asarray(goal.offset)
+        orientation = quaternion_multiply(yaw_quaternion, goal.orientation)
+    else:
+        position = centre + np.asarray(goal.offset)
+        orientation = goal.orientation
+    return PoseGoal(Pose(tuple(position), tuple(orientation)), goal.tolerance, name=goal.name)
+
+
+def instantiate(template, parts):
+    """Return every goal of ``template`` as a PoseGoal in ``base``: vision.instantiate."""
+    return [instantiate_goal(goal, parts) for goal in template.goals]

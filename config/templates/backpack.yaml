@@ -1,0 +1,44 @@
+# A backpack worn on the front: the robot holds each strap loop in front of a hand, the
+# person puts that hand through, the robot slides the strap up the arm to the shoulder.
+# Offsets are in the person's heading frame (x out of the chest, y to the person's left,
+# z up) centred on the body part, so the goals turn with the person.
+name: backpack
+description: Help the person put both arms through a backpack's straps.
+anchor_part: torso
+goals:
+  - name: right_strap_at_hand
+    body_part: right_arm
+    frame: heading
+    offset: [0.30, 0.0, -0.10]
+    # Gripper z pointing at the person (heading -x): a quarter turn about -y.
+    orientation: [0.0, -0.7071068, 0.0, 0.7071068]
+    tolerance: [0.04, 0.04, 0.04, 0.25, 0.25, 0.25, 0.25]
+    user_step:
+      action: forwards
+      body_part: right_arm
+      amount: 0.15
+      text: Please put your right hand through the strap I am holding.
+  - name: right_strap_at_shoulder
+    body_part: right_arm
+    frame: heading
+    offset: [0.18, 0.0, 0.12]
+    orientation: [0.0, -0.7071068, 0.0, 0.7071068]
+    tolerance: [0.04, 0.04, 0.04, 0.25, 0.25, 0.25, 0.25]
+  - name: left_strap_at_hand
+    body_part: left_arm
+    frame: heading
+    offset: [0.30, 0.0, -0.10]
+    orientation: [0.0, -0.7071068, 0.0, 0.7071068]
+    tolerance: [0.04, 0.04, 0.04, 0.25, 0.25, 0.25, 0.25]
+    user_step:
+      action: forwards
+      body_part: left_arm
+      amount: 0.15
+      text: Please put your left hand through the strap I am holding.
+  - name: left_strap_at_shoulder
+    body_part: left_arm
+    frame: heading
+    offset: [0.18, 0.0, 0.12]
+    orientation: [0.0, -0.7071068, 0.0, 0.7071068]
+    tolerance: [0.04, 0.04, 0.04, 0.25, 0.25, 0.25, 0.25]
+    release: true

@@ -1,0 +1,45 @@
+# SPDX-License-Identifier: Apache-2.0
+"""ament_python package definition for baxter_dressing."""
+
+from glob import glob
+import os
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'baxter_dressing'
+
+# Every node: the name `ros2 run baxter_dressing <name>` and the bringup know it by.
+NODES = {
+}
+
+
+def share(*patterns):
+    """Return the files matching the patterns, for data_files."""
+    return sorted(path for pattern in patterns for path in glob(pattern) if os.path.isfile(path))
+
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/config', share('config/*.yaml')),
+        ('share/' + PACKAGE + '/config/templates', share('config/templates/*.yaml')),
+        ('share/' + PACKAGE + '/config/users', share('config/users/*.yaml')),
+        ('share/' + PACKAGE + '/urdf', share('urdf/*.urdf')),
+        ('share/' + PACKAGE + '/launch', share('launch/*.py')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='baxter_dressing maintainers',
+    maintainer_email='maintainers@users.noreply.baxterdressing.example',
+    description='A Baxter arm that helps a person dress, after Klee et al. (2015).',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [f'{name} = {target}' for name, target in NODES.items()] + [
+        ],
+    },
+)

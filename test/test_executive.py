@@ -1,0 +1,254 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The turn-taking executive driven through whole episodes with fakes (Algorithms 1, 2)."""
+
+from collections import deque
+import pathlib
+
+from baxter_dressing.core.actions import Expectation, verify_expectation
+from baxter_dressing.core.constraints import Constraint
+from baxter_dressing.core.executive import (
+    Abort, AskUser, BodyParts, ExecutePlan, ExecutionFinished, Executive, ExecutiveConfig,
+    Finished, HaltArm, Motion, OpenGripper, PlanGoal, PlanResult, SendEvidence, Start, Tick,
+    Verdict)
+from baxter_dressing.core.poses import PoseGoal
+from baxter_dressing.core.records import VerdictRecord
+from baxter_dressing.core.repositioning import FeasibleSet
+from baxter_dressing.core.templates import load_template
+from helpers import person_parts
+import numpy as np
+import pytest
+
+HAT = load_template(pathlib.Path(__file__).resolve().parents[1] / 'config/templates/hat.yaml')
+REACH_X = (0.60, 1.00)
+REACH_Y = (-0.30, 0.30)
+
+
+def head_reachable(head):
+    """Return whether the fake planner reaches a head position (a box)."""
+    return REACH_X[0] <= head[0] <= REACH_X[1] and REACH_Y[0] <= head[1] <= REACH_Y[1]
+
+
+def feasible_set(z):
+    """Return the fake reachability map: the reach box on a 5 cm grid at the head's height."""
+    xs = np.arange(REACH_X[0], REACH_X[1] + 1e-9, 0.05)
+    ys = np.arange(REACH_Y[0], REACH_Y[1] + 1e-9, 0.05)
+    return FeasibleSet('head', [(x, y, z) for x in xs for y in ys], 0.05)
+
+
+class FakeWorld:
+    """A person with hidden limits on the hip position, a planner and an arm, all instant."""
+
+    def __init__(self, x, y, min_x=None, min_y=None, responds=True, move_during_execution=0):
+        """Place the person's hips at (x, y); min_x, min_y are their hidden limits."""
+        self.x, self.y = x, y
+        self.min_x, self.min_y = min_x, min_y
+        self.responds = responds
+        self.moves_left = move_during_execution
+        self.now = 0.0
+        self.log = []
+        self.evidence = []
+
+    def parts(self):
+        """Return the person's body parts now."""
+        return person_parts(self.x, self.y)
+
+    def _obey(self, request):
+        offset = request.displacement()
+        if request.dimension == 'x':
+            self.x += offset
+            if self.min_x is not None:
+                self.x = max(self.x, self.min_x)
+        elif request.dimension == 'y':
+            self.y += offset
+            if self.min_y is not None:
+                self.y = max(self.y, self.min_y)
+
+    def run(self, executive, constraints=(), max_events=500):
+        """Run one episode; return the report."""
+        events = deque([BodyParts(0.0, self.parts()), Motion(0.0, 'stopped')])
+        z = self.parts()['head'].position[2]
+        events.append(Start(0.0, 'u', HAT, feasible_set(z), list(constraints), 'e'))
+        for _ in range(max_events):
+            if not events:
+                self.now += 0.1
+                events.extend([BodyParts(self.now, self.parts()), Tick(self.now)])
+            for command in executive.handle(events.popleft()):
+                self.log.append(command)
+                if isinstance(command, Finished):
+                    return command.report
+                events.extend(self._respond(command))
+        raise AssertionError('episode did not end')
+
+    def _respond(self, command):
+        if isinstance(command, PlanGoal):
+            head = np.asarray(command.goal.pose.position) - (0, 0, 0.10)
+            return [PlanResult(command.token, head_reachable(head), 'out of reach', 0.05)]
+        if isinstance(command, ExecutePlan):
+            self.now += 2.0
+            if self.moves_left:
+                self.moves_left -= 1
+                return [Motion(self.now, 'moving'), Motion(self.now + 1.0, 'stopped'),
+                        ExecutionFinished(command.token, False, 'halted')]
+            return [BodyParts(self.now, self.parts()),
+                    ExecutionFinished(command.token, True)]
+        if isinstance(command, AskUser):
+            self.now += 5.0
+            if not self.responds:
+                record = VerdictRecord(command.request.id, 'timeout', detail='no response')
+                return [Verdict(self.now, record)]
+            self._obey(command.request.motion_request())
+            actual = self.parts()
+            expectations = [Expectation(e['body_part'], PoseGoal(e['pose'], e['tolerance']))
+                            for e in command.expectation.expected]
+            result = verify_expectation(expectations, actual)
+            record = VerdictRecord(command.request.id,
+                                   'complied' if result.complied else 'missed', actual,
+                                   result.misses, self.now)
+            return [BodyParts(self.now, actual), Verdict(self.now, record)]
+        if isinstance(command, SendEvidence):
+            self.evidence.extend(command.evidence)
+        return []
+
+
+def commands_of(log, kind):
+    """Return the commands of one type from a log."""
+    return [command for command in log if isinstance(command, kind)]
+
+
+def test_case_a_starts_feasible_and_asks_nothing():
+    """Case A: the person is in reach, the hat goes on with no request."""
+    world = FakeWorld(0.85, 0.0)
+    report = world.run(Executive())
+    assert report.success and report.interactions == 0
+    assert len(commands_of(world.log, OpenGripper)) == 1
+
+
+def test_case_b_repositions_a_person_without_limits():
+    """Case B: out of reach, asked to come closer, then dressed."""
+    world = FakeWorld(1.5, 0.0)
+    report = world.run(Executive())
+    assert report.success and report.failed_requests == 0
+    assert report.interactions == 1
+    (request,) = [c.request for c in commands_of(world.log, AskUser)]
+    assert request.action == 'forwards' and 'closer' in request.text
+
+
+@pytest.mark.parametrize('seed', range(5))
+def test_case_c_learns_head_x_and_finishes(seed):
+    """
+    Case C: the person cannot come closer than 0.8 m; the robot learns it and adapts.
+
+    Uniform sampling (the paper's) picks poses the person cannot reach, as in Table 1.
+    """
+    world = FakeWorld(1.5, 0.0, min_x=0.8)
+    executive = Executive(ExecutiveConfig(seed=seed, selection_strategy='uniform'))
+    report = world.run(executive)
+    assert report.success, report.transcript
+    learned = {c.key: c for c in executive.constraints}
+    if report.failed_requests:
+        assert learned[('head', 'x', '>')].value == pytest.approx(0.8, abs=0.01)
+        assert any(text.startswith('head.x >') for text in report.constraints_learned)
+    assert world.x >= 0.8
+
+
+def test_case_c_fails_a_request_for_some_seed():
+    """Across seeds uniform sampling does ask for the impossible, and learns from it."""
+    failed = [FakeWorld(1.5, 0.0, min_x=0.8).run(
+        Executive(ExecutiveConfig(seed=seed, selection_strategy='uniform'))).failed_requests
+        for seed in range(5)]
+    assert max(failed) >= 1
+
+
+@pytest.mark.parametrize('seed', range(5))
+def test_case_d_two_limits(seed):
+    """Case D: limits on x and y; every constraint learned is one the person has."""
+    world = FakeWorld(1.5, 0.3, min_x=0.8, min_y=0.1)
+    executive = Executive(ExecutiveConfig(seed=seed, selection_strategy='uniform'))
+    report = world.run(executive)
+    assert report.success, report.transcript
+    for constraint in executive.constraints:
+        assert constraint.key in {('head', 'x', '>'), ('head', 'y', '>'), ('torso', 'x', '>'),
+                                  ('torso', 'y', '>'), ('left_arm', 'x', '>'),
+                                  ('left_arm', 'y', '>'), ('right_arm', 'x', '>'),
+                                  ('right_arm', 'y', '>')}
+
+
+def test_nearest_strategy_asks_for_the_smallest_move():
+    """The default strategy asks for the closest interior reachable pose: no failure."""
+    world = FakeWorld(1.5, 0.0, min_x=0.8)
+    report = world.run(Executive())
+    assert report.success and report.failed_requests == 0 and report.interactions == 1
+
+
+def test_known_constraints_avoid_failed_requests():
+    """With the constraint already known, no request fails."""
+    world = FakeWorld(1.5, 0.0, min_x=0.97)
+    report = world.run(Executive(), constraints=[Constraint('head', 'x', '>', 0.97, 1, 0)])
+    assert report.success and report.failed_requests == 0
+
+
+def test_person_moving_during_execution_halts_and_replans():
+    """Moving mid-motion halts the arm at once; once stopped the goal is replanned."""
+    world = FakeWorld(0.85, 0.0, move_during_execution=1)
+    report = world.run(Executive())
+    assert report.success and report.pauses == 1 and report.replans == 1
+    halt_index = next(i for i, c in enumerate(world.log) if isinstance(c, HaltArm))
+    assert isinstance(world.log[halt_index - 1], ExecutePlan)
+    assert len(commands_of(world.log, PlanGoal)) == 2
+
+
+def test_never_executes_while_the_person_moves():
+    """A plan that arrives while the person moves is not executed."""
+    executive = Executive()
+    parts = person_parts(0.85, 0.0)
+    executive.handle(BodyParts(0.0, parts))
+    executive.handle(Motion(0.0, 'stopped'))
+    (plan,) = [c for c in executive.handle(Start(0.0, 'u', HAT, feasible_set(0.58)))
+               if isinstance(c, PlanGoal)]
+    assert any(isinstance(c, HaltArm) for c in executive.handle(Motion(0.1, 'moving')))
+    assert executive.handle(PlanResult(plan.token, True)) == []
+    executive.handle(BodyParts(0.2, parts))
+    commands = executive.handle(Motion(0.2, 'stopped'))
+    (replan,) = [c for c in commands if isinstance(c, PlanGoal)]
+    assert replan.replan and replan.token != plan.token
+
+
+def test_watchdog_halts_when_body_parts_stop_arriving():
+    """No body parts for longer than watchdog_timeout while executing: halt."""
+    executive = Executive(ExecutiveConfig(watchdog_timeout=0.5))
+    executive.handle(BodyParts(0.0, person_parts(0.85, 0.0)))
+    executive.handle(Motion(0.0, 'stopped'))
+    (plan,) = [c for c in executive.handle(Start(0.0, 'u', HAT, feasible_set(0.58)))
+               if isinstance(c, PlanGoal)]
+    assert any(isinstance(c, ExecutePlan) for c in executive.handle(PlanResult(plan.token, True)))
+    assert executive.handle(Tick(0.4)) == []
+    commands = executive.handle(Tick(0.6))
+    assert [c.reason for c in commands if isinstance(c, HaltArm)] == [
+        'body parts stopped arriving']
+    assert executive.state == 'waiting_for_still'
+
+
+def test_unresponsive_person_ends_the_episode_with_a_reason():
+    """Two unanswered requests end the episode cleanly, not in a hang."""
+    world = FakeWorld(1.5, 0.0, responds=False)
+    report = world.run(Executive(ExecutiveConfig(max_unanswered=2)))
+    assert not report.success
+    assert report.reason == 'the person did not respond to 2 requests'
+    assert report.unanswered_requests == 2
+
+
+def test_abort_halts_and_reports():
+    """Abort halts the arm and ends the episode as failed."""
+    executive = Executive()
+    executive.handle(Start(0.0, 'u', HAT, feasible_set(0.58)))
+    commands = executive.handle(Abort(1.0, 'operator'))
+    assert isinstance(commands[0], HaltArm)
+    assert commands[-1].report.reason == 'aborted: operator' and executive.done
+
+
+def test_impossible_person_fails_with_a_reason():
+    """A person who can come no closer than the reach gives a clear failure."""
+    world = FakeWorld(1.5, 0.0, min_x=1.45)
+    report = world.run(Executive(ExecutiveConfig(max_requests=6)))
+    assert not report.success
+    assert ('no known feasible pose' in report.reason or 'gave up' in report.reason)

@@ -1,0 +1,139 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Pose selection, interaction planning (3.4) and templates (3.2)."""
+
+import math
+import pathlib
+import random
+
+from baxter_dressing.core.constraints import Constraint
+from baxter_dressing.core.repositioning import FeasibleSet, plan_interactions, select_pose
+from baxter_dressing.core.templates import (
+    instantiate, load_template, parse_template, TemplateError)
+from helpers import person_parts
+import numpy as np
+import pytest
+import yaml
+
+CONFIG = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'templates'
+
+
+def grid(x_range, y_range, z, step=0.05):
+    """Return a feasible set of head positions on a grid at height z."""
+    xs = np.arange(x_range[0], x_range[1] + 1e-9, step)
+    ys = np.arange(y_range[0], y_range[1] + 1e-9, step)
+    return FeasibleSet('head', [(x, y, z) for x in xs for y in ys], step)
+
+
+def test_select_pose_satisfies_active_constraints_and_prefers_near():
+    """The nearest interior feasible pose that the person, moved there, can take."""
+    parts = person_parts(x=1.4)
+    z = parts['head'].position[2]
+    feasible = grid((0.6, 1.0), (-0.4, 0.4), z)
+    target = select_pose(feasible, parts, [], random.Random(0))
+    assert target[0] == pytest.approx(0.95) and target[1] == pytest.approx(0.0)
+    head_x = Constraint('head', 'x', '>', 1.01)
+    assert select_pose(feasible, parts, [head_x], random.Random(0)) is None
+    # Only the edge row x = 1.0 qualifies: no interior pose, so an edge pose is taken.
+    edge = select_pose(feasible, parts, [Constraint('head', 'x', '>', 0.97)], random.Random(0))
+    assert edge[0] == pytest.approx(1.0)
+    head_y = Constraint('head', 'y', '>', 0.1)
+    target = select_pose(feasible, parts, [head_y], random.Random(0))
+    assert target[1] >= 0.1 - 1e-9
+
+
+def test_select_pose_checks_every_moved_part():
+    """A constraint on the torso limits where the head may be asked to go."""
+    parts = person_parts(x=1.4)
+    feasible = grid((0.6, 1.0), (-0.4, 0.4), parts['head'].position[2])
+    torso_x = Constraint('torso', 'x', '>', 0.9)
+    target = select_pose(feasible, parts, [torso_x], random.Random(0))
+    offset = parts['torso'].position[0] - parts['head'].position[0]
+    assert target[0] + offset > 0.9
+
+
+def test_select_pose_excludes_failed_poses_and_tiny_moves():
+    """Poses that failed, and moves below min_move, are never chosen."""
+    parts = person_parts(x=0.9)
+    head = parts['head'].position
+    feasible = FeasibleSet('head', [head, (head[0] - 0.2, head[1], head[2])], 0.05)
+    assert select_pose(feasible, parts, [], random.Random(0)) == pytest.approx(
+        (head[0] - 0.2, head[1], head[2]))
+    assert select_pose(feasible, parts, [], random.Random(0),
+                       excluded=[(head[0] - 0.2, head[1], head[2])]) is None
+
+
+def test_uniform_strategy_samples_all_qualifying_poses():
+    """The paper's uniform sampling reaches many poses and is repeatable with a seed."""
+    parts = person_parts(x=1.4)
+    feasible = grid((0.6, 1.0), (-0.4, 0.4), parts['head'].position[2])
+    rng = random.Random(3)
+    picks = {select_pose(feasible, parts, [], rng, strategy='uniform') for _ in range(50)}
+    assert len(picks) > 20
+    with pytest.raises(ValueError):
+        select_pose(feasible, parts, [], rng, strategy='closest')
+
+
+def test_plan_interactions_orders_x_y_z_then_rotation():
+    """Requests come x first, then y, then z, then the turn, skipping tiny moves."""
+    parts = person_parts(x=1.4, y=0.2)
+    head = parts['head']
+    target = (head.position[0] - 0.5, head.position[1] - 0.3, head.position[2] + 0.01)
+    requests = plan_interactions(head, target, target_yaw=math.pi - math.radians(40))
+    assert [(r.action, r.amount) for r in requests] == [
+        ('forwards', 0.5), ('left', 0.3), ('turn_right', 40.0)]
+    assert plan_interactions(head, head.position) == []
+
+
+def test_shipped_templates_load_and_instantiate():
+    """The hat goal is 10 cm above the head, pointing straight out, for any person."""
+    hat = load_template(CONFIG / 'hat.yaml')
+    for height in (1.62, 1.83):
+        parts = person_parts(height=height)
+        (goal,) = instantiate(hat, parts)
+        assert np.allclose(goal.pose.position,
+                           np.asarray(parts['head'].position) + (0, 0, 0.10))
+        assert goal.pose.orientation == pytest.approx((0, math.sqrt(0.5), 0, math.sqrt(0.5)))
+    backpack = load_template(CONFIG / 'backpack.yaml')
+    assert len(backpack.goals) == 4
+    assert backpack.goals[0].user_step.action == 'forwards'
+
+
+def test_heading_frame_goals_turn_with_the_person():
+    """A heading-frame goal in front of the chest stays in front when the person turns."""
+    backpack = load_template(CONFIG / 'backpack.yaml')
+    facing = instantiate(backpack, person_parts())[0]
+    turned_parts = person_parts(heading_angle=math.pi / 2)
+    turned = instantiate(backpack, turned_parts)[0]
+    arm = np.asarray(turned_parts['right_arm'].position)
+    # Facing +y now, so "in front" is +y of the arm.
+    assert turned.pose.position[1] - arm[1] == pytest.approx(0.30, abs=1e-6)
+    assert facing.pose.position[0] < person_parts()['right_arm'].position[0]
+
+
+@pytest.mark.parametrize('change, message', [
+    (lambda t: t.pop('goals'), "missing required key 'goals'"),
+    (lambda t: t['goals'][0].update(body_part='tail'), 'unknown body part'),
+    (lambda t: t['goals'][0].update(tolerance=[0.1] * 6), 'list of 7 numbers'),
+    (lambda t: t['goals'][0].update(orientation=[0, 0, 0, 0]), 'not a rotation'),
+    (lambda t: t['goals'][0].update(frame='world'), 'frame must be'),
+    (lambda t: t['goals'][0].update(colour='red'), 'unknown keys'),
+    (lambda t: t['goals'][0].update(offset=[0, 0, float('nan')]), 'finite'),
+    (lambda t: t['goals'][0].update(user_step={'action': 'fly', 'body_part': 'torso',
+                                               'amount': 1}), 'unknown motion action'),
+])
+def test_invalid_templates_are_refused_with_the_reason(change, message):
+    """Every malformed template names what is wrong."""
+    data = yaml.safe_load((CONFIG / 'hat.yaml').read_text())
+    change(data)
+    with pytest.raises(TemplateError, match=message):
+        parse_template(data)
+
+
+def test_unreadable_template_file(tmp_path):
+    """A missing file or bad YAML is a TemplateError naming the file."""
+    with pytest.raises(TemplateError, match='cannot read'):
+        load_template(tmp_path / 'nothing.yaml')
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('goals: [\n')
+    with pytest.raises(TemplateError, match='invalid YAML'):
+        load_template(bad)
