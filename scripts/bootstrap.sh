@@ -32,18 +32,26 @@ want="$(cat "$BD_ROOT/requirements.txt" "$BD_ROOT/constraints.txt" "$BD_ROOT/set
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "bootstrap: installing dependencies into $BD_VENV (a few minutes the first time)"
   [ -x "$BD_VENV/bin/python" ] || "$BD_PYTHON" -m venv "$BD_VENV"
-  "$BD_VENV/bin/python" -m pip install -q --disable-pip-version-check \
-    -r "$BD_ROOT/requirements.txt" -c "$BD_ROOT/constraints.txt" 2>&1 \
-    | grep -v "^WARNING: Location 'file:" || true
+  log="$BD_VENV/install.log"
+  pip_install() {
+    if ! "$BD_VENV/bin/python" -m pip install -q --disable-pip-version-check "$@" >"$log" 2>&1
+    then
+      grep -v "^WARNING: Location 'file:" "$log" >&2
+      echo "bootstrap: pip install $* failed (full log: $log)" >&2
+      exit 1
+    fi
+  }
+  pip_install -r "$BD_ROOT/requirements.txt" -c "$BD_ROOT/constraints.txt"
   # Python 3.12+ venvs come without setuptools, which the editable install needs.
-  "$BD_VENV/bin/python" -c 'import setuptools' 2>/dev/null \
-    || "$BD_VENV/bin/python" -m pip install -q --disable-pip-version-check 'setuptools<80'
-  "$BD_VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation \
-    -e "$BD_ROOT" 2>&1 | grep -v "^WARNING: Location 'file:" || true
-  "$BD_VENV/bin/python" -c 'import rclpy, ompl, pybullet, yourdfpy, baxter_dressing' \
-    2>&1 | grep -v 'leaked' || true
-  "$BD_VENV/bin/python" -c 'import rclpy, ompl, pybullet, yourdfpy, baxter_dressing' \
-    >/dev/null 2>&1 || { echo "bootstrap: the install is incomplete" >&2; exit 1; }
+  "$BD_VENV/bin/python" -c 'import setuptools' 2>/dev/null || pip_install 'setuptools<80'
+  pip_install --no-deps --no-build-isolation -e "$BD_ROOT"
+  if ! (cd / && "$BD_VENV/bin/python" -c \
+      'import rclpy, ompl, pybullet, yourdfpy, baxter_dressing.core.executive' >"$log" 2>&1)
+  then
+    grep -v leaked "$log" >&2
+    echo "bootstrap: the installed environment cannot import its dependencies" >&2
+    exit 1
+  fi
   echo "$want" > "$stamp"
 fi
 
