@@ -10,6 +10,10 @@ PACKAGE = 'baxter_dressing'
 
 # Every node: the name `ros2 run baxter_dressing <name>` and the bringup know it by.
 NODES = {
+    'constraint_kb': 'baxter_dressing.nodes.constraint_kb:main',
+}
+TOOLS = {
+    'dressing_kb': 'baxter_dressing.tools.caregiver:main',
 }
 
 
@@ -39,7 +43,7 @@ setup(
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
-        'console_scripts': [f'{name} = {target}' for name, target in NODES.items()] + [
-        ],
+        'console_scripts': [f'{name} = {target}'
+                            for name, target in {**NODES, **TOOLS}.items()],
     },
 )

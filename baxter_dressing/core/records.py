@@ -364,3 +364,17 @@ def decode(text, expected_type=None):
 
 def _reject_constant(name):
     raise RecordError(f'invalid JSON: {name} is not a number')
+
+
+USER_EXPORT_SCHEMA = f'{SCHEMA_PREFIX}/user_export/1'
+
+
+def validate_user_export(data):
+    """Return (user id, constraints) from a user export dict; raise RecordError if invalid."""
+    _object(data, 'user_export', ('schema', 'user_id', 'constraints'), ('episodes',))
+    if data['schema'] != USER_EXPORT_SCHEMA:
+        raise RecordError(f'user_export: schema must be {USER_EXPORT_SCHEMA!r}')
+    user_id = _string(data['user_id'], 'user_export.user_id')
+    if not user_id:
+        raise RecordError('user_export.user_id: must not be empty')
+    return user_id, _list_of(_constraint)(data['constraints'], 'user_export.constraints')

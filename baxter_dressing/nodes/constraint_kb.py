@@ -1,0 +1,240 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+constraint_kb: each person's learned limitations, kept in SQLite across episodes.
+
+Evidence from the executive arrives on /constraints/evidence; each record is applied in one
+transaction (the paper's rules, from baxter_dressing.core.constraints) and acknowledged on
+/constraints/evidence/ack with its id once committed. The current user's constraints are
+published latched on /constraints and as RViz markers.
+"""
+
+import json
+import math
+import os
+import pathlib
+import time
+
+from baxter_dressing.core.records import (
+    ConstraintSetRecord, decode, encode, EpisodeReportRecord, EvidenceRecord, RecordError)
+from baxter_dressing.nodes.common import (
+    declare, LATCHED, RateLimitedLog, RELIABLE, run, StartupError)
+from baxter_dressing.storage.constraint_store import (
+    ConstraintStore, default_database_path, StoreError)
+from geometry_msgs.msg import Point
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker, MarkerArray
+
+# Half-extent (m) of a constraint's slab across the axes it does not limit.
+SLAB_HALF_WIDTH = 0.6
+SLAB_THICKNESS = 0.01
+
+
+def constraint_markers(constraints, frame_id, stamp, centre=(0.9, 0.0, 0.3)):
+    """
+    Return a MarkerArray: a thin translucent slab on each constraint's boundary.
+
+    Red is a confident constraint, yellow an uncertain one; yaw constraints have no plane
+    and are shown as text only.
+    """
+    markers = MarkerArray()
+    clear = Marker()
+    clear.header.frame_id = frame_id
+    clear.action = Marker.DELETEALL
+    markers.markers.append(clear)
+    for index, constraint in enumerate(constraints):
+        marker = Marker()
+        marker.header.frame_id = frame_id
+        marker.header.stamp = stamp
+        marker.ns = f'constraints/{constraint.body_part}'
+        marker.id = index
+        confidence = constraint.confidence
+        marker.color.r, marker.color.g, marker.color.b = 1.0, 1.0 - confidence, 0.0
+        marker.color.a = 0.35
+        marker.pose.orientation.w = 1.0
+        position = list(centre)
+        size = [2 * SLAB_HALF_WIDTH] * 3
+        if constraint.dimension in ('x', 'y', 'z'):
+            axis = 'xyz'.index(constraint.dimension)
+            position[axis] = constraint.value
+            size[axis] = SLAB_THICKNESS
+            marker.type = Marker.CUBE
+        else:
+            marker.type = Marker.TEXT_VIEW_FACING
+            marker.text = constraint.describe()
+            size = [0.05, 0.05, 0.05]
+        marker.pose.position = Point(x=position[0], y=position[1], z=position[2])
+        marker.scale.x, marker.scale.y, marker.scale.z = size
+        markers.markers.append(marker)
+    return markers
+
+
+class ConstraintKnowledgeBase(Node):
+    """The constraint knowledge base node."""
+
+    NODE_NAME = 'constraint_kb'
+
+    def __init__(self):
+        """Open the database and start serving; raise StartupError if it is unusable."""
+        super().__init__(self.NODE_NAME)
+        path = declare(self, 'database_path', '',
+                       'SQLite file of the knowledge base; empty: '
+                       '$ROS_HOME/baxter_dressing/constraints.db')
+        self.user_id = declare(self, 'user_id', 'default',
+                               'The person being dressed; changing it loads their constraints')
+        self.initial_confidence = declare(
+            self, 'initial_confidence', 1.0,
+            'Confidence of a newly inferred constraint (before any N_s or N_f count)')
+        self.frame_id = declare(self, 'frame_id', 'base', 'Frame of the constraint markers')
+        self.export_directory = declare(
+            self, 'export_directory', '',
+            'Where ~/export writes user JSON files; empty: beside the database')
+        self.database_path = pathlib.Path(path) if path else default_database_path()
+        try:
+            self.store = ConstraintStore(self.database_path)
+        except StoreError as error:
+            raise StartupError(f'constraint knowledge base not started: {error}') from None
+        if not 0.0 <= self.initial_confidence <= 1.0:
+            raise StartupError(f'initial_confidence must be in [0, 1], got '
+                               f'{self.initial_confidence}')
+        self.rejections = 0
+        self._complaints = RateLimitedLog(self.get_logger())
+        self.constraints_publisher = self.create_publisher(String, 'constraints', LATCHED)
+        self.markers_publisher = self.create_publisher(MarkerArray, 'constraints/markers',
+                                                       LATCHED)
+        self.ack_publisher = self.create_publisher(String, 'constraints/evidence/ack', RELIABLE)
+        self.create_subscription(String, 'constraints/evidence', self.on_evidence, RELIABLE)
+        self.create_subscription(String, 'dressing/episode', self.on_episode, RELIABLE)
+        self.create_service(Trigger, '~/reset', self.on_reset)
+        self.create_service(Trigger, '~/export', self.on_export)
+        self.add_on_set_parameters_callback(self.on_parameters)
+        self.publish_constraints()
+        self.get_logger().info(
+            f'constraint knowledge base at {self.database_path}, user {self.user_id!r} with '
+            f'{len(self.store.constraints(self.user_id))} constraints')
+
+    def destroy_node(self):
+        """Close the database with the node."""
+        store = getattr(self, 'store', None)
+        if store is not None:
+            store.close()
+        return super().destroy_node()
+
+    def _reject(self, kind, reason):
+        self.rejections += 1
+        self._complaints.warn(kind, f'rejected {kind} ({self.rejections} rejected so far): '
+                                    f'{reason}')
+
+    def publish_constraints(self):
+        """Publish the current user's constraints (JSON and markers), latched."""
+        constraints = self.store.constraints(self.user_id)
+        self.constraints_publisher.publish(
+            String(data=encode(ConstraintSetRecord(self.user_id, constraints))))
+        self.markers_publisher.publish(constraint_markers(
+            constraints, self.frame_id, self.get_clock().now().to_msg()))
+
+    def on_evidence(self, message):
+        """Apply one evidence record in one transaction, then acknowledge it."""
+        try:
+            record = decode(message.data, EvidenceRecord)
+        except RecordError as error:
+            self._reject('evidence', str(error))
+            return
+        if not record.user_id or not record.id:
+            self._reject('evidence', 'empty user_id or id')
+            return
+        try:
+            _, new = self.store.apply(record.user_id, record.id, record.evidence,
+                                      self.initial_confidence)
+        except StoreError as error:
+            # Not acknowledged: the sender keeps it and may resend.
+            self.get_logger().error(f'evidence {record.id} not stored: {error}')
+            return
+        self.ack_publisher.publish(String(data=record.id))
+        if new:
+            self.get_logger().info(f'evidence {record.id}: {len(record.evidence)} observations '
+                                   f'for user {record.user_id!r}')
+        if record.user_id == self.user_id:
+            self.publish_constraints()
+
+    def on_episode(self, message):
+        """Log a finished episode in the user's history."""
+        try:
+            record = decode(message.data, EpisodeReportRecord)
+        except RecordError as error:
+            self._reject('episode report', str(error))
+            return
+        report = json.loads(message.data)
+        try:
+            self.store.add_episode(record.user_id or self.user_id, report)
+        except (StoreError, ValueError) as error:
+            self.get_logger().error(f'episode {record.episode_id} not logged: {error}')
+
+    def on_reset(self, request, response):
+        """Delete every constraint of the current user."""
+        try:
+            count = self.store.reset(self.user_id)
+        except StoreError as error:
+            response.success, response.message = False, str(error)
+            return response
+        self.publish_constraints()
+        response.success = True
+        response.message = f'deleted {count} constraints of user {self.user_id!r}'
+        self.get_logger().info(response.message)
+        return response
+
+    def on_export(self, request, response):
+        """Write the current user's constraints and history to a JSON file (mode 0600)."""
+        folder = (pathlib.Path(self.export_directory) if self.export_directory
+                  else self.database_path.parent)
+        stamp = time.strftime('%Y%m%d-%H%M%S')
+        target = folder / f'{self.user_id}-{stamp}.json'
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            data = json.dumps(self.store.export_user(self.user_id), indent=2)
+            with open(target, 'w', encoding='utf-8', opener=_private_opener) as stream:
+                stream.write(data)
+        except (OSError, StoreError) as error:
+            response.success, response.message = False, f'export failed: {error}'
+            return response
+        response.success, response.message = True, str(target)
+        return response
+
+    def on_parameters(self, parameters):
+        """Switch user when ``user_id`` changes; refuse changes that cannot apply live."""
+        for parameter in parameters:
+            if parameter.name == 'user_id':
+                if not isinstance(parameter.value, str) or not parameter.value:
+                    return SetParametersResult(successful=False,
+                                               reason='user_id must be a non-empty string')
+            elif parameter.name == 'database_path':
+                return SetParametersResult(successful=False,
+                                           reason='database_path is read at start-up only')
+            elif parameter.name == 'initial_confidence':
+                value = parameter.value
+                if not isinstance(value, float) or not 0.0 <= value <= 1.0 or math.isnan(value):
+                    return SetParametersResult(successful=False,
+                                               reason='initial_confidence must be in [0, 1]')
+        for parameter in parameters:
+            if parameter.name == 'user_id' and parameter.value != self.user_id:
+                self.user_id = parameter.value
+                self.get_logger().info(f'switched to user {self.user_id!r}')
+                self.publish_constraints()
+            elif parameter.name == 'initial_confidence':
+                self.initial_confidence = parameter.value
+        return SetParametersResult(successful=True)
+
+
+def _private_opener(path, flags):
+    return os.open(path, flags, 0o600)
+
+
+def main(args=None):
+    """Run the constraint_kb node."""
+    run(ConstraintKnowledgeBase, args)
+
+
+if __name__ == '__main__':
+    main()
