@@ -129,3 +129,17 @@ def test_monitor_transitions_and_loss():
     monitor.update(1.0, parts)
     assert monitor.check_timeout(1.1).state == MOVING
     assert monitor.check_timeout(1.25).state == LOST
+
+
+def test_occupancy_covers_the_body_and_nothing_far():
+    """Voxels cover every joint and lie within the capsules (plus half a voxel diagonal)."""
+    from baxter_dressing.core.occupancy import body_capsules, occupancy_voxels
+    joints = person()
+    voxels = occupancy_voxels(joints, 0.05)
+    for joint in joints:
+        assert np.linalg.norm(voxels - joint, axis=1).min() < 0.05
+    assert voxels[:, 2].max() < joints[JOINT_INDEX['head']][2] + 0.11 + 0.05
+    assert voxels[:, 0].min() > 0.9 - 0.3 and voxels[:, 0].max() < 0.9 + 0.3
+    assert len(body_capsules(joints)) == 13
+    with pytest.raises(ValueError):
+        occupancy_voxels(joints, 0.0)
