@@ -11,6 +11,7 @@ PACKAGE = 'baxter_dressing'
 # Every node: the name `ros2 run baxter_dressing <name>` and the bringup know it by.
 NODES = {
     'constraint_kb': 'baxter_dressing.nodes.constraint_kb:main',
+    'vision': 'baxter_dressing.nodes.vision:main',
 }
 TOOLS = {
     'dressing_kb': 'baxter_dressing.tools.caregiver:main',

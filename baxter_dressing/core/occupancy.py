@@ -6,9 +6,8 @@ The arm planner checks the arm against this model (section 3.3: the manipulator 
 the world as a 3D occupancy grid from vision). Radii are generous adult values in metres.
 """
 
-import numpy as np
-
 from baxter_dressing.core.body import JOINT_INDEX
+import numpy as np
 
 # (from joint, to joint, radius); a joint named twice is a sphere.
 BODY_CAPSULES = (
@@ -50,7 +49,8 @@ def _distance_to_segment(points, start, end):
 
 
 def occupancy_voxels(joints, voxel_size):
-    """Return the (N, 3) centres of the voxels of a grid of ``voxel_size`` the body occupies.
+    """
+    Return the (N, 3) centres of the voxels of a grid of ``voxel_size`` the body occupies.
 
     A voxel is occupied when its centre is within a capsule's radius plus half a voxel
     diagonal, so the voxels cover the body conservatively.

@@ -1,0 +1,210 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+vision: skeletons in, body parts, motion state, occupancy and expectation verdicts out.
+
+A real Kinect tracker can replace the simulated one by publishing /skeleton as the README
+describes (15 OpenNI joints in a fixed order, frame ``kinect``, empty when nobody is
+tracked). Everything the tracker publishes is validated; a bad frame is rejected with a
+rate-limited log line and counts as a frame without a person.
+"""
+
+import math
+
+from baxter_dressing.core.body import (
+    BODY_PARTS, body_parts_from_skeleton, SKELETON_JOINTS, SkeletonError, transform_joints)
+from baxter_dressing.core.geometry import quaternion_from_matrix
+from baxter_dressing.core.motion import LOST, MotionMonitor
+from baxter_dressing.core.occupancy import occupancy_voxels
+from baxter_dressing.core.records import (
+    decode, encode, ExpectationRecord, RecordError)
+from baxter_dressing.core.verification import ExpectationWatcher
+from baxter_dressing.nodes.common import (
+    declare, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
+from geometry_msgs.msg import Pose as PoseMsg
+from geometry_msgs.msg import PoseArray
+import numpy as np
+from rclpy.node import Node
+from rclpy.time import Time
+from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import String
+
+
+def rotation_from_rpy(roll, pitch, yaw):
+    """Return the rotation matrix of fixed-axis roll, pitch, yaw (URDF convention)."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch),
+                              math.sin(pitch), math.cos(yaw), math.sin(yaw))
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def parts_to_pose_array(parts, header):
+    """Return body parts as a PoseArray in the order of BODY_PARTS."""
+    message = PoseArray(header=header)
+    for name in BODY_PARTS:
+        pose = parts[name]
+        item = PoseMsg()
+        item.position.x, item.position.y, item.position.z = pose.position
+        (item.orientation.x, item.orientation.y, item.orientation.z,
+         item.orientation.w) = pose.orientation
+        message.poses.append(item)
+    return message
+
+
+def points_to_cloud(points, header):
+    """Return an (N, 3) array as a PointCloud2 of float32 x, y, z."""
+    data = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    cloud = PointCloud2(header=header, height=1, width=len(data), is_bigendian=False,
+                        is_dense=True, point_step=12, row_step=12 * len(data))
+    cloud.fields = [PointField(name=axis, offset=4 * index, datatype=PointField.FLOAT32,
+                               count=1) for index, axis in enumerate('xyz')]
+    cloud.data = data.tobytes()
+    return cloud
+
+
+class Vision(Node):
+    """The vision node."""
+
+    NODE_NAME = 'vision'
+
+    def __init__(self):
+        """Declare parameters and connect the topics."""
+        super().__init__(self.NODE_NAME)
+        translation = declare(self, 'kinect_translation', [0.10, 0.0, 0.80],
+                              'Position (m) of the kinect frame in base')
+        rpy = declare(self, 'kinect_rpy', [0.0, 0.25, 0.0],
+                      'Orientation of the kinect frame in base: roll, pitch, yaw (rad)')
+        gamma = declare(self, 'gamma', 0.5, 'Seconds a body part must be still to be stopped')
+        epsilon = declare(self, 'epsilon', 0.03,
+                          'Largest position change (m) over gamma that still counts as still')
+        angular_epsilon = declare(self, 'angular_epsilon', 0.25,
+                                  'Largest turn (rad) over gamma that still counts as still')
+        lost_frames = declare(self, 'lost_after_frames', 5,
+                              'Consecutive frames without a valid person before lost')
+        self.lost_timeout = declare(self, 'lost_timeout', 0.3,
+                                    'Seconds without a valid frame before lost')
+        self.voxel_size = declare(self, 'voxel_size', 0.05, 'Occupancy voxel edge (m)')
+        self.occupancy_every = declare(self, 'occupancy_every_n_frames', 3,
+                                       'Publish the occupancy every n valid frames')
+        self.base_frame = declare(self, 'base_frame', 'base', 'The robot base frame')
+        self.kinect_frame = declare(self, 'kinect_frame', 'kinect',
+                                    'The frame skeletons must be in')
+        watch_rate = declare(self, 'watchdog_rate', 20.0,
+                             'Hz of the lost-tracking and expectation timeout checks')
+        if len(translation) != 3 or len(rpy) != 3:
+            raise StartupError('kinect_translation and kinect_rpy need three numbers each')
+        if gamma <= 0 or epsilon <= 0 or self.voxel_size <= 0:
+            raise StartupError('gamma, epsilon and voxel_size must be positive')
+        self.kinect_translation = np.array(translation, dtype=float)
+        self.kinect_quaternion = quaternion_from_matrix(rotation_from_rpy(*rpy))
+        self.monitor = MotionMonitor(gamma, epsilon, angular_epsilon, lost_frames,
+                                     self.lost_timeout)
+        self.rejected = 0
+        self.valid_frames = 0
+        self.last_stamp = None
+        self.parts = None
+        self.watchers = {}
+        self._complaints = RateLimitedLog(self.get_logger())
+        self.parts_publisher = self.create_publisher(PoseArray, 'user/body_parts', SENSOR)
+        self.motion_publisher = self.create_publisher(String, 'user/motion', LATCHED)
+        self.occupancy_publisher = self.create_publisher(PointCloud2, 'user/occupancy', SENSOR)
+        self.verdict_publisher = self.create_publisher(String, 'vision/verdict', RELIABLE)
+        self.create_subscription(PoseArray, 'skeleton', self.on_skeleton, SENSOR)
+        self.create_subscription(String, 'vision/expectation', self.on_expectation, RELIABLE)
+        self.create_timer(1.0 / watch_rate, self.on_watchdog)
+        self.publish_motion(LOST)
+
+    def now(self):
+        """Return the ROS clock's time in seconds."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def publish_motion(self, state):
+        """Publish the person's motion state (latched)."""
+        self.motion_publisher.publish(String(data=state))
+
+    def _reject(self, reason):
+        self.rejected += 1
+        self._complaints.warn(':'.join(reason.split(':')[:2]),
+                              f'rejected skeleton ({self.rejected} so far): {reason}')
+        self._apply(self.monitor.missing())
+
+    def _apply(self, update):
+        if update.changed:
+            self.publish_motion(update.state)
+            if update.state == LOST:
+                self.get_logger().warning('person lost from tracking')
+
+    def on_skeleton(self, message):
+        """Validate one skeleton frame and publish what follows from it."""
+        if not message.poses:
+            self._apply(self.monitor.missing())
+            return
+        if message.header.frame_id != self.kinect_frame:
+            self._reject(f'frame: expected {self.kinect_frame!r}, got '
+                         f'{message.header.frame_id!r}')
+            return
+        if len(message.poses) != len(SKELETON_JOINTS):
+            self._reject(f'length: expected {len(SKELETON_JOINTS)} joints, got '
+                         f'{len(message.poses)}')
+            return
+        stamp = Time.from_msg(message.header.stamp).nanoseconds * 1e-9
+        if self.last_stamp is not None and stamp <= self.last_stamp:
+            self._reject(f'time: stamp {stamp:.3f} is not after the last {self.last_stamp:.3f}')
+            return
+        joints = [(p.position.x, p.position.y, p.position.z) for p in message.poses]
+        try:
+            joints_base = transform_joints(self.kinect_translation, self.kinect_quaternion,
+                                           np.asarray(joints, dtype=float))
+            parts = body_parts_from_skeleton(joints_base)
+        except (SkeletonError, ValueError) as error:
+            self._reject(f'joints: {error}')
+            return
+        self.last_stamp = stamp
+        self.parts = parts
+        self.valid_frames += 1
+        update = self.monitor.update(stamp, parts)
+        self._apply(update)
+        header = message.header
+        header.frame_id = self.base_frame
+        self.parts_publisher.publish(parts_to_pose_array(parts, header))
+        if self.valid_frames % max(1, self.occupancy_every) == 0:
+            self.occupancy_publisher.publish(
+                points_to_cloud(occupancy_voxels(joints_base, self.voxel_size), header))
+        for watcher in list(self.watchers.values()):
+            self._publish_verdict(watcher.update(stamp, update.state, parts))
+
+    def on_expectation(self, message):
+        """Start watching an expectation; a malformed one is logged and dropped."""
+        try:
+            record = decode(message.data, ExpectationRecord)
+        except RecordError as error:
+            self._complaints.warn(f'expectation {str(error)[:40]}',
+                                  f'rejected expectation: {error}')
+            return
+        self.watchers[record.id] = ExpectationWatcher(record, self.now())
+        self.get_logger().info(f'watching expectation {record.id} '
+                               f'({len(record.expected)} body parts)')
+
+    def _publish_verdict(self, verdict):
+        if verdict is None:
+            return
+        self.watchers.pop(verdict.id, None)
+        self.verdict_publisher.publish(String(data=encode(verdict)))
+        self.get_logger().info(f'verdict {verdict.id}: {verdict.outcome} {verdict.detail}')
+
+    def on_watchdog(self):
+        """Declare the person lost when frames stop; time out expectations."""
+        now = self.now()
+        if self.monitor.state != LOST:
+            self._apply(self.monitor.check_timeout(now))
+        for watcher in list(self.watchers.values()):
+            self._publish_verdict(watcher.check_time(now, self.parts))
+
+
+def main(args=None):
+    """Run the vision node."""
+    run(Vision, args)
+
+
+if __name__ == '__main__':
+    main()
