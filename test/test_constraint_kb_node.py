@@ -3,6 +3,7 @@
 
 import json
 import sqlite3
+import time
 
 from baxter_dressing.core.constraints import Evidence
 from baxter_dressing.core.records import (
@@ -149,10 +150,12 @@ def test_kill_9_loses_nothing_acknowledged(tmp_path):
             assert client.spin_until(lambda: publisher.get_subscription_count() > 0, 20), \
                 process.log()
             start = len(acks)
-            while len(acks) < start + 15:
+            deadline = time.monotonic() + 30.0
+            while len(acks) < start + 15 and time.monotonic() < deadline:
                 publisher.publish(evidence(f'ev-{sent}', 'alice', 0.9 + sent * 1e-3))
                 sent += 1
                 client.spin_for(0.02)
+            assert len(acks) >= start + 15, process.log()
             process.kill()
             client.spin_for(0.3)
     finally:
