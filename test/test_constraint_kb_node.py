@@ -37,18 +37,22 @@ class KbSession:
         self.process = NodeProcess('constraint_kb', {'database_path': str(self.db),
                                                      'user_id': user}, tmp_path)
         self.client = Client()
-        node = self.client.node
-        self.sets, self.acks, self.markers = [], [], []
-        node.create_subscription(String, 'constraints',
-                                 lambda m: self.sets.append(decode(m.data)), LATCHED)
-        node.create_subscription(String, 'constraints/evidence/ack',
-                                 lambda m: self.acks.append(m.data), RELIABLE)
-        node.create_subscription(MarkerArray, 'constraints/markers',
-                                 lambda m: self.markers.append(m), LATCHED)
-        self.evidence = node.create_publisher(String, 'constraints/evidence', RELIABLE)
-        assert self.client.spin_until(lambda: self.sets, 20), self.process.log()
-        assert self.client.spin_until(
-            lambda: self.evidence.get_subscription_count() > 0, 10)
+        try:
+            node = self.client.node
+            self.sets, self.acks, self.markers = [], [], []
+            node.create_subscription(String, 'constraints',
+                                     lambda m: self.sets.append(decode(m.data)), LATCHED)
+            node.create_subscription(String, 'constraints/evidence/ack',
+                                     lambda m: self.acks.append(m.data), RELIABLE)
+            node.create_subscription(MarkerArray, 'constraints/markers',
+                                     lambda m: self.markers.append(m), LATCHED)
+            self.evidence = node.create_publisher(String, 'constraints/evidence', RELIABLE)
+            assert self.client.spin_until(lambda: self.sets, 20), self.process.log()
+            assert self.client.spin_until(
+                lambda: self.evidence.get_subscription_count() > 0, 10)
+        except BaseException:
+            self.close()
+            raise
 
     def latest(self):
         """Return the newest constraint set."""
@@ -127,9 +131,11 @@ def test_corrupt_database_stops_start_up_with_a_clear_error(tmp_path):
     path = tmp_path / 'kb.db'
     path.write_bytes(b'garbage' * 1000)
     process = NodeProcess('constraint_kb', {'database_path': str(path)}, tmp_path)
-    process.process.wait(timeout=30)
-    log = process.log()
-    process.stop()
+    try:
+        process.process.wait(timeout=30)
+        log = process.log()
+    finally:
+        process.stop()
     assert process.process.returncode == 2
     assert str(path) in log and 'corrupt' in log and 'aside' in log
 
@@ -143,6 +149,7 @@ def test_kill_9_loses_nothing_acknowledged(tmp_path):
                                     lambda m: acks.append(m.data), RELIABLE)
     publisher = client.node.create_publisher(String, 'constraints/evidence', RELIABLE)
     sent = 0
+    process = None
     try:
         for round_index in range(3):
             process = NodeProcess('constraint_kb', {'database_path': str(db),
@@ -160,6 +167,8 @@ def test_kill_9_loses_nothing_acknowledged(tmp_path):
             client.spin_for(0.3)
     finally:
         client.close()
+        if process is not None:
+            process.stop()
     assert len(acks) >= 45
     connection = sqlite3.connect(db)
     assert connection.execute('PRAGMA integrity_check').fetchone()[0] == 'ok'

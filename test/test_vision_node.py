@@ -42,19 +42,23 @@ class VisionSession:
             'gamma': 0.3, 'epsilon': 0.03, 'lost_after_frames': 3, 'lost_timeout': 0.5},
             tmp_path)
         self.client = Client()
-        node = self.client.node
-        self.motion, self.verdicts, self.parts, self.clouds = [], [], [], []
-        node.create_subscription(String, 'user/motion',
-                                 lambda m: self.motion.append(m.data), LATCHED)
-        node.create_subscription(String, 'vision/verdict',
-                                 lambda m: self.verdicts.append(decode(m.data)), RELIABLE)
-        node.create_subscription(PoseArray, 'user/body_parts', self.parts.append, SENSOR)
-        node.create_subscription(PointCloud2, 'user/occupancy', self.clouds.append, SENSOR)
-        self.skeleton = node.create_publisher(PoseArray, 'skeleton', SENSOR)
-        self.expectation = node.create_publisher(String, 'vision/expectation', RELIABLE)
-        assert self.client.spin_until(lambda: self.motion == ['lost'], 20), self.process.log()
-        assert self.client.spin_until(lambda: self.skeleton.get_subscription_count() > 0, 10)
-        self.sent = 0
+        try:
+            node = self.client.node
+            self.motion, self.verdicts, self.parts, self.clouds = [], [], [], []
+            node.create_subscription(String, 'user/motion',
+                                     lambda m: self.motion.append(m.data), LATCHED)
+            node.create_subscription(String, 'vision/verdict',
+                                     lambda m: self.verdicts.append(decode(m.data)), RELIABLE)
+            node.create_subscription(PoseArray, 'user/body_parts', self.parts.append, SENSOR)
+            node.create_subscription(PointCloud2, 'user/occupancy', self.clouds.append, SENSOR)
+            self.skeleton = node.create_publisher(PoseArray, 'skeleton', SENSOR)
+            self.expectation = node.create_publisher(String, 'vision/expectation', RELIABLE)
+            assert self.client.spin_until(lambda: self.motion == ['lost'], 20), self.process.log()
+            assert self.client.spin_until(lambda: self.skeleton.get_subscription_count() > 0, 10)
+            self.sent = 0
+        except BaseException:
+            self.close()
+            raise
 
     def send(self, joints, frame_id='kinect', stamp=None):
         """Publish one skeleton frame stamped now, then spin one frame period."""
