@@ -31,7 +31,6 @@ ACTIONS = {
     'turn_left': ('yaw', 1.0),
     'turn_right': ('yaw', -1.0),
 }
-TRANSLATIONS = ('forwards', 'backwards', 'left', 'right', 'up', 'down')
 ROTATIONS = ('turn_left', 'turn_right')
 WHOLE_BODY_PARTS = ('head', 'torso')
 AXIS_INDEX = {'x': 0, 'y': 1, 'z': 2}

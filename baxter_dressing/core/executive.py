@@ -452,7 +452,9 @@ class Executive:
         anchor = self.template.anchor_part
         self.excluded.append(self.parts[anchor].position)
         target = None
-        for _ in range(self.config.max_selection_attempts):
+        # Another draw can only help while some constraint is neither certain nor dismissed.
+        uncertain = any(0.0 < c.confidence < 1.0 for c in self.constraints)
+        for _ in range(self.config.max_selection_attempts if uncertain else 1):
             active = active_constraints(self.constraints, self.rng)
             target = select_pose(self.feasible, self.parts, active, self.rng,
                                  self.config.selection_strategy, self.config.min_move,

@@ -8,6 +8,7 @@ transaction (the paper's rules, from baxter_dressing.core.constraints) and ackno
 published latched on /constraints and as RViz markers.
 """
 
+from dataclasses import asdict
 import json
 import math
 import os
@@ -166,9 +167,8 @@ class ConstraintKnowledgeBase(Node):
         except RecordError as error:
             self._reject('episode report', str(error))
             return
-        report = json.loads(message.data)
         try:
-            self.store.add_episode(record.user_id or self.user_id, report)
+            self.store.add_episode(record.user_id or self.user_id, asdict(record))
         except (StoreError, ValueError) as error:
             self.get_logger().error(f'episode {record.episode_id} not logged: {error}')
 
