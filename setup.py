@@ -12,6 +12,7 @@ PACKAGE = 'baxter_dressing'
 NODES = {
     'constraint_kb': 'baxter_dressing.nodes.constraint_kb:main',
     'vision': 'baxter_dressing.nodes.vision:main',
+    'skeleton_publisher': 'baxter_dressing.nodes.skeleton_publisher:main',
 }
 TOOLS = {
     'dressing_kb': 'baxter_dressing.tools.caregiver:main',

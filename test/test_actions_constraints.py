@@ -9,7 +9,7 @@ from baxter_dressing.core.actions import (
 from baxter_dressing.core.body import BODY_PARTS, heading
 from baxter_dressing.core.constraints import (
     active_constraints, apply_evidence, Constraint, Evidence, evidence_from_verdict,
-    parts_satisfy, relation_blocking)
+    parse_constraint, parts_satisfy, relation_blocking)
 from helpers import person_parts
 import pytest
 
@@ -174,3 +174,12 @@ def test_constraint_validation():
         Constraint('foot', 'x', '>', 0.0)
     with pytest.raises(ValueError, match='evidence kind'):
         Evidence('maybe', 'head', 'x', '>', 0.0)
+
+
+def test_parse_constraint_text():
+    """Constraints read from text as the paper writes them."""
+    assert parse_constraint('head.x > 0.9') == Constraint('head', 'x', '>', 0.9)
+    assert parse_constraint('torso.yaw < -1.5').relation == '<'
+    for bad in ('head.x >', 'head x > 0.9', 'head.x >= 0.9', 'head.x > far', 'tail.x > 1'):
+        with pytest.raises(ValueError):
+            parse_constraint(bad)

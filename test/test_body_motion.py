@@ -143,3 +143,16 @@ def test_occupancy_covers_the_body_and_nothing_far():
     assert len(body_capsules(joints)) == 13
     with pytest.raises(ValueError):
         occupancy_voxels(joints, 0.0)
+
+
+def test_no_flicker_back_to_stopped_at_the_onset_of_a_motion():
+    """A 2.5 cm jump then 1 cm steps: moving at once and not stopped until gamma passed."""
+    monitor = MotionMonitor(gamma=0.3, epsilon=0.03, lost_after_frames=3)
+    still = body_parts_from_skeleton(person(x=1.4))
+    for k in range(12):
+        monitor.update(k / 30.0, still)
+    assert monitor.state == STOPPED
+    # Noise pushes one frame past epsilon; the next two are back within it of the old ones.
+    states = [monitor.update((12 + i) / 30.0, body_parts_from_skeleton(person(x=1.4 - dx))).state
+              for i, dx in enumerate((0.031, 0.02, 0.025, 0.04, 0.05, 0.06, 0.07, 0.08))]
+    assert states == [MOVING] * 8

@@ -93,6 +93,21 @@ class Constraint:
         return f'{self.body_part}.{self.dimension} {self.relation} {self.value:.3f} {unit}'
 
 
+def parse_constraint(text, n_satisfied=0, n_failed=0, initial_confidence=1.0):
+    """Return the Constraint written as text, e.g. ``head.x > 0.9``; raise ValueError."""
+    words = text.split()
+    if len(words) != 3 or '.' not in words[0]:
+        raise ValueError(f'expected "BODY_PART.DIMENSION > VALUE" or "... < VALUE", '
+                         f'got {text!r}')
+    part, _, dimension = words[0].partition('.')
+    try:
+        value = float(words[2])
+    except ValueError:
+        raise ValueError(f'{text!r}: {words[2]!r} is not a number') from None
+    return Constraint(part, dimension, words[1], value, n_satisfied, n_failed,
+                      initial_confidence)
+
+
 @dataclass(frozen=True)
 class Evidence:
     """One observation about a constraint; see the module docstring for the kinds."""

@@ -4,6 +4,10 @@ Is the person stopped, moving or lost? (Klee et al., section 3.1).
 
 A body part b is stopped at time t when every sample b_k with k in [t - gamma, t] lies
 within epsilon of the newest sample b_t, and the part has been watched for at least gamma.
+Once the person is moving, they are not stopped again before gamma has passed: at the onset
+of a motion the newest sample is still within epsilon of the older ones for a frame or two,
+and without that hysteresis the state would flicker back to stopped (and a verdict or the
+arm would act on it) while the person sets off.
 Positions are compared in metres (``epsilon``) and orientations by rotation angle in radians
 (``angular_epsilon``), since one number cannot weigh metres against quaternion components.
 Times are timestamps in seconds, never sample counts, so a changing frame rate does not
@@ -86,6 +90,7 @@ class MotionMonitor:
     def __init__(self, gamma, epsilon, angular_epsilon=0.25, lost_after_frames=3,
                  lost_timeout=0.2):
         """Create a monitor; see the class docstring for the parameters."""
+        self.gamma = float(gamma)
         self.detectors = {
             part: StoppedDetector(gamma, epsilon, angular_epsilon) for part in BODY_PARTS}
         self.lost_after_frames = int(lost_after_frames)
@@ -93,6 +98,7 @@ class MotionMonitor:
         self.state = LOST
         self._missing_frames = 0
         self._last_valid_stamp = None
+        self._moving_since = 0.0
 
     def _set(self, state):
         changed = state != self.state
@@ -109,6 +115,12 @@ class MotionMonitor:
         for part, detector in self.detectors.items():
             detector.add(stamp, parts[part])
         still = all(detector.is_stopped() for detector in self.detectors.values())
+        if not still and self.state != MOVING:
+            self._moving_since = stamp
+        if still and self.state == MOVING and stamp - self._moving_since < self.gamma:
+            # At the onset of a motion the newest samples are still within epsilon of the
+            # older ones, which alone would flicker back to stopped: a motion lasts gamma.
+            still = False
         return self._set(STOPPED if still else MOVING)
 
     def missing(self):

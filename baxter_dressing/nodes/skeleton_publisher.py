@@ -1,0 +1,152 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+skeleton_publisher: a simulated person seen by a simulated Kinect.
+
+Publishes what a Kinect skeleton tracker would on /skeleton, answers requests from
+/user/request as the person in the chosen profile would, and publishes the person's true
+joints on /sim/user/skeleton for the simulated arm. A real tracker replaces this node.
+"""
+
+import pathlib
+
+from baxter_dressing.core.constraints import parse_constraint
+from baxter_dressing.core.records import decode, RecordError, RequestRecord
+from baxter_dressing.nodes.common import (
+    declare, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
+from baxter_dressing.nodes.vision import rotation_from_rpy
+from baxter_dressing.resources import config_path
+from baxter_dressing.sim.simulated_user import (
+    kinect_observation, load_profile, ProfileError, SimulatedUser)
+from geometry_msgs.msg import Pose, PoseArray
+import numpy as np
+from rclpy.node import Node
+from std_msgs.msg import String
+
+
+def joints_to_pose_array(joints, frame_id, stamp):
+    """Return (15, 3) joints as a PoseArray in the OpenNI order."""
+    message = PoseArray()
+    message.header.frame_id = frame_id
+    message.header.stamp = stamp
+    for joint in joints:
+        pose = Pose()
+        pose.position.x, pose.position.y, pose.position.z = (float(v) for v in joint)
+        pose.orientation.w = 1.0
+        message.poses.append(pose)
+    return message
+
+
+def resolve_profile(name):
+    """Return the path of a profile given by name (config/users/NAME.yaml) or path."""
+    path = pathlib.Path(name)
+    if path.suffix in ('.yaml', '.yml') or path.is_absolute():
+        return path
+    return config_path('users', f'{name}.yaml')
+
+
+class SkeletonPublisher(Node):
+    """The simulated person and Kinect."""
+
+    NODE_NAME = 'skeleton_publisher'
+
+    def __init__(self):
+        """Load the profile and start publishing."""
+        super().__init__(self.NODE_NAME)
+        profile_name = declare(self, 'profile', 'standing_162',
+                               'User profile: a name in config/users/ or a YAML path')
+        start_override = declare(self, 'start_override', '',
+                                 'Hip position "x,y" in base instead of the profile start')
+        limits_override = declare(self, 'limits_override', '',
+                                  'Hidden limits instead of the profile ones, ";"-separated '
+                                  '(e.g. "head.x > 0.9; head.y > -0.2"), or "none"')
+        seed = declare(self, 'seed', 0, 'Seed of the randomness of the person and the Kinect')
+        rate = declare(self, 'rate', 30.0, 'Skeleton frames per second (the Kinect runs 30)')
+        translation = declare(self, 'kinect_translation', [0.10, 0.0, 0.80],
+                              'Position (m) of the kinect frame in base')
+        rpy = declare(self, 'kinect_rpy', [0.0, 0.25, 0.0],
+                      'Orientation of the kinect frame in base: roll, pitch, yaw (rad)')
+        self.kinect_frame = declare(self, 'kinect_frame', 'kinect', 'Frame of /skeleton')
+        self.base_frame = declare(self, 'base_frame', 'base', 'The robot base frame')
+        self.joint_jitter = declare(self, 'joint_jitter', 0.003,
+                                    'Skeleton tracker jitter (m, standard deviation)')
+        self.dropout_rate = declare(self, 'dropout_rate', 0.0,
+                                    'Probability that a frame has nobody tracked')
+        self.loss_start = declare(self, 'tracking_loss_start', -1.0,
+                                  'Seconds after start when tracking is lost; < 0: never')
+        self.loss_duration = declare(self, 'tracking_loss_duration', 2.0,
+                                     'How long tracking stays lost (s)')
+        try:
+            profile = load_profile(resolve_profile(profile_name))
+            if start_override:
+                x, y = (float(v) for v in start_override.split(','))
+                profile.start = (x, y)
+            if limits_override:
+                profile.limits = [] if limits_override.strip() == 'none' else [
+                    parse_constraint(text.strip()) for text in limits_override.split(';')
+                    if text.strip()]
+            self.rng = np.random.default_rng(seed)
+            self.user = SimulatedUser(profile, self.rng, self.now())
+        except (ProfileError, FileNotFoundError, ValueError) as error:
+            raise StartupError(f'simulated user not started: {error}') from None
+        if rate <= 0.0 or len(translation) != 3 or len(rpy) != 3:
+            raise StartupError('rate must be positive; kinect_translation and kinect_rpy '
+                               'need three numbers')
+        self.translation = np.array(translation, dtype=float)
+        self.rotation = rotation_from_rpy(*rpy)
+        self.started = self.now()
+        self._complaints = RateLimitedLog(self.get_logger())
+        self.skeleton_publisher = self.create_publisher(PoseArray, 'skeleton', SENSOR)
+        self.truth_publisher = self.create_publisher(PoseArray, 'sim/user/skeleton', SENSOR)
+        self.create_subscription(String, 'user/request', self.on_request, RELIABLE)
+        self.create_timer(1.0 / rate, self.on_frame)
+        self.get_logger().info(
+            f'simulated user {profile.name}: {profile.height:.2f} m {profile.posture}, hips at '
+            f'({profile.start[0]:.2f}, {profile.start[1]:.2f}), '
+            f'{len(profile.limits)} hidden limitations')
+
+    def now(self):
+        """Return the ROS clock's time in seconds."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def on_request(self, message):
+        """Hear a request; a malformed one is logged and ignored, as a person would."""
+        try:
+            record = decode(message.data, RequestRecord)
+            request = record.motion_request()
+        except (RecordError, ValueError) as error:
+            self._complaints.warn('request', f'rejected request: {error}')
+            return
+        self.get_logger().info(f'heard request {record.id}: {record.text or request}')
+        self.user.request(request, self.now())
+
+    def _tracked(self, now):
+        since = now - self.started
+        if 0.0 <= self.loss_start <= since < self.loss_start + self.loss_duration:
+            return False
+        return not (self.dropout_rate > 0.0 and self.rng.random() < self.dropout_rate)
+
+    def on_frame(self):
+        """Advance the person and publish one Kinect frame and the truth."""
+        now = self.now()
+        self.user.step(now)
+        joints = self.user.joints(now)
+        stamp = self.get_clock().now().to_msg()
+        self.truth_publisher.publish(joints_to_pose_array(joints, self.base_frame, stamp))
+        if not self._tracked(now):
+            empty = PoseArray()
+            empty.header.frame_id = self.kinect_frame
+            empty.header.stamp = stamp
+            self.skeleton_publisher.publish(empty)
+            return
+        seen = kinect_observation(joints, self.translation, self.rotation, self.rng,
+                                  self.joint_jitter)
+        self.skeleton_publisher.publish(joints_to_pose_array(seen, self.kinect_frame, stamp))
+
+
+def main(args=None):
+    """Run the skeleton_publisher node."""
+    run(SkeletonPublisher, args)
+
+
+if __name__ == '__main__':
+    main()

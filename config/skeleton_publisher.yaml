@@ -1,0 +1,21 @@
+# Parameters of the skeleton_publisher node (the simulated person and Kinect).
+skeleton_publisher:
+  ros__parameters:
+    # A name in config/users/ (standing_162, standing_183, wheelchair_175) or a YAML path.
+    profile: standing_162
+    # "x,y" of the hips in base instead of the profile's start; empty: the profile's.
+    start_override: ''
+    # Hidden limits instead of the profile's ("head.x > 0.9; head.y > -0.2"), or "none".
+    limits_override: ''
+    seed: 0
+    rate: 30.0
+    # Must match vision's extrinsic.
+    kinect_translation: [0.10, 0.0, 0.80]
+    kinect_rpy: [0.0, 0.25, 0.0]
+    kinect_frame: kinect
+    base_frame: base
+    joint_jitter: 0.003
+    dropout_rate: 0.0
+    # Tracking lost from this many seconds after start, for tracking_loss_duration; < 0: never.
+    tracking_loss_start: -1.0
+    tracking_loss_duration: 2.0

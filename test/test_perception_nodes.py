@@ -1,0 +1,110 @@
+# SPDX-License-Identifier: Apache-2.0
+"""skeleton_publisher and vision together: requests obeyed or blocked, seen in verdicts."""
+
+from baxter_dressing.core.actions import expectations_for, MotionRequest
+from baxter_dressing.core.body import BODY_PARTS
+from baxter_dressing.core.poses import Pose
+from baxter_dressing.core.records import decode, encode, ExpectationRecord, RequestRecord
+from baxter_dressing.nodes.common import LATCHED, RELIABLE, SENSOR
+from geometry_msgs.msg import PoseArray
+import pytest
+from ros_harness import Client, NodeProcess
+from std_msgs.msg import String
+
+pytestmark = pytest.mark.ros
+
+
+class Perception:
+    """Both perception nodes running, and a client that asks and listens."""
+
+    def __init__(self, tmp_path, limits='none'):
+        """Start skeleton_publisher (1.62 m, hips at 1.4 m) and vision."""
+        self.processes = [
+            NodeProcess('skeleton_publisher', {'profile': 'standing_162',
+                                               'start_override': '1.4,0.0',
+                                               'limits_override': limits}, tmp_path),
+            NodeProcess('vision', {'gamma': 0.4}, tmp_path)]
+        self.client = Client()
+        try:
+            node = self.client.node
+            self.motion, self.verdicts, self.parts = [], [], []
+            node.create_subscription(String, 'user/motion',
+                                     lambda m: self.motion.append(m.data), LATCHED)
+            node.create_subscription(String, 'vision/verdict',
+                                     lambda m: self.verdicts.append(decode(m.data)), RELIABLE)
+            node.create_subscription(PoseArray, 'user/body_parts', self.parts.append, SENSOR)
+            self.requests = node.create_publisher(String, 'user/request', RELIABLE)
+            self.expectations = node.create_publisher(String, 'vision/expectation', RELIABLE)
+            assert self.client.spin_until(
+                lambda: self.motion and self.motion[-1] == 'stopped', 20), self.logs()
+        except BaseException:
+            self.close()
+            raise
+
+    def logs(self):
+        """Return both nodes' output."""
+        return '\n'.join(process.log() for process in self.processes)
+
+    def current_parts(self):
+        """Return the newest body parts as {name: Pose}."""
+        message = self.parts[-1]
+        return {name: Pose((p.position.x, p.position.y, p.position.z),
+                           (p.orientation.x, p.orientation.y, p.orientation.z,
+                            p.orientation.w))
+                for name, p in zip(BODY_PARTS, message.poses)}
+
+    def ask(self, request_id, request):
+        """Send the expectation to vision and the request to the person."""
+        parts = self.current_parts()
+        expected = [{'body_part': e.body_part, 'pose': e.goal.pose,
+                     'tolerance': e.goal.tolerance}
+                    for e in expectations_for(request, parts, 0.06, 0.35)]
+        self.expectations.publish(String(data=encode(
+            ExpectationRecord(request_id, expected, 8.0, 30.0))))
+        self.client.spin_for(0.2)
+        self.requests.publish(String(data=encode(RequestRecord(
+            request_id, request.action, request.body_part, request.amount, 'test'))))
+        assert self.client.spin_until(lambda: self.verdicts, 20), self.logs()
+        return self.verdicts[-1]
+
+    def close(self):
+        """Stop everything."""
+        self.client.close()
+        for process in self.processes:
+            process.stop()
+
+
+def test_request_obeyed_seen_as_complied(tmp_path):
+    """forwards(0.3) with no limitation: vision says complied, head 0.3 m closer."""
+    perception = Perception(tmp_path)
+    try:
+        start = perception.current_parts()['head'].position[0]
+        verdict = perception.ask('r1', MotionRequest('forwards', 'torso', 0.3))
+        assert verdict.outcome == 'complied', verdict
+        assert verdict.actual['head'].position[0] == pytest.approx(start - 0.3, abs=0.04)
+    finally:
+        perception.close()
+
+
+def test_request_blocked_by_a_limitation_stops_short_at_the_limit(tmp_path):
+    """head.x > 1.2: asked for 0.3 m, the person stops with the head at 1.2 m: missed."""
+    perception = Perception(tmp_path, limits='head.x > 1.2')
+    try:
+        verdict = perception.ask('r1', MotionRequest('forwards', 'torso', 0.3))
+        assert verdict.outcome == 'missed', verdict
+        assert verdict.actual['head'].position[0] == pytest.approx(1.2, abs=0.02)
+        assert verdict.misses['head']['x'] == pytest.approx(0.1, abs=0.03)
+    finally:
+        perception.close()
+
+
+def test_bad_requests_do_not_stop_the_person(tmp_path):
+    """A malformed request is logged by the simulated user, which keeps publishing."""
+    perception = Perception(tmp_path)
+    try:
+        perception.requests.publish(String(data='{"schema": "baxter_dressing/request/1"}'))
+        count = len(perception.parts)
+        assert perception.client.spin_until(lambda: len(perception.parts) > count + 10, 5)
+        assert 'rejected request' in perception.processes[0].log()
+    finally:
+        perception.close()
