@@ -18,6 +18,7 @@ import pytest
 from ros_harness import Client, NodeProcess
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
 
 pytestmark = pytest.mark.ros
 TRANSLATION = np.array([0.10, 0.0, 0.80])
@@ -51,6 +52,8 @@ class VisionSession:
                                      lambda m: self.verdicts.append(decode(m.data)), RELIABLE)
             node.create_subscription(PoseArray, 'user/body_parts', self.parts.append, SENSOR)
             node.create_subscription(PointCloud2, 'user/occupancy', self.clouds.append, SENSOR)
+            self.markers = []
+            node.create_subscription(MarkerArray, 'user/markers', self.markers.append, SENSOR)
             self.skeleton = node.create_publisher(PoseArray, 'skeleton', SENSOR)
             self.expectation = node.create_publisher(String, 'vision/expectation', RELIABLE)
             assert self.client.spin_until(lambda: self.motion == ['lost'], 20), self.process.log()
@@ -101,6 +104,7 @@ def test_stopped_moving_transitions_and_body_parts(vision):
     assert abs(head.x - 1.2) < 1e-3 and abs(head.y) < 1e-3
     assert vision.parts[-1].header.frame_id == 'base'
     assert vision.clouds and vision.clouds[-1].width > 100
+    assert vision.markers and vision.markers[-1].markers[-1].text == 'stopped'
     seen = len(vision.motion)
     # 0.75 m/s: 2.5 cm a frame, so a 3 cm epsilon is exceeded by the second frame.
     for step in range(1, 4):

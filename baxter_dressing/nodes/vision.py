@@ -27,6 +27,7 @@ from rclpy.node import Node
 from rclpy.time import Time
 from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import String
+from visualization_msgs.msg import Marker, MarkerArray
 
 
 def rotation_from_rpy(roll, pitch, yaw):
@@ -60,6 +61,35 @@ def points_to_cloud(points, header):
                                count=1) for index, axis in enumerate('xyz')]
     cloud.data = data.tobytes()
     return cloud
+
+
+PART_COLOURS = {'head': (1.0, 0.8, 0.2), 'torso': (0.2, 0.6, 1.0), 'left_arm': (0.3, 0.9, 0.3),
+                'right_arm': (0.9, 0.3, 0.9)}
+
+
+def body_part_markers(parts, header, state):
+    """Return RViz markers: an arrow along each part's x axis, and the motion state."""
+    markers = MarkerArray()
+    for index, name in enumerate(BODY_PARTS):
+        marker = Marker(header=header, ns='body_parts', id=index, type=Marker.ARROW)
+        pose = parts[name]
+        marker.pose.position.x, marker.pose.position.y, marker.pose.position.z = pose.position
+        (marker.pose.orientation.x, marker.pose.orientation.y, marker.pose.orientation.z,
+         marker.pose.orientation.w) = pose.orientation
+        marker.scale.x, marker.scale.y, marker.scale.z = 0.15, 0.03, 0.03
+        marker.color.r, marker.color.g, marker.color.b = PART_COLOURS[name]
+        marker.color.a = 0.9
+        markers.markers.append(marker)
+    label = Marker(header=header, ns='body_parts', id=len(BODY_PARTS),
+                   type=Marker.TEXT_VIEW_FACING, text=state)
+    head = parts['head'].position
+    label.pose.position.x, label.pose.position.y, label.pose.position.z = (
+        head[0], head[1], head[2] + 0.25)
+    label.pose.orientation.w = 1.0
+    label.scale.z = 0.08
+    label.color.r = label.color.g = label.color.b = label.color.a = 1.0
+    markers.markers.append(label)
+    return markers
 
 
 class Vision(Node):
@@ -108,6 +138,7 @@ class Vision(Node):
         self.parts_publisher = self.create_publisher(PoseArray, 'user/body_parts', SENSOR)
         self.motion_publisher = self.create_publisher(String, 'user/motion', LATCHED)
         self.occupancy_publisher = self.create_publisher(PointCloud2, 'user/occupancy', SENSOR)
+        self.markers_publisher = self.create_publisher(MarkerArray, 'user/markers', SENSOR)
         self.verdict_publisher = self.create_publisher(String, 'vision/verdict', RELIABLE)
         self.create_subscription(PoseArray, 'skeleton', self.on_skeleton, SENSOR)
         self.create_subscription(String, 'vision/expectation', self.on_expectation, RELIABLE)
@@ -170,6 +201,7 @@ class Vision(Node):
         if self.valid_frames % max(1, self.occupancy_every) == 0:
             self.occupancy_publisher.publish(
                 points_to_cloud(occupancy_voxels(joints_base, self.voxel_size), header))
+            self.markers_publisher.publish(body_part_markers(parts, header, update.state))
         for watcher in list(self.watchers.values()):
             self._publish_verdict(watcher.update(stamp, update.state, parts))
 
