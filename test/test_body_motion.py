@@ -138,7 +138,7 @@ def test_occupancy_covers_the_body_and_nothing_far():
     voxels = occupancy_voxels(joints, 0.05)
     for joint in joints:
         assert np.linalg.norm(voxels - joint, axis=1).min() < 0.05
-    assert voxels[:, 2].max() < joints[JOINT_INDEX['head']][2] + 0.11 + 0.05
+    assert voxels[:, 2].max() < joints[JOINT_INDEX['head']][2] + 0.10 + 0.05
     assert voxels[:, 0].min() > 0.9 - 0.3 and voxels[:, 0].max() < 0.9 + 0.3
     assert len(body_capsules(joints)) == 13
     with pytest.raises(ValueError):

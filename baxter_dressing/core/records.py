@@ -293,9 +293,83 @@ class EpisodeReportRecord:
     transcript: list = field(default_factory=list)
 
 
+def _goal(value, where):
+    _object(value, where, ('pose', 'tolerance'))
+    tolerance = _vector(len(POSE_DIMENSIONS))(value['tolerance'], f'{where}.tolerance')
+    if any(t < 0.0 for t in tolerance):
+        raise RecordError(f'{where}.tolerance: must be >= 0')
+    return {'pose': _pose(value['pose'], f'{where}.pose'), 'tolerance': tolerance}
+
+
+def _trajectory_point(value, where):
+    _object(value, where, ('positions', 'time'))
+    positions = _list_of(_number)(value['positions'], f'{where}.positions')
+    return {'positions': positions, 'time': _non_negative(value['time'], f'{where}.time')}
+
+
+@dataclass
+class PlanRequestRecord:
+    """Plan the arm to a pose goal (topic /arm_planner/request)."""
+
+    KIND = 'plan_request'
+    FIELDS = {'id': _string, 'goal': _goal, 'start': _list_of(_number),
+              'time_budget': _non_negative}
+    id: str  # noqa: A003 (the wire field is "id")
+    goal: dict
+    start: list = field(default_factory=list)  # empty: from /robot/joint_states
+    time_budget: float = 0.0  # 0: the planner's own
+
+
+@dataclass
+class PlanResultRecord:
+    """The planner's answer (topic /arm_planner/result)."""
+
+    KIND = 'plan_result'
+    FIELDS = {'id': _string, 'feasible': _boolean, 'reason': _string,
+              'planning_time': _non_negative, 'joint_names': _list_of(_string),
+              'points': _list_of(_trajectory_point), 'length': _non_negative,
+              'checks': _count}
+    id: str  # noqa: A003 (the wire field is "id")
+    feasible: bool
+    reason: str = ''
+    planning_time: float = 0.0
+    joint_names: list = field(default_factory=list)
+    points: list = field(default_factory=list)
+    length: float = 0.0
+    checks: int = 0
+
+
+@dataclass
+class ReachabilityRequestRecord:
+    """Build (or load) the reachability map of a template for the person now seen."""
+
+    KIND = 'reachability_request'
+    FIELDS = {'id': _string, 'template': _string}
+    id: str  # noqa: A003 (the wire field is "id")
+    template: str
+
+
+@dataclass
+class ReachabilityRecord:
+    """Known feasible positions of a template's anchor part (topic /arm_planner/reachability)."""
+
+    KIND = 'reachability'
+    FIELDS = {'id': _string, 'anchor_part': _choice(*BODY_PARTS), 'resolution': _number,
+              'positions': _list_of(_vector(3)), 'build_seconds': _non_negative,
+              'cached': _boolean, 'detail': _string}
+    id: str  # noqa: A003 (the wire field is "id")
+    anchor_part: str
+    resolution: float
+    positions: list
+    build_seconds: float = 0.0
+    cached: bool = False
+    detail: str = ''
+
+
 RECORD_TYPES = {cls.KIND: cls for cls in (
     RequestRecord, ExpectationRecord, VerdictRecord, ConstraintSetRecord, EvidenceRecord,
-    EpisodeReportRecord)}
+    EpisodeReportRecord, PlanRequestRecord, PlanResultRecord, ReachabilityRequestRecord,
+    ReachabilityRecord)}
 SCHEMA_VERSION = 1
 
 

@@ -55,14 +55,24 @@ class StartupError(RuntimeError):
     """A node cannot start; the message says why and what to do. The process exits 2."""
 
 
-def run(node_class, args=None):
-    """Spin ``node_class()`` until shutdown, as ros2/examples' minimal_publisher does."""
+def run(node_class, args=None, executor_class=None):
+    """
+    Spin ``node_class()`` until shutdown, as ros2/examples' minimal_publisher does.
+
+    ``executor_class`` (e.g. MultiThreadedExecutor) spins the node instead of rclpy.spin,
+    for nodes whose callback groups run in parallel.
+    """
     rclpy.init(args=args)
     node = None
     exit_code = 0
     try:
         node = node_class()
-        rclpy.spin(node)
+        if executor_class is None:
+            rclpy.spin(node)
+        else:
+            executor = executor_class()
+            executor.add_node(node)
+            executor.spin()
     except StartupError as error:
         rclpy.logging.get_logger(getattr(node_class, 'NODE_NAME', 'baxter_dressing')).fatal(
             str(error))

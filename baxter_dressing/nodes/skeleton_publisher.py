@@ -13,27 +13,15 @@ from baxter_dressing.core.constraints import parse_constraint
 from baxter_dressing.core.records import decode, RecordError, RequestRecord
 from baxter_dressing.nodes.common import (
     declare, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
+from baxter_dressing.nodes.conversions import joints_to_pose_array
 from baxter_dressing.nodes.vision import rotation_from_rpy
 from baxter_dressing.resources import config_path
 from baxter_dressing.sim.simulated_user import (
     kinect_observation, load_profile, ProfileError, SimulatedUser)
-from geometry_msgs.msg import Pose, PoseArray
+from geometry_msgs.msg import PoseArray
 import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import String
-
-
-def joints_to_pose_array(joints, frame_id, stamp):
-    """Return (15, 3) joints as a PoseArray in the OpenNI order."""
-    message = PoseArray()
-    message.header.frame_id = frame_id
-    message.header.stamp = stamp
-    for joint in joints:
-        pose = Pose()
-        pose.position.x, pose.position.y, pose.position.z = (float(v) for v in joint)
-        pose.orientation.w = 1.0
-        message.poses.append(pose)
-    return message
 
 
 def resolve_profile(name):

@@ -20,12 +20,12 @@ from baxter_dressing.core.records import (
 from baxter_dressing.core.verification import ExpectationWatcher
 from baxter_dressing.nodes.common import (
     declare, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
-from geometry_msgs.msg import Pose as PoseMsg
+from baxter_dressing.nodes.conversions import parts_to_pose_array, points_to_cloud
 from geometry_msgs.msg import PoseArray
 import numpy as np
 from rclpy.node import Node
 from rclpy.time import Time
-from sensor_msgs.msg import PointCloud2, PointField
+from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -37,30 +37,6 @@ def rotation_from_rpy(roll, pitch, yaw):
     return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
                      [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
                      [-sp, cp * sr, cp * cr]])
-
-
-def parts_to_pose_array(parts, header):
-    """Return body parts as a PoseArray in the order of BODY_PARTS."""
-    message = PoseArray(header=header)
-    for name in BODY_PARTS:
-        pose = parts[name]
-        item = PoseMsg()
-        item.position.x, item.position.y, item.position.z = pose.position
-        (item.orientation.x, item.orientation.y, item.orientation.z,
-         item.orientation.w) = pose.orientation
-        message.poses.append(item)
-    return message
-
-
-def points_to_cloud(points, header):
-    """Return an (N, 3) array as a PointCloud2 of float32 x, y, z."""
-    data = np.asarray(points, dtype=np.float32).reshape(-1, 3)
-    cloud = PointCloud2(header=header, height=1, width=len(data), is_bigendian=False,
-                        is_dense=True, point_step=12, row_step=12 * len(data))
-    cloud.fields = [PointField(name=axis, offset=4 * index, datatype=PointField.FLOAT32,
-                               count=1) for index, axis in enumerate('xyz')]
-    cloud.data = data.tobytes()
-    return cloud
 
 
 PART_COLOURS = {'head': (1.0, 0.8, 0.2), 'torso': (0.2, 0.6, 1.0), 'left_arm': (0.3, 0.9, 0.3),

@@ -1,0 +1,197 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+arm_planner: OMPL RRT-Connect for Baxter's right arm around the person, and the map.
+
+Plan requests come as JSON on /arm_planner/request and are answered on /arm_planner/result
+with a timed joint trajectory (or the reason it is infeasible). The person is the latest
+/user/occupancy; the start is the latest /robot/joint_states unless the request gives one.
+Reachability maps for a template are built for the person now seen, or loaded from the
+cache, on /arm_planner/reachability_request.
+"""
+
+import pathlib
+
+from baxter_dressing.core.poses import PoseGoal
+from baxter_dressing.core.records import (
+    decode, encode, PlanRequestRecord, PlanResultRecord, ReachabilityRecord,
+    ReachabilityRequestRecord, RecordError)
+from baxter_dressing.core.templates import load_template, TemplateError
+from baxter_dressing.nodes.common import (
+    declare, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
+from baxter_dressing.nodes.conversions import cloud_to_points, pose_array_to_parts
+from baxter_dressing.planning.planner import plan, PlannerConfig, seed_ompl
+from baxter_dressing.planning.reachability import (
+    build_map, cache_key, Grid, load_cached, person_signature, save_cached)
+from baxter_dressing.planning.scene import PlanningScene
+from baxter_dressing.resources import config_path, urdf_path
+from baxter_dressing.storage.constraint_store import default_database_path
+from geometry_msgs.msg import PoseArray
+import numpy as np
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState, PointCloud2
+from std_msgs.msg import String
+
+
+def resolve_template(name):
+    """Return the path of a template given by name (config/templates/NAME.yaml) or path."""
+    path = pathlib.Path(name)
+    if path.suffix in ('.yaml', '.yml') or path.is_absolute():
+        return path
+    return config_path('templates', f'{name}.yaml')
+
+
+class ArmPlanner(Node):
+    """The arm planner node."""
+
+    NODE_NAME = 'arm_planner'
+
+    def __init__(self):
+        """Load the robot model and connect the topics."""
+        super().__init__(self.NODE_NAME)
+        urdf = declare(self, 'urdf_path', '', 'Baxter URDF; empty: the one in the package')
+        arm = declare(self, 'arm', 'right', 'The arm that dresses')
+        clearance = declare(self, 'clearance', 0.05,
+                            'Margin (m) kept from the person except near the goal')
+        approach = declare(self, 'approach_radius', 0.15,
+                           'Within this distance (m) of the goal or start the margin is off')
+        self.config = PlannerConfig(
+            time_budget=declare(self, 'time_budget', 1.0, 'Seconds to find a path'),
+            ik_attempts=declare(self, 'ik_attempts', 40, 'IK tries per goal'),
+            tip_speed=declare(self, 'tip_speed', 0.25,
+                              'Gripper speed limit (m/s); ISO 10218-1 reduced speed'),
+            velocity_scale=declare(self, 'velocity_scale', 0.8,
+                                   'Fraction of the joint velocity limits used'))
+        self.voxel_size = declare(self, 'voxel_size', 0.05, 'Edge (m) of /user/occupancy voxels')
+        cache = declare(self, 'reachability_cache', '',
+                        'Folder of cached maps; empty: $ROS_HOME/baxter_dressing/reachability')
+        resolution = declare(self, 'reachability_resolution', 0.05, 'Map grid spacing (m)')
+        seed = declare(self, 'seed', 0, 'Seed of IK sampling and of OMPL')
+        self.grid = Grid(resolution=resolution)
+        self.cache_dir = (pathlib.Path(cache) if cache
+                          else default_database_path().parent / 'reachability')
+        self.urdf = pathlib.Path(urdf) if urdf else urdf_path()
+        try:
+            seed_ompl(seed + 1)
+            self.scene = PlanningScene(self.urdf, arm, clearance, approach)
+        except Exception as error:  # pybullet raises plain errors for a bad URDF
+            raise StartupError(f'arm planner not started: cannot load {self.urdf}: '
+                               f'{error}') from None
+        self.rng = np.random.default_rng(seed)
+        self.joint_positions = None
+        self.voxels = None
+        self.parts = None
+        self._complaints = RateLimitedLog(self.get_logger())
+        planning = MutuallyExclusiveCallbackGroup()
+        self.result_publisher = self.create_publisher(String, 'arm_planner/result', RELIABLE)
+        self.map_publisher = self.create_publisher(String, 'arm_planner/reachability', LATCHED)
+        self.create_subscription(JointState, 'robot/joint_states', self.on_joint_states, SENSOR)
+        self.create_subscription(PointCloud2, 'user/occupancy', self.on_occupancy, SENSOR)
+        self.create_subscription(PoseArray, 'user/body_parts', self.on_body_parts, SENSOR)
+        self.create_subscription(String, 'arm_planner/request', self.on_request, RELIABLE,
+                                 callback_group=planning)
+        self.create_subscription(String, 'arm_planner/reachability_request',
+                                 self.on_reachability_request, RELIABLE,
+                                 callback_group=planning)
+        self.get_logger().info(f'arm planner for the {arm} arm, {self.urdf}')
+
+    def destroy_node(self):
+        """Disconnect pybullet with the node."""
+        scene = getattr(self, 'scene', None)
+        if scene is not None:
+            scene.close()
+        return super().destroy_node()
+
+    def on_joint_states(self, message):
+        """Keep the arm's latest joint positions."""
+        positions = dict(zip(message.name, message.position))
+        if all(name in positions for name in self.scene.joint_names):
+            self.joint_positions = [positions[name] for name in self.scene.joint_names]
+
+    def on_occupancy(self, message):
+        """Keep the person's latest occupancy."""
+        try:
+            self.voxels = cloud_to_points(message)
+        except ValueError as error:
+            self._complaints.warn('occupancy', f'rejected occupancy: {error}')
+
+    def on_body_parts(self, message):
+        """Keep the latest body parts (for reachability maps)."""
+        try:
+            self.parts = pose_array_to_parts(message)
+        except ValueError as error:
+            self._complaints.warn('body parts', f'rejected body parts: {error}')
+
+    def _answer(self, record):
+        self.result_publisher.publish(String(data=encode(record)))
+
+    def on_request(self, message):
+        """Plan one request and publish the result."""
+        try:
+            request = decode(message.data, PlanRequestRecord)
+            goal = PoseGoal(request.goal['pose'], tuple(request.goal['tolerance']))
+        except (RecordError, ValueError) as error:
+            self._complaints.warn('request', f'rejected plan request: {error}')
+            return
+        start = request.start or self.joint_positions
+        if start is None or len(start) != len(self.scene.joints):
+            self._answer(PlanResultRecord(request.id, False, 'no_joint_states'))
+            return
+        if self.voxels is not None:
+            self.scene.set_person_voxels(self.voxels, self.voxel_size)
+        config = self.config
+        if request.time_budget > 0.0:
+            config = PlannerConfig(**{**config.__dict__, 'time_budget': request.time_budget})
+        outcome = plan(self.scene, start, goal, config, self.rng)
+        self.get_logger().info(
+            f'plan {request.id}: {"feasible" if outcome.feasible else outcome.reason} in '
+            f'{outcome.planning_time * 1000:.0f} ms ({outcome.checks} checks)')
+        self._answer(PlanResultRecord(
+            request.id, outcome.feasible, outcome.reason, outcome.planning_time,
+            list(self.scene.joint_names),
+            [{'positions': p, 'time': t} for p, t in zip(outcome.positions, outcome.times)],
+            outcome.length, outcome.checks))
+
+    def on_reachability_request(self, message):
+        """Publish the reachability map of a template for the person now seen."""
+        try:
+            request = decode(message.data, ReachabilityRequestRecord)
+            template_path = resolve_template(request.template)
+            template = load_template(template_path)
+        except (RecordError, TemplateError, FileNotFoundError) as error:
+            self._complaints.warn('reachability', f'rejected reachability request: {error}')
+            return
+        if self.parts is None or self.voxels is None:
+            self.map_publisher.publish(String(data=encode(ReachabilityRecord(
+                request.id, template.anchor_part, self.grid.resolution, [],
+                detail='nobody seen yet'))))
+            return
+        signature = person_signature(self.parts, self.voxels, template.anchor_part)
+        key = cache_key(self.urdf.read_text(), pathlib.Path(template_path).read_text(),
+                        self.grid, signature)
+        feasible = load_cached(self.cache_dir, key)
+        cached = feasible is not None
+        seconds = 0.0
+        if not cached:
+            feasible, statistics = build_map(self.scene, template, self.parts, self.voxels,
+                                             self.voxel_size, self.grid, self.rng)
+            seconds = statistics['seconds']
+            try:
+                save_cached(self.cache_dir, key, feasible, statistics)
+            except OSError as error:
+                self.get_logger().warning(f'reachability map not cached: {error}')
+        self.get_logger().info(f'reachability of {template.name}: {len(feasible.positions)} '
+                               f'feasible cells ({"cached" if cached else f"{seconds:.1f} s"})')
+        self.map_publisher.publish(String(data=encode(ReachabilityRecord(
+            request.id, feasible.anchor_part, feasible.resolution,
+            feasible.positions.tolist(), seconds, cached))))
+
+
+def main(args=None):
+    """Run the arm_planner node; planning has its own callback group and thread."""
+    run(ArmPlanner, args, MultiThreadedExecutor)
+
+
+if __name__ == '__main__':
+    main()

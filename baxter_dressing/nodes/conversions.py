@@ -1,0 +1,81 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Conversions between the core's types and ROS messages, in one place."""
+
+from baxter_dressing.core.body import BODY_PARTS
+from baxter_dressing.core.poses import Pose
+from geometry_msgs.msg import Pose as PoseMsg
+from geometry_msgs.msg import PoseArray
+import numpy as np
+from sensor_msgs.msg import PointCloud2, PointField
+
+
+def pose_to_msg(pose):
+    """Return a geometry_msgs/Pose of a core Pose."""
+    message = PoseMsg()
+    message.position.x, message.position.y, message.position.z = pose.position
+    (message.orientation.x, message.orientation.y, message.orientation.z,
+     message.orientation.w) = pose.orientation
+    return message
+
+
+def msg_to_pose(message):
+    """Return the core Pose of a geometry_msgs/Pose (raises ValueError if not finite)."""
+    return Pose((message.position.x, message.position.y, message.position.z),
+                (message.orientation.x, message.orientation.y, message.orientation.z,
+                 message.orientation.w))
+
+
+def parts_to_pose_array(parts, header):
+    """Return body parts as a PoseArray in the order of BODY_PARTS."""
+    return PoseArray(header=header, poses=[pose_to_msg(parts[name]) for name in BODY_PARTS])
+
+
+def pose_array_to_parts(message):
+    """Return {body part: Pose} from a /user/body_parts PoseArray; raise ValueError."""
+    if len(message.poses) != len(BODY_PARTS):
+        raise ValueError(f'expected {len(BODY_PARTS)} body parts, got {len(message.poses)}')
+    return {name: msg_to_pose(pose) for name, pose in zip(BODY_PARTS, message.poses)}
+
+
+def joints_to_pose_array(joints, frame_id, stamp):
+    """Return (N, 3) joints as a PoseArray (identity orientations)."""
+    message = PoseArray()
+    message.header.frame_id = frame_id
+    message.header.stamp = stamp
+    for joint in joints:
+        pose = PoseMsg()
+        pose.position.x, pose.position.y, pose.position.z = (float(v) for v in joint)
+        pose.orientation.w = 1.0
+        message.poses.append(pose)
+    return message
+
+
+def pose_array_to_joints(message):
+    """Return the (N, 3) positions of a PoseArray."""
+    return np.array([(p.position.x, p.position.y, p.position.z) for p in message.poses],
+                    dtype=float).reshape(-1, 3)
+
+
+def points_to_cloud(points, header):
+    """Return an (N, 3) array as a PointCloud2 of float32 x, y, z."""
+    data = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    cloud = PointCloud2(header=header, height=1, width=len(data), is_bigendian=False,
+                        is_dense=True, point_step=12, row_step=12 * len(data))
+    cloud.fields = [PointField(name=axis, offset=4 * index, datatype=PointField.FLOAT32,
+                               count=1) for index, axis in enumerate('xyz')]
+    cloud.data = data.tobytes()
+    return cloud
+
+
+def cloud_to_points(cloud):
+    """Return the (N, 3) float x, y, z of a PointCloud2 with float32 x, y, z fields."""
+    offsets = {field.name: field.offset for field in cloud.fields
+               if field.datatype == PointField.FLOAT32}
+    if not {'x', 'y', 'z'} <= set(offsets):
+        raise ValueError('the cloud has no float32 x, y, z fields')
+    count = cloud.width * cloud.height
+    raw = np.frombuffer(bytes(cloud.data), dtype=np.uint8).reshape(count, cloud.point_step)
+    columns = [raw[:, offsets[axis]:offsets[axis] + 4].copy().view(np.float32).reshape(-1)
+               for axis in 'xyz']
+    points = np.stack(columns, axis=1).astype(float)
+    return points[np.all(np.isfinite(points), axis=1)]

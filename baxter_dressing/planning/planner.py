@@ -1,0 +1,170 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+RRT-Connect in Baxter's 7-DOF joint space (Klee et al., section 3.3), with OMPL.
+
+A pose goal with per-dimension tolerances becomes an IK-sampled goal region: several joint
+solutions whose tip pose satisfies the goal. RRT-Connect plans to a pre-goal a little back
+along the gripper's axis, and a straight final approach ends the path. The answer is
+infeasible when no goal solution exists (``no_ik``), when the start itself is in collision
+(``start_invalid``) or when no path is found within the time budget (``no_path``). Paths are simplified, made
+dense, and timed within the joints' velocity limits and a gripper speed limit near the
+person (ISO 10218-1's 250 mm/s is the reference).
+"""
+
+from dataclasses import dataclass, field
+import time
+
+from baxter_dressing.core.geometry import matrix_from_quaternion
+from baxter_dressing.core.poses import PoseGoal
+from baxter_dressing.planning.scene import interpolate
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+
+ou.setLogLevel(ou.LogLevel.LOG_WARN)
+REASONS = ('no_ik', 'start_invalid', 'no_path')
+
+
+@dataclass
+class PlanOutcome:
+    """What planning to one goal gave."""
+
+    feasible: bool
+    reason: str = ''
+    positions: list = field(default_factory=list)  # joint waypoints, start first
+    times: list = field(default_factory=list)  # seconds from the start of the motion
+    planning_time: float = 0.0
+    checks: int = 0
+    length: float = 0.0  # joint-space path length, rad
+
+
+@dataclass
+class PlannerConfig:
+    """Tunables of the planner; the node fills them from ROS parameters."""
+
+    time_budget: float = 1.0
+    approach_distance: float = 0.12  # m: the last stretch runs along the gripper's axis
+    ik_attempts: int = 40
+    ik_solutions: int = 2
+    resolution: float = 0.006  # OMPL validity checking resolution, fraction of the space
+    simplify_time: float = 0.2
+    max_joint_step: float = 0.05  # rad between timed waypoints
+    tip_speed: float = 0.25  # m/s
+    velocity_scale: float = 0.8  # of each joint's velocity limit
+
+
+def seed_ompl(seed):
+    """Seed OMPL's random number generator (call once, before the first plan)."""
+    ou.RNG.setSeed(int(seed))
+
+
+def time_path(scene, positions, config):
+    """Return the time (s) of each waypoint under the joint and gripper speed limits."""
+    times = [0.0]
+    tip = np.asarray(scene.tip_pose(positions[0]).position)
+    velocity = scene.velocity * config.velocity_scale
+    for a, b in zip(positions[:-1], positions[1:]):
+        next_tip = np.asarray(scene.tip_pose(b).position)
+        joint_time = float(np.max(np.abs(np.asarray(b) - np.asarray(a)) / velocity))
+        tip_time = float(np.linalg.norm(next_tip - tip)) / config.tip_speed
+        times.append(times[-1] + max(joint_time, tip_time, 1e-3))
+        tip = next_tip
+    return times
+
+
+def segment_valid(scene, a, b, step=0.02):
+    """Return True when every state on the joint-space segment a-b is valid."""
+    return all(scene.valid(state) for state in interpolate([a, b], step))
+
+
+def approach_pairs(scene, goal, solutions, config, rng):
+    """
+    Return [(pre-goal, goal)] joint pairs for a straight final approach.
+
+    The pre-goal is the goal backed off by ``approach_distance`` along the gripper's own
+    z axis (the direction it points), solved by IK from the goal solution so the two are
+    close; the segment between them must be valid. Planning to the pre-goal keeps the
+    search in open space, away from the narrow passage next to the person.
+    """
+    if config.approach_distance <= 0.0:
+        return []
+    pointing = matrix_from_quaternion(goal.pose.orientation)[:, 2]
+    pre_pose = goal.pose.translated(-config.approach_distance * pointing)
+    pre_goal = PoseGoal(pre_pose, goal.tolerance)
+    pairs = []
+    for solution in solutions:
+        found = scene.solve_ik(pre_goal, rng, attempts=3, wanted=1, seeds=[solution])
+        if found and segment_valid(scene, found[0], solution):
+            pairs.append((found[0], solution))
+    return pairs
+
+
+def plan(scene, start, goal, config, rng):
+    """Plan from joint positions ``start`` to the PoseGoal ``goal``; return a PlanOutcome."""
+    began = time.perf_counter()
+    checks_before = scene.checks
+    start = np.asarray(start, dtype=float)
+    scene.set_endpoints(start, goal.pose.position)
+
+    def outcome(feasible, reason='', **extra):
+        return PlanOutcome(feasible, reason, planning_time=time.perf_counter() - began,
+                           checks=scene.checks - checks_before, **extra)
+
+    if not scene.valid(start):
+        return outcome(False, 'start_invalid')
+    solutions = scene.solve_ik(goal, rng, config.ik_attempts, config.ik_solutions,
+                               seeds=[start])
+    if not solutions:
+        return outcome(False, 'no_ik')
+    approaches = approach_pairs(scene, goal, solutions, config, rng)
+    targets = [pre for pre, _ in approaches] or solutions
+    dimension = len(start)
+    space = ob.RealVectorStateSpace(dimension)
+    bounds = ob.RealVectorBounds(dimension)
+    for index in range(dimension):
+        bounds.setLow(index, float(scene.lower[index]))
+        bounds.setHigh(index, float(scene.upper[index]))
+    space.setBounds(bounds)
+    setup = og.SimpleSetup(space)
+    setup.setStateValidityChecker(
+        lambda state: scene.valid([state[i] for i in range(dimension)], check_limits=False))
+    information = setup.getSpaceInformation()
+    information.setStateValidityCheckingResolution(config.resolution)
+    start_state = space.allocState()
+    for index in range(dimension):
+        start_state[index] = float(start[index])
+    setup.setStartState(start_state)
+    goals = ob.GoalStates(information)
+    for solution in targets:
+        state = space.allocState()
+        for index in range(dimension):
+            state[index] = float(solution[index])
+        goals.addState(state)
+    setup.setGoal(goals)
+    setup.setPlanner(og.RRTConnect(information))
+    while True:
+        remaining = config.time_budget - (time.perf_counter() - began)
+        if remaining <= 0.0:
+            return outcome(False, 'no_path')
+        setup.clear()
+        solved = setup.solve(max(0.02, remaining))
+        if not solved or not setup.haveExactSolutionPath():
+            return outcome(False, 'no_path')
+        setup.simplifySolution(config.simplify_time)
+        path = setup.getSolutionPath()
+        waypoints = [np.array([path.getState(i)[j] for j in range(dimension)])
+                     for i in range(path.getStateCount())]
+        for pre, final in approaches:
+            if np.allclose(waypoints[-1], pre, atol=1e-6):
+                waypoints.append(np.asarray(final))
+                break
+        dense = interpolate(waypoints, config.max_joint_step)
+        # OMPL checks motions at ``resolution``; the timed path is checked once more, and a
+        # path that fails it is planned again within the budget.
+        if all(scene.valid(state) for state in dense):
+            break
+    length = float(sum(np.linalg.norm(b - a) for a, b in zip(waypoints[:-1], waypoints[1:])))
+    times = time_path(scene, dense, config)
+    return outcome(True, positions=[list(map(float, p)) for p in dense], times=times,
+                   length=length)

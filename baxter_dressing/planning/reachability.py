@@ -1,0 +1,109 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+The reachability map: the paper's set of known feasible poses (section 3.4).
+
+For a template and a person, the map holds the positions of the template's anchor body part
+(the head for the hat), on a grid in x and y at the person's own anchor height, from which
+every goal of the template has a collision-free IK solution in the planner's own model. The
+person, as vision sees them (occupancy voxels and body parts), is moved to each cell.
+
+Maps are cached on disk under a key of the URDF, the template, the grid and the person's
+shape (anchor height and body extent, rounded), so a change to either rebuilds them.
+"""
+
+from dataclasses import asdict, dataclass
+import hashlib
+import json
+import pathlib
+import time
+
+from baxter_dressing.core.repositioning import FeasibleSet
+from baxter_dressing.core.templates import instantiate
+import numpy as np
+
+CACHE_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Where the map looks: x and y ranges of the anchor part in base (m), and the spacing."""
+
+    x_min: float = 0.4
+    x_max: float = 1.4
+    y_min: float = -0.6
+    y_max: float = 0.5
+    resolution: float = 0.05
+
+    def cells(self, z):
+        """Return the (N, 3) cell centres at height z."""
+        xs = np.arange(self.x_min, self.x_max + 1e-9, self.resolution)
+        ys = np.arange(self.y_min, self.y_max + 1e-9, self.resolution)
+        return np.array([(x, y, z) for x in xs for y in ys])
+
+
+def person_signature(parts, voxels, anchor_part):
+    """Return a coarse description of the person's shape relative to the anchor part."""
+    anchor = np.asarray(parts[anchor_part].position)
+    relative = np.asarray(voxels).reshape(-1, 3) - anchor
+    extent = (np.round(relative.min(axis=0), 1).tolist() + np.round(relative.max(axis=0), 1)
+              .tolist()) if len(relative) else []
+    return {'anchor_z': round(float(anchor[2]) / 0.05) * 0.05, 'extent': extent}
+
+
+def cache_key(urdf_text, template_text, grid, signature):
+    """Return the cache key (hex) of a map."""
+    text = json.dumps({'version': CACHE_VERSION, 'urdf': hashlib.sha256(
+        urdf_text.encode()).hexdigest(), 'template': hashlib.sha256(
+        template_text.encode()).hexdigest(), 'grid': asdict(grid),
+        'person': signature}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def build_map(scene, template, parts, voxels, voxel_size, grid, rng, ik_attempts=20):
+    """Return (FeasibleSet, statistics) for ``template`` and this person."""
+    began = time.perf_counter()
+    anchor = np.asarray(parts[template.anchor_part].position)
+    voxels = np.asarray(voxels).reshape(-1, 3)
+    feasible = []
+    cells = grid.cells(float(anchor[2]))
+    for cell in cells:
+        offset = cell - anchor
+        moved = {name: pose.translated(offset) for name, pose in parts.items()}
+        scene.set_person_voxels(voxels + offset, voxel_size)
+        reachable = True
+        for goal in instantiate(template, moved):
+            scene.set_endpoints(None, goal.pose.position)
+            if not scene.solve_ik(goal, rng, attempts=ik_attempts, wanted=1):
+                reachable = False
+                break
+        if reachable:
+            feasible.append(cell)
+    statistics = {'cells': len(cells), 'feasible': len(feasible),
+                  'seconds': time.perf_counter() - began}
+    return FeasibleSet(template.anchor_part, np.array(feasible).reshape(-1, 3),
+                       grid.resolution), statistics
+
+
+def load_cached(cache_dir, key):
+    """Return the cached FeasibleSet for ``key``, or None."""
+    path = pathlib.Path(cache_dir) / f'reachability-{key}.json'
+    try:
+        data = json.loads(path.read_text(encoding='utf-8'))
+        return FeasibleSet(data['anchor_part'], np.array(data['positions']).reshape(-1, 3),
+                           float(data['resolution']))
+    except (OSError, ValueError, KeyError):
+        return None
+
+
+def save_cached(cache_dir, key, feasible, statistics):
+    """Write a map to the cache (atomically)."""
+    folder = pathlib.Path(cache_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f'reachability-{key}.json'
+    temporary = path.with_suffix('.tmp')
+    temporary.write_text(json.dumps({
+        'anchor_part': feasible.anchor_part, 'resolution': feasible.resolution,
+        'positions': feasible.positions.tolist(), 'statistics': statistics}),
+        encoding='utf-8')
+    temporary.replace(path)
+    return path

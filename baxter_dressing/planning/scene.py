@@ -1,0 +1,276 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+The planner's world: Baxter and the person in a pybullet DIRECT client of its own.
+
+State validity is a pybullet collision check of the right arm against itself, the torso,
+pedestal, head and left arm (the link pairs of collision_pairs), and against the person's
+occupancy. The person is kept as two compound bodies of voxel boxes: one exact, one grown by
+the clearance margin. Far from the goal the arm must clear the grown body; within
+``approach_radius`` of the goal (or of where the motion starts) only the exact body counts:
+the gripper and hand may touch it (they carry the garment onto the person) and the wrist,
+right behind them, may enter it by less than half a voxel (the voxels are that much larger
+than the body they stand for).
+"""
+
+import math
+
+from baxter_dressing.core.geometry import normalize, quaternion_multiply
+from baxter_dressing.core.occupancy import occupancy_voxels
+from baxter_dressing.core.poses import Pose
+from baxter_dressing.sim.baxter_urdf import ARM_JOINTS, NEUTRAL_POSITIONS
+from baxter_dressing.sim.collision_pairs import link_names, self_collision_pairs
+import numpy as np
+import pybullet
+
+GRIPPER_LINKS = ('hand', 'gripper_base')
+COMPOUND_LIMIT = 16  # pybullet's most shapes in one compound collision shape
+
+
+def merge_columns(centres, voxel_size):
+    """
+    Return [(centre, half extents)] boxes covering the voxels, merged along z.
+
+    Vertically adjacent voxels of one (x, y) column become one box, so a person of some
+    1,500 voxels becomes a few hundred boxes.
+    """
+    centres = np.asarray(centres, dtype=float).reshape(-1, 3)
+    if len(centres) == 0:
+        return []
+    cells = np.round(centres / voxel_size - 0.5).astype(int)
+    columns = {}
+    for i, j, k in cells:
+        columns.setdefault((i, j), []).append(k)
+    boxes = []
+    half = voxel_size / 2.0
+    for (i, j), ks in sorted(columns.items()):
+        ks = sorted(set(ks))
+        run_start = previous = ks[0]
+        for k in ks[1:] + [None]:
+            if k is not None and k == previous + 1:
+                previous = k
+                continue
+            low, high = run_start * voxel_size, (previous + 1) * voxel_size
+            boxes.append((((i + 0.5) * voxel_size, (j + 0.5) * voxel_size, (low + high) / 2),
+                          (half, half, (high - low) / 2.0)))
+            if k is not None:
+                run_start = previous = k
+    return boxes
+
+
+class PlanningScene:
+    """Baxter's right arm and the person, for validity checks, FK and IK."""
+
+    def __init__(self, urdf_path, arm='right', clearance=0.05, approach_radius=0.2):
+        """Load the robot into a new DIRECT client; the other arm rests at neutral."""
+        self.client = pybullet.connect(pybullet.DIRECT)
+        self.arm = arm
+        self.clearance = float(clearance)
+        self.approach_radius = float(approach_radius)
+        c = self.client
+        self.robot = pybullet.loadURDF(str(urdf_path), useFixedBase=True,
+                                       flags=pybullet.URDF_USE_SELF_COLLISION,
+                                       physicsClientId=c)
+        names = link_names(self.robot, c)
+        self.link_index = {name: index for index, name in names.items()}
+        joint_index = {pybullet.getJointInfo(self.robot, i, physicsClientId=c)[1].decode(): i
+                       for i in range(pybullet.getNumJoints(self.robot, physicsClientId=c))}
+        self.joint_names = [f'{arm}_{name}' for name in ARM_JOINTS]
+        self.joints = [joint_index[name] for name in self.joint_names]
+        self.movable = [i for i in range(pybullet.getNumJoints(self.robot, physicsClientId=c))
+                        if pybullet.getJointInfo(self.robot, i, physicsClientId=c)[2]
+                        != pybullet.JOINT_FIXED]
+        info = [pybullet.getJointInfo(self.robot, i, physicsClientId=c) for i in self.joints]
+        self.lower = np.array([item[8] for item in info])
+        self.upper = np.array([item[9] for item in info])
+        self.velocity = np.array([item[11] for item in info])
+        self.tip = self.link_index[f'{arm}_gripper']
+        self.gripper_links = {self.link_index[f'{arm}_{name}'] for name in GRIPPER_LINKS}
+        self.wrist = self.link_index[f'{arm}_wrist']
+        self.voxel_size = 0.0
+        other = 'left' if arm == 'right' else 'right'
+        for name, value in zip(ARM_JOINTS, NEUTRAL_POSITIONS):
+            pybullet.resetJointState(self.robot, joint_index[f'{other}_{name}'], value,
+                                     physicsClientId=c)
+        keep = set(self_collision_pairs(self.robot, c))
+        for a in names:
+            for b in names:
+                if a < b and (a, b) not in keep:
+                    pybullet.setCollisionFilterPair(self.robot, self.robot, a, b, 0,
+                                                    physicsClientId=c)
+        self.exact_bodies = set()
+        self.grown_bodies = set()
+        self.checks = 0
+        self.goal_position = None
+        self.start_position = None
+
+    def close(self):
+        """Disconnect the client."""
+        if self.client is not None:
+            pybullet.disconnect(self.client)
+            self.client = None
+
+    # ------------------------------------------------------------------ the person
+
+    def _bodies(self, boxes, grow):
+        """Create static bodies holding ``boxes`` [(centre, half extents)], 16 to a body."""
+        c = self.client
+        bodies = []
+        for first in range(0, len(boxes), COMPOUND_LIMIT):
+            chunk = boxes[first:first + COMPOUND_LIMIT]
+            shape = pybullet.createCollisionShapeArray(
+                [pybullet.GEOM_BOX] * len(chunk),
+                halfExtents=[[float(h) + grow for h in half] for _, half in chunk],
+                collisionFramePositions=[[float(v) for v in centre] for centre, _ in chunk],
+                physicsClientId=c)
+            bodies.append(pybullet.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape,
+                                                   physicsClientId=c))
+        return bodies
+
+    def set_person_voxels(self, centres, voxel_size):
+        """Replace the person with boxes at voxel ``centres`` (an (N, 3) array in base)."""
+        for body in self.exact_bodies | self.grown_bodies:
+            pybullet.removeBody(body, physicsClientId=self.client)
+        self.voxel_size = float(voxel_size)
+        boxes = merge_columns(centres, voxel_size)
+        self.exact_bodies = set(self._bodies(boxes, 0.0))
+        self.grown_bodies = set(self._bodies(boxes, self.clearance))
+
+    def set_person_joints(self, joints, voxel_size=0.05):
+        """Replace the person with the occupancy of a (15, 3) skeleton in base."""
+        self.set_person_voxels(occupancy_voxels(joints, voxel_size), voxel_size)
+
+    # ------------------------------------------------------------------ kinematics
+
+    def set_arm(self, positions):
+        """Put the arm at ``positions`` (7 joint angles)."""
+        pybullet.resetJointStatesMultiDof(self.robot, self.joints,
+                                          [[float(v)] for v in positions],
+                                          physicsClientId=self.client)
+
+    def tip_pose(self, positions=None):
+        """Return the gripper tip's Pose in base, at ``positions`` or where the arm is."""
+        if positions is not None:
+            self.set_arm(positions)
+        state = pybullet.getLinkState(self.robot, self.tip, computeForwardKinematics=True,
+                                      physicsClientId=self.client)
+        return Pose(tuple(state[4]), tuple(state[5]))
+
+    def within_limits(self, positions):
+        """Return True when every joint is within its limits."""
+        positions = np.asarray(positions)
+        return bool(np.all(positions >= self.lower - 1e-9) and
+                    np.all(positions <= self.upper + 1e-9))
+
+    # ------------------------------------------------------------------ validity
+
+    def set_endpoints(self, start_positions=None, goal_position=None):
+        """Say where the motion starts and ends, for the relaxed checks near both."""
+        self.start_position = (None if start_positions is None
+                               else np.asarray(self.tip_pose(start_positions).position))
+        self.goal_position = None if goal_position is None else np.asarray(goal_position)
+
+    def _near_endpoint(self):
+        tip = np.asarray(pybullet.getLinkState(self.robot, self.tip,
+                                               computeForwardKinematics=True,
+                                               physicsClientId=self.client)[4])
+        for point in (self.goal_position, self.start_position):
+            if point is not None and np.linalg.norm(tip - point) <= self.approach_radius:
+                return True
+        return False
+
+    def valid(self, positions, check_limits=True):
+        """
+        Return True when the arm at ``positions`` collides with nothing it must avoid.
+
+        ``check_limits=False`` skips the joint-limit test, for callers (OMPL) whose states
+        are inside the bounds by construction.
+        """
+        self.checks += 1
+        if check_limits and not self.within_limits(positions):
+            return False
+        c = self.client
+        self.set_arm(positions)
+        pybullet.performCollisionDetection(physicsClientId=c)
+        near = None
+        for contact in pybullet.getContactPoints(bodyA=self.robot, physicsClientId=c):
+            if contact[8] >= 0.0:
+                continue
+            other = contact[2] if contact[1] == self.robot else contact[1]
+            link = contact[3] if contact[1] == self.robot else contact[4]
+            if other == self.robot:
+                return False
+            if near is None:
+                near = self._near_endpoint()
+            if other in self.grown_bodies and not near:
+                return False
+            if other in self.exact_bodies and not (
+                    near and (link in self.gripper_links or (
+                        link == self.wrist and contact[8] > -self.voxel_size / 2.0))):
+                return False
+        return True
+
+    def clearance_to_person(self, positions, limit=1.0):
+        """Return the smallest distance from the arm to the exact person (m), up to limit."""
+        self.set_arm(positions)
+        distances = [point[8] for body in self.exact_bodies
+                     for point in pybullet.getClosestPoints(self.robot, body, limit,
+                                                            physicsClientId=self.client)]
+        return min([limit] + distances)
+
+    # ------------------------------------------------------------------ inverse kinematics
+
+    def solve_ik(self, goal, rng, attempts=40, wanted=3, seeds=()):
+        """
+        Return up to ``wanted`` valid joint solutions whose tip pose satisfies ``goal``.
+
+        Target poses are sampled inside the goal's tolerances; each IK run starts from one
+        of ``seeds`` (e.g. the current arm) or from a random configuration.
+        """
+        c = self.client
+        n = len(self.movable)
+        lower = [pybullet.getJointInfo(self.robot, i, physicsClientId=c)[8]
+                 for i in self.movable]
+        upper = [pybullet.getJointInfo(self.robot, i, physicsClientId=c)[9]
+                 for i in self.movable]
+        ranges = [high - low for low, high in zip(lower, upper)]
+        solutions = []
+        tolerance = np.asarray(goal.tolerance)
+        seeds = list(seeds)
+        for attempt in range(attempts):
+            seed = (np.asarray(seeds[attempt]) if attempt < len(seeds)
+                    else rng.uniform(self.lower, self.upper))
+            self.set_arm(seed)
+            position = np.asarray(goal.pose.position) + rng.uniform(-0.5, 0.5, 3) * tolerance[:3]
+            orientation = goal.pose.orientation
+            if attempt:
+                wobble = rng.normal(0.0, 0.25 * float(np.min(tolerance[3:])), 3)
+                orientation = tuple(normalize(quaternion_multiply(
+                    (wobble[0], wobble[1], wobble[2], 1.0), orientation)))
+            result = pybullet.calculateInverseKinematics(
+                self.robot, self.tip, position.tolist(), list(orientation),
+                lowerLimits=lower, upperLimits=upper, jointRanges=ranges,
+                restPoses=[0.0] * n, maxNumIterations=100, residualThreshold=1e-4,
+                physicsClientId=c)
+            candidate = np.array([result[self.movable.index(j)] for j in self.joints])
+            candidate = np.clip(candidate, self.lower, self.upper)
+            if not goal.satisfied_by(self.tip_pose(candidate)):
+                continue
+            if not self.valid(candidate):
+                continue
+            if any(np.linalg.norm(candidate - other) < 0.1 for other in solutions):
+                continue
+            solutions.append(candidate)
+            if len(solutions) >= wanted:
+                break
+        return solutions
+
+
+def interpolate(path, max_step):
+    """Return the path with states inserted so no joint moves more than max_step (rad)."""
+    dense = [np.asarray(path[0], dtype=float)]
+    for a, b in zip(path[:-1], path[1:]):
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        steps = max(1, int(math.ceil(np.max(np.abs(b - a)) / max_step)))
+        for k in range(1, steps + 1):
+            dense.append(a + (b - a) * k / steps)
+    return dense
