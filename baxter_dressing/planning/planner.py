@@ -6,9 +6,9 @@ A pose goal with per-dimension tolerances becomes an IK-sampled goal region: sev
 solutions whose tip pose satisfies the goal. RRT-Connect plans to a pre-goal a little back
 along the gripper's axis, and a straight final approach ends the path. The answer is
 infeasible when no goal solution exists (``no_ik``), when the start itself is in collision
-(``start_invalid``) or when no path is found within the time budget (``no_path``). Paths are simplified, made
-dense, and timed within the joints' velocity limits and a gripper speed limit near the
-person (ISO 10218-1's 250 mm/s is the reference).
+(``start_invalid``) or when no path is found within the time budget (``no_path``). Paths
+are simplified, made dense, and timed within the joints' velocity limits and a gripper
+speed limit near the person (ISO 10218-1's 250 mm/s is the reference).
 """
 
 from dataclasses import dataclass, field
