@@ -13,6 +13,8 @@ NODES = {
     'constraint_kb': 'baxter_dressing.nodes.constraint_kb:main',
     'vision': 'baxter_dressing.nodes.vision:main',
     'skeleton_publisher': 'baxter_dressing.nodes.skeleton_publisher:main',
+    'arm_planner': 'baxter_dressing.nodes.arm_planner:main',
+    'arm_sim': 'baxter_dressing.nodes.arm_sim:main',
 }
 TOOLS = {
     'dressing_kb': 'baxter_dressing.tools.caregiver:main',

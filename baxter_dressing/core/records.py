@@ -366,10 +366,56 @@ class ReachabilityRecord:
     detail: str = ''
 
 
+TRAJECTORY_STATES = ('executing', 'succeeded', 'halted', 'rejected')
+
+
+@dataclass
+class TrajectoryStatusRecord:
+    """
+    The arm's progress on a trajectory (topic /robot/limb/right/trajectory_status).
+
+    ``trajectory_id`` is the trajectory's header stamp as "sec.nanosec".
+    """
+
+    KIND = 'trajectory_status'
+    FIELDS = {'trajectory_id': _string, 'status': _choice(*TRAJECTORY_STATES),
+              'reason': _string, 'stamp': _number, 'error': _non_negative}
+    trajectory_id: str
+    status: str
+    reason: str = ''
+    stamp: float = 0.0
+    error: float = 0.0
+
+
+@dataclass
+class SafetyRecord:
+    """Arm-person distance and contacts over one motion (topic /sim/safety)."""
+
+    KIND = 'safety'
+    FIELDS = {'trajectory_id': _string, 'min_distance': _number,
+              'contacts': _list_of(_string), 'stamp': _number}
+    trajectory_id: str
+    min_distance: float
+    contacts: list = field(default_factory=list)
+    stamp: float = 0.0
+
+
+@dataclass
+class HatRecord:
+    """Where the hat is (topic /sim/hat): held, falling, on_head or off_head."""
+
+    KIND = 'hat'
+    FIELDS = {'state': _choice('held', 'falling', 'on_head', 'off_head'),
+              'position': _vector(3), 'stamp': _number}
+    state: str
+    position: list
+    stamp: float = 0.0
+
+
 RECORD_TYPES = {cls.KIND: cls for cls in (
     RequestRecord, ExpectationRecord, VerdictRecord, ConstraintSetRecord, EvidenceRecord,
     EpisodeReportRecord, PlanRequestRecord, PlanResultRecord, ReachabilityRequestRecord,
-    ReachabilityRecord)}
+    ReachabilityRecord, TrajectoryStatusRecord, SafetyRecord, HatRecord)}
 SCHEMA_VERSION = 1
 
 

@@ -22,6 +22,7 @@ HAT_HEIGHT = 0.08
 HAT_MASS = 0.08
 HAT_WALL_SEGMENTS = 12
 HAT_STATES = ('held', 'falling', 'on_head', 'off_head')
+HOLDING_TORQUE = 500.0  # N m: the joints hold their commanded positions rigidly
 
 
 def _capsule_frame(start, end):
@@ -64,6 +65,8 @@ class ArmWorld:
                        for i in range(pybullet.getNumJoints(self.robot, physicsClientId=c))}
         link_index = {pybullet.getJointInfo(self.robot, i, physicsClientId=c)[12].decode(): i
                       for i in range(pybullet.getNumJoints(self.robot, physicsClientId=c))}
+        self.link_names = {index: name for name, index in link_index.items()}
+        self.link_names[-1] = 'base'
         self.joint_names = [f'{arm}_{name}' for name in ARM_JOINTS]
         self.all_joint_names = [f'{side}_{name}' for side in ('left', 'right')
                                 for name in ARM_JOINTS]
@@ -80,6 +83,8 @@ class ArmWorld:
             for name, value in zip(ARM_JOINTS, NEUTRAL_POSITIONS):
                 pybullet.resetJointState(self.robot, joint_index[f'{side}_{name}'], value,
                                          physicsClientId=c)
+        for side in ('left', 'right'):
+            self._hold([joint_index[f'{side}_{name}'] for name in ARM_JOINTS], NEUTRAL_POSITIONS)
         self.positions = np.array(NEUTRAL_POSITIONS, dtype=float)
         self.person_bodies = []
         self.head_body = None
@@ -211,10 +216,17 @@ class ArmWorld:
     # ------------------------------------------------------------------ the arm
 
     def set_arm(self, positions):
-        """Put the dressing arm at ``positions`` (kinematically)."""
+        """Put the dressing arm at ``positions`` and hold it there against gravity."""
         self.positions = np.clip(np.asarray(positions, dtype=float), self.lower, self.upper)
         for joint, value in zip(self.joints, self.positions):
             pybullet.resetJointState(self.robot, joint, float(value), physicsClientId=self.client)
+        self._hold(self.joints, self.positions)
+
+    def _hold(self, joints, positions):
+        pybullet.setJointMotorControlArray(
+            self.robot, list(joints), pybullet.POSITION_CONTROL,
+            targetPositions=[float(v) for v in positions], forces=[HOLDING_TORQUE] * len(joints),
+            physicsClientId=self.client)
 
     def step(self):
         """Advance physics by one time step."""
@@ -247,13 +259,13 @@ class ArmWorld:
         return best
 
     def body_contacts(self):
-        """Return the robot links touching the person, the hand links excluded."""
+        """Return the names of the robot links touching the person, the hand's excluded."""
         touching = set()
         for body in self.person_bodies:
             for point in pybullet.getClosestPoints(self.robot, body, 0.0,
                                                    physicsClientId=self.client):
                 if point[3] not in self.hand_links:
-                    touching.add(point[3])
+                    touching.add(self.link_names[point[3]])
         return touching
 
     def snapshot(self, width=640, height=480):

@@ -1,0 +1,254 @@
+# SPDX-License-Identifier: Apache-2.0
+"""arm_planner and arm_sim over DDS: plans around the person, following, halting, the hat."""
+
+import math
+import time
+
+from baxter_dressing.core.body import body_parts_from_skeleton
+from baxter_dressing.core.occupancy import occupancy_voxels
+from baxter_dressing.core.poses import Pose, PoseGoal
+from baxter_dressing.core.records import decode, encode, PlanRequestRecord
+from baxter_dressing.core.templates import instantiate, load_template
+from baxter_dressing.nodes.common import LATCHED, RELIABLE, SENSOR
+from baxter_dressing.nodes.conversions import joints_to_pose_array, points_to_cloud
+from baxter_dressing.planning.scene import PlanningScene
+from baxter_dressing.resources import config_path, urdf_path
+from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import PoseArray, PoseStamped
+import numpy as np
+import pytest
+from ros_harness import Client, NodeProcess
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState, PointCloud2
+from std_msgs.msg import Header, String
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+pytestmark = pytest.mark.ros
+HAT = load_template(config_path('templates', 'hat.yaml'))
+ARM = [f'right_{j}' for j in ('s0', 's1', 'e0', 'e1', 'w0', 'w1', 'w2')]
+
+
+def person(x, height=1.62):
+    """Joints of a person with hips at (x, 0), facing the robot."""
+    return skeleton_in_base(local_skeleton(height), (x, 0.0), math.pi)
+
+
+class ArmSession:
+    """arm_sim and arm_planner running; the client plays vision and the executive."""
+
+    def __init__(self, tmp_path, x=0.9, rtf=4.0):
+        """Start both nodes with a person whose hips are at x."""
+        self.processes = [
+            NodeProcess('arm_sim', {'real_time_factor': rtf}, tmp_path),
+            NodeProcess('arm_planner', {'reachability_cache': str(tmp_path / 'maps')},
+                        tmp_path)]
+        self.client = Client()
+        try:
+            node = self.client.node
+            self.results, self.statuses, self.hats, self.safety = [], [], [], []
+            self.joint_states, self.tips, self.clock = [], [], []
+            node.create_subscription(String, 'arm_planner/result',
+                                     lambda m: self.results.append(decode(m.data)), RELIABLE)
+            node.create_subscription(String, 'robot/limb/right/trajectory_status',
+                                     lambda m: self.statuses.append(decode(m.data)), RELIABLE)
+            node.create_subscription(String, 'sim/hat',
+                                     lambda m: self.hats.append(decode(m.data)), LATCHED)
+            node.create_subscription(String, 'sim/safety',
+                                     lambda m: self.safety.append(decode(m.data)), RELIABLE)
+            node.create_subscription(JointState, 'robot/joint_states', self.joint_states.append,
+                                     SENSOR)
+            node.create_subscription(PoseStamped, 'robot/right_gripper/pose', self.tips.append,
+                                     SENSOR)
+            node.create_subscription(Clock, '/clock', self.clock.append, 10)
+            self.requests = node.create_publisher(String, 'arm_planner/request', RELIABLE)
+            self.trajectory = node.create_publisher(
+                JointTrajectory, 'robot/limb/right/joint_trajectory', RELIABLE)
+            self.motion = node.create_publisher(String, 'user/motion', LATCHED)
+            self.truth = node.create_publisher(PoseArray, 'sim/user/skeleton', SENSOR)
+            self.occupancy = node.create_publisher(PointCloud2, 'user/occupancy', SENSOR)
+            assert self.client.spin_until(lambda: self.joint_states and self.hats, 30), \
+                self.logs()
+            assert self.client.spin_until(
+                lambda: self.requests.get_subscription_count() > 0, 20), self.logs()
+            self.place(x)
+            self.motion.publish(String(data='stopped'))
+        except BaseException:
+            self.close()
+            raise
+
+    def place(self, x):
+        """Put the person at x, for the sim (truth) and the planner (occupancy)."""
+        self.joints = person(x)
+        stamp = self.client.node.get_clock().now().to_msg()
+        header = Header(frame_id='base', stamp=stamp)
+        for _ in range(3):
+            self.truth.publish(joints_to_pose_array(self.joints, 'base', stamp))
+            self.occupancy.publish(points_to_cloud(occupancy_voxels(self.joints, 0.05), header))
+            self.client.spin_for(0.1)
+
+    def logs(self):
+        """Return the nodes' output."""
+        return '\n'.join(process.log() for process in self.processes)
+
+    def plan(self, goal, request_id):
+        """Ask for a plan and return the result."""
+        self.requests.publish(String(data=encode(PlanRequestRecord(
+            request_id, {'pose': goal.pose, 'tolerance': list(goal.tolerance)}))))
+        assert self.client.spin_until(
+            lambda: any(r.id == request_id for r in self.results), 20), self.logs()
+        return next(r for r in self.results if r.id == request_id)
+
+    def execute(self, result, sec):
+        """Send a plan's points as a JointTrajectory stamped sec; return its id."""
+        message = JointTrajectory(joint_names=result.joint_names)
+        message.header.stamp.sec = sec
+        for point in result.points:
+            seconds = point['time']
+            message.points.append(JointTrajectoryPoint(
+                positions=point['positions'],
+                time_from_start=Duration(sec=int(seconds),
+                                         nanosec=int((seconds % 1.0) * 1e9))))
+        self.trajectory.publish(message)
+        return f'{sec}.000000000'
+
+    def status_of(self, identifier, status, timeout=30):
+        """Wait for a status of one trajectory; return it or None."""
+        self.client.spin_until(lambda: any(
+            s.trajectory_id == identifier and s.status == status for s in self.statuses),
+            timeout)
+        return next((s for s in self.statuses
+                     if s.trajectory_id == identifier and s.status == status), None)
+
+    def close(self):
+        """Stop everything."""
+        self.client.close()
+        for process in self.processes:
+            process.stop()
+
+
+@pytest.fixture
+def arm(tmp_path):
+    """Yield an ArmSession with a 1.62 m person at 0.9 m."""
+    session = ArmSession(tmp_path)
+    yield session
+    session.close()
+
+
+def test_hat_goal_planned_followed_and_the_hat_rests_on_the_head(arm):
+    """Feasible hat goal: path clear of the person, tip within tolerance, hat on the head."""
+    (goal,) = instantiate(HAT, body_parts_from_skeleton(arm.joints))
+    result = arm.plan(goal, 'p1')
+    assert result.feasible, result
+    scene = PlanningScene(urdf_path())
+    try:
+        scene.set_person_joints(arm.joints)
+        scene.set_endpoints(result.points[0]['positions'], goal.pose.position)
+        assert all(scene.valid(p['positions']) for p in result.points)
+        far = [p['positions'] for p in result.points
+               if np.linalg.norm(np.asarray(scene.tip_pose(p['positions']).position)
+                                 - goal.pose.position) > 0.25]
+        assert far and min(scene.clearance_to_person(q) for q in far) > 0.0
+    finally:
+        scene.close()
+    identifier = arm.execute(result, 1)
+    status = arm.status_of(identifier, 'succeeded')
+    assert status is not None and status.error < 0.01, arm.statuses
+    arm.client.spin_for(0.3)
+    tip = arm.tips[-1].pose
+    reached = Pose((tip.position.x, tip.position.y, tip.position.z),
+                   (tip.orientation.x, tip.orientation.y, tip.orientation.z, tip.orientation.w))
+    assert goal.satisfied_by(reached), goal.misses(reached)
+    safety = next(s for s in arm.safety if s.trajectory_id == identifier)
+    assert safety.contacts == [] and safety.min_distance > -0.005
+    release = arm.client.node.create_client(Trigger, 'robot/right_gripper/release')
+    assert arm.client.call(release, Trigger.Request()).success
+    assert arm.client.spin_until(lambda: arm.hats[-1].state in ('on_head', 'off_head'), 30)
+    assert arm.hats[-1].state == 'on_head', arm.hats
+
+
+def test_out_of_reach_goal_is_infeasible_for_the_right_reason(arm):
+    """A person 1.5 m away: the hat goal has no IK solution."""
+    arm.place(1.5)
+    (goal,) = instantiate(HAT, body_parts_from_skeleton(arm.joints))
+    began = time.monotonic()
+    result = arm.plan(goal, 'far')
+    assert not result.feasible and result.reason == 'no_ik'
+    assert time.monotonic() - began < 10
+
+
+def small_move(arm, sec, offset=0.4, seconds=4.0):
+    """Send a slow trajectory moving s0 by offset; return its id."""
+    start = arm.joint_states[-1]
+    positions = dict(zip(start.name, start.position))
+    current = [positions[name] for name in ARM]
+    target = list(current)
+    target[0] += offset
+    message = JointTrajectory(joint_names=ARM)
+    message.header.stamp.sec = sec
+    message.points.append(JointTrajectoryPoint(positions=target,
+                                               time_from_start=Duration(sec=int(seconds))))
+    arm.trajectory.publish(message)
+    return f'{sec}.000000000', current, target
+
+
+def arm_positions(arm):
+    """Return the right arm's latest joint positions."""
+    positions = dict(zip(arm.joint_states[-1].name, arm.joint_states[-1].position))
+    return np.array([positions[name] for name in ARM])
+
+
+def test_trajectory_followed_and_halt_stops_at_once(arm):
+    """A slow move is followed; the halt service stops it within a control step."""
+    arm.place(1.5)
+    identifier, _, target = small_move(arm, 2, offset=0.3, seconds=2)
+    assert arm.status_of(identifier, 'succeeded') is not None, arm.statuses
+    arm.client.spin_for(0.2)
+    assert np.allclose(arm_positions(arm), target, atol=0.01)
+    identifier, current, _ = small_move(arm, 3, offset=-0.6, seconds=8)
+    assert arm.status_of(identifier, 'executing') is not None
+    arm.client.spin_for(0.5)
+    halt = arm.client.node.create_client(Trigger, 'robot/limb/right/halt')
+    assert arm.client.call(halt, Trigger.Request()).message == 'halted'
+    assert arm.status_of(identifier, 'halted') is not None
+    arm.client.spin_for(0.2)
+    stopped = arm_positions(arm)
+    arm.client.spin_for(0.5)
+    assert np.allclose(arm_positions(arm), stopped, atol=1e-6)
+    assert not np.allclose(stopped, current, atol=0.01)
+
+
+def test_person_moving_halts_the_arm_and_blocks_new_motions(arm):
+    """Vision saying moving halts the arm and refuses trajectories until stopped."""
+    arm.place(1.5)
+    identifier, _, _ = small_move(arm, 4, offset=0.5, seconds=8)
+    assert arm.status_of(identifier, 'executing') is not None
+    arm.motion.publish(String(data='moving'))
+    status = arm.status_of(identifier, 'halted')
+    assert status is not None and 'moving' in status.reason
+    refused, _, _ = small_move(arm, 5)
+    status = arm.status_of(refused, 'rejected')
+    assert status is not None and 'moving' in status.reason
+    arm.motion.publish(String(data='stopped'))
+    arm.client.spin_for(0.2)
+    accepted, _, _ = small_move(arm, 6, offset=-0.2, seconds=1)
+    assert arm.status_of(accepted, 'succeeded') is not None
+
+
+def test_clock_runs_faster_than_real_time(arm):
+    """With real_time_factor 4, /clock advances about 4 s per wall second."""
+    arm.client.spin_until(lambda: len(arm.clock) > 5, 5)
+    first, began = arm.clock[-1].clock, time.monotonic()
+    arm.client.spin_for(1.0)
+    last, wall = arm.clock[-1].clock, time.monotonic() - began
+    simulated = (last.sec - first.sec) + (last.nanosec - first.nanosec) * 1e-9
+    assert 2.0 < simulated / wall < 5.0
+
+
+def test_plan_request_errors(arm):
+    """Malformed requests are logged and dropped; goals stay answerable."""
+    arm.requests.publish(String(data='{"schema": "baxter_dressing/plan_request/1"}'))
+    goal = PoseGoal(Pose((3.0, 0.0, 0.5), (0, 0, 0, 1)))
+    assert not arm.plan(goal, 'nowhere').feasible
+    assert 'rejected plan request' in arm.processes[1].log()
