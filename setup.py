@@ -18,6 +18,7 @@ NODES = {
 }
 TOOLS = {
     'dressing_kb': 'baxter_dressing.tools.caregiver:main',
+    'dressing_benchmark_planning': 'baxter_dressing.tools.benchmark_planning:main',
 }
 
 

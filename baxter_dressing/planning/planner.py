@@ -47,8 +47,9 @@ class PlannerConfig:
     approach_distance: float = 0.12  # m: the last stretch runs along the gripper's axis
     ik_attempts: int = 40
     ik_solutions: int = 2
+    extension: float = 1.5  # rad: RRT-Connect's longest extension (its range)
     resolution: float = 0.006  # OMPL validity checking resolution, fraction of the space
-    simplify_time: float = 0.2
+    simplify_time: float = 0.03
     max_joint_step: float = 0.05  # rad between timed waypoints
     tip_speed: float = 0.25  # m/s
     velocity_scale: float = 0.8  # of each joint's velocity limit
@@ -142,7 +143,9 @@ def plan(scene, start, goal, config, rng):
             state[index] = float(solution[index])
         goals.addState(state)
     setup.setGoal(goals)
-    setup.setPlanner(og.RRTConnect(information))
+    planner = og.RRTConnect(information)
+    planner.setRange(config.extension)
+    setup.setPlanner(planner)
     while True:
         remaining = config.time_budget - (time.perf_counter() - began)
         if remaining <= 0.0:

@@ -24,6 +24,7 @@ import pybullet
 
 GRIPPER_LINKS = ('hand', 'gripper_base')
 COMPOUND_LIMIT = 16  # pybullet's most shapes in one compound collision shape
+ARM_GROUP, STATIC_GROUP, PERSON_GROUP = 1, 2, 4
 
 
 def merge_columns(centres, voxel_size):
@@ -97,6 +98,16 @@ class PlanningScene:
                 if a < b and (a, b) not in keep:
                     pybullet.setCollisionFilterPair(self.robot, self.robot, a, b, 0,
                                                     physicsClientId=c)
+        # Collision groups: only the dressing arm is checked against the person, so pybullet
+        # spends no time on the person against the static torso, pedestal and other arm.
+        self.arm_links = {self.link_index[f'{arm}_{name}'] for name in (
+            'upper_shoulder', 'lower_shoulder', 'upper_elbow', 'lower_elbow', 'upper_forearm',
+            'lower_forearm', 'wrist', 'hand', 'gripper_base', 'gripper')}
+        for link in names:
+            group, mask = ((ARM_GROUP, ARM_GROUP | STATIC_GROUP | PERSON_GROUP)
+                           if link in self.arm_links else (STATIC_GROUP, ARM_GROUP))
+            pybullet.setCollisionFilterGroupMask(self.robot, link, group, mask,
+                                                 physicsClientId=c)
         self.exact_bodies = set()
         self.grown_bodies = set()
         self.checks = 0
@@ -122,8 +133,11 @@ class PlanningScene:
                 halfExtents=[[float(h) + grow for h in half] for _, half in chunk],
                 collisionFramePositions=[[float(v) for v in centre] for centre, _ in chunk],
                 physicsClientId=c)
-            bodies.append(pybullet.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape,
-                                                   physicsClientId=c))
+            body = pybullet.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape,
+                                            physicsClientId=c)
+            pybullet.setCollisionFilterGroupMask(body, -1, PERSON_GROUP, ARM_GROUP,
+                                                 physicsClientId=c)
+            bodies.append(body)
         return bodies
 
     def set_person_voxels(self, centres, voxel_size):

@@ -1,0 +1,138 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The planning scene, the planner and the reachability map, without ROS."""
+
+import math
+
+from baxter_dressing.core.body import body_parts_from_skeleton
+from baxter_dressing.core.occupancy import occupancy_voxels
+from baxter_dressing.core.templates import instantiate, load_template
+from baxter_dressing.planning.planner import plan, PlannerConfig, seed_ompl
+from baxter_dressing.planning.reachability import (
+    build_map, cache_key, Grid, load_cached, person_signature, save_cached)
+from baxter_dressing.planning.scene import merge_columns, PlanningScene
+from baxter_dressing.resources import config_path, urdf_path
+from baxter_dressing.sim.arm_world import ArmWorld
+from baxter_dressing.sim.baxter_urdf import NEUTRAL_POSITIONS
+from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
+import numpy as np
+import pytest
+
+HAT = load_template(config_path('templates', 'hat.yaml'))
+
+
+@pytest.fixture(scope='module')
+def scene():
+    """One planning scene for the module."""
+    seed_ompl(3)
+    planning_scene = PlanningScene(urdf_path())
+    yield planning_scene
+    planning_scene.close()
+
+
+def person(x, y=0.0, height=1.62, posture='standing'):
+    """Joints of a person facing the robot."""
+    return skeleton_in_base(local_skeleton(height, posture), (x, y), math.pi)
+
+
+def test_merged_columns_cover_exactly_the_voxels():
+    """Boxes merged along z cover the same cells as the voxels."""
+    voxels = occupancy_voxels(person(0.9), 0.05)
+    boxes = merge_columns(voxels, 0.05)
+    assert len(boxes) < len(voxels) / 3
+    volume = sum(8 * hx * hy * hz for _, (hx, hy, hz) in boxes)
+    assert volume == pytest.approx(len(voxels) * 0.05 ** 3)
+
+
+def test_validity_sees_the_person_and_the_robot(scene):
+    """The neutral pose is valid; a pose through the person or the torso is not."""
+    scene.set_person_joints(person(0.9))
+    scene.set_endpoints(None, None)
+    assert scene.valid(NEUTRAL_POSITIONS)
+    scene.set_person_joints(person(0.55))
+    reach_forward = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    scene.set_arm(reach_forward)
+    assert not scene.valid([0.8, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    assert not scene.valid([0.0, 0.8, 0.0, 2.6, 0.0, 2.0, 0.0])
+    assert not scene.valid([5.0] * 7)
+
+
+@pytest.mark.parametrize('height', [1.62, 1.83])
+def test_hat_goal_solved_within_tolerance_and_clear_of_the_person(scene, height):
+    """A reachable hat goal: the path ends in tolerance and every state is valid."""
+    joints = person(0.9, height=height)
+    scene.set_person_joints(joints)
+    (goal,) = instantiate(HAT, body_parts_from_skeleton(joints))
+    outcome = plan(scene, NEUTRAL_POSITIONS, goal, PlannerConfig(time_budget=2.0),
+                   np.random.default_rng(1))
+    assert outcome.feasible, outcome.reason
+    assert goal.satisfied_by(scene.tip_pose(outcome.positions[-1]))
+    scene.set_endpoints(outcome.positions[0], goal.pose.position)
+    assert all(scene.valid(state) for state in outcome.positions)
+    assert outcome.times == sorted(outcome.times)
+    tips = [np.asarray(scene.tip_pose(p).position) for p in outcome.positions]
+    speeds = [np.linalg.norm(b - a) / (t1 - t0) for a, b, t0, t1 in zip(
+        tips[:-1], tips[1:], outcome.times[:-1], outcome.times[1:])]
+    assert max(speeds) <= 0.25 + 1e-6
+
+
+def test_out_of_reach_and_blocked_starts_are_named(scene):
+    """No IK beyond reach; a start inside the person is start_invalid."""
+    joints = person(1.6)
+    scene.set_person_joints(joints)
+    (goal,) = instantiate(HAT, body_parts_from_skeleton(joints))
+    outcome = plan(scene, NEUTRAL_POSITIONS, goal, PlannerConfig(), np.random.default_rng(0))
+    assert (outcome.feasible, outcome.reason) == (False, 'no_ik')
+    assert outcome.planning_time < 1.0
+    outcome = plan(scene, [0.0, 0.8, 0.0, 2.6, 0.0, 2.0, 0.0], goal, PlannerConfig(),
+                   np.random.default_rng(0))
+    assert outcome.reason == 'start_invalid'
+
+
+def test_reachability_map_and_its_cache(scene, tmp_path):
+    """The map holds reachable head positions only, and is cached under its key."""
+    joints = person(1.3)
+    parts = body_parts_from_skeleton(joints)
+    voxels = occupancy_voxels(joints, 0.05)
+    grid = Grid(0.6, 1.2, -0.2, 0.2, 0.1)
+    feasible, statistics = build_map(scene, HAT, parts, voxels, 0.05, grid,
+                                     np.random.default_rng(0))
+    assert statistics['cells'] == 35 and 0 < statistics['feasible'] < 35
+    xs = feasible.positions[:, 0]
+    # Too close is out (the arm folds into the person), too far is out of reach.
+    assert xs.min() > 0.6 and xs.max() < 1.3
+    assert any(np.allclose(p[:2], (0.9, 0.0)) for p in feasible.positions)
+    assert np.allclose(feasible.positions[:, 2], parts['head'].position[2])
+    key = cache_key('urdf', 'template', grid, person_signature(parts, voxels, 'head'))
+    assert key != cache_key('urdf2', 'template', grid, person_signature(parts, voxels, 'head'))
+    save_cached(tmp_path, key, feasible, statistics)
+    loaded = load_cached(tmp_path, key)
+    assert np.allclose(loaded.positions, feasible.positions)
+    assert load_cached(tmp_path, 'missing') is None
+
+
+def test_the_released_hat_lands_on_the_head_or_falls():
+    """Released over the head the hat rests on it; released far away it does not."""
+    world = ArmWorld(urdf_path())
+    try:
+        joints = person(0.9)
+        world.set_person(joints)
+        head = joints[0]
+        world.release_hat(0.0)
+        import pybullet
+        pybullet.resetBasePositionAndOrientation(world.hat, [head[0], head[1], head[2] + 0.12],
+                                                 [0, 0, 0, 1], physicsClientId=world.client)
+        now = 0.0
+        for _ in range(int(3.0 / world.time_step)):
+            world.step()
+            now += world.time_step
+            state, position = world.hat_state(now)
+        assert state == 'on_head' and abs(position[0] - head[0]) < 0.03
+        pybullet.resetBasePositionAndOrientation(world.hat, [head[0] - 0.4, 0.0, head[2]],
+                                                 [0, 0, 0, 1], physicsClientId=world.client)
+        for _ in range(int(3.0 / world.time_step)):
+            world.step()
+            now += world.time_step
+            state, _ = world.hat_state(now)
+        assert state == 'off_head'
+    finally:
+        world.close()
