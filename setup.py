@@ -15,6 +15,7 @@ NODES = {
     'skeleton_publisher': 'baxter_dressing.nodes.skeleton_publisher:main',
     'arm_planner': 'baxter_dressing.nodes.arm_planner:main',
     'arm_sim': 'baxter_dressing.nodes.arm_sim:main',
+    'executive': 'baxter_dressing.nodes.executive:main',
 }
 TOOLS = {
     'dressing_kb': 'baxter_dressing.tools.caregiver:main',

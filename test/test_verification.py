@@ -54,3 +54,14 @@ def test_no_response_and_no_stop_time_out():
     assert restless.check_time(29.0) is None
     verdict = restless.check_time(31.0)
     assert verdict.outcome == 'timeout' and 'did not stop' in verdict.detail
+
+
+def test_being_seen_again_after_lost_is_not_a_response():
+    """Lost, then moving while re-acquired, then stopped: no verdict; real motion counts."""
+    start = person_parts(x=1.3)
+    watcher = ExpectationWatcher(record_for(MotionRequest('forwards', 'torso', 0.3), start), 0.0)
+    assert watcher.update(0.5, 'lost', start) is None
+    assert watcher.update(0.6, 'moving', start) is None
+    assert watcher.update(1.2, 'stopped', start) is None
+    assert watcher.update(2.0, 'moving', person_parts(x=1.2)) is None
+    assert watcher.update(3.0, 'stopped', person_parts(x=1.0)).outcome == 'complied'

@@ -230,6 +230,7 @@ class Executive:
         self.request_start_parts = None
         self.request_is_step = False
         self.excluded = []
+        self.target = None
         self.needs_replan = False
         self.counts = {'interactions': 0, 'failed_requests': 0, 'unanswered_requests': 0,
                        'pauses': 0, 'replans': 0}
@@ -465,6 +466,7 @@ class Executive:
             self._finish(commands, False,
                          'no known feasible pose satisfies what I know of the person')
             return
+        self.target = target
         requests = plan_interactions(self.parts[anchor], target)
         if not requests:
             self._finish(commands, False, 'the chosen pose needs no move; nothing to ask')

@@ -29,7 +29,7 @@ MOTION_STATES = (STOPPED, MOVING, LOST)
 class StoppedDetector:
     """The stopped test for one body part over a sliding window of timestamped poses."""
 
-    def __init__(self, gamma, epsilon, angular_epsilon=0.25):
+    def __init__(self, gamma, epsilon, angular_epsilon=0.5):
         """Create a detector; ``gamma`` in seconds, ``epsilon`` in metres."""
         if gamma <= 0.0 or epsilon <= 0.0 or angular_epsilon <= 0.0:
             raise ValueError('gamma, epsilon and angular_epsilon must be positive')
@@ -87,7 +87,7 @@ class MotionMonitor:
     no valid frame has arrived for ``lost_timeout`` seconds (checked by ``check_timeout``).
     """
 
-    def __init__(self, gamma, epsilon, angular_epsilon=0.25, lost_after_frames=3,
+    def __init__(self, gamma, epsilon, angular_epsilon=0.5, lost_after_frames=3,
                  lost_timeout=0.2):
         """Create a monitor; see the class docstring for the parameters."""
         self.gamma = float(gamma)

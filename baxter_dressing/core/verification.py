@@ -10,7 +10,7 @@ the verdict is ``timeout`` (no response: nothing is learned from it).
 """
 
 from baxter_dressing.core.actions import Expectation, verify_expectation
-from baxter_dressing.core.motion import MOVING, STOPPED
+from baxter_dressing.core.motion import LOST, MOVING, STOPPED
 from baxter_dressing.core.poses import PoseGoal
 from baxter_dressing.core.records import VerdictRecord
 
@@ -26,6 +26,7 @@ class ExpectationWatcher:
                                          PoseGoal(item['pose'], tuple(item['tolerance'])))
                              for item in record.expected]
         self.seen_moving = False
+        self.reacquiring = False
         self.verdict = None
 
     def _decide(self, now, parts):
@@ -40,11 +41,17 @@ class ExpectationWatcher:
         """Feed the motion state and body parts of one frame; return a verdict or None."""
         if self.verdict is not None:
             return None
+        if state == LOST:
+            # Seen again after being lost, the person is "moving" until gamma of stillness:
+            # that is not a response to the request.
+            self.reacquiring = True
+            return None
         if state == MOVING:
-            self.seen_moving = True
+            self.seen_moving = self.seen_moving or not self.reacquiring
             return None
         if state != STOPPED:
             return None
+        self.reacquiring = False
         if self.seen_moving:
             return self._decide(now, parts)
         if verify_expectation(self.expectations, parts).complied:

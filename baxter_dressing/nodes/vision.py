@@ -81,13 +81,13 @@ class Vision(Node):
         rpy = declare(self, 'kinect_rpy', [0.0, 0.25, 0.0],
                       'Orientation of the kinect frame in base: roll, pitch, yaw (rad)')
         gamma = declare(self, 'gamma', 0.5, 'Seconds a body part must be still to be stopped')
-        epsilon = declare(self, 'epsilon', 0.03,
+        epsilon = declare(self, 'epsilon', 0.04,
                           'Largest position change (m) over gamma that still counts as still')
-        angular_epsilon = declare(self, 'angular_epsilon', 0.25,
+        angular_epsilon = declare(self, 'angular_epsilon', 0.5,
                                   'Largest turn (rad) over gamma that still counts as still')
         lost_frames = declare(self, 'lost_after_frames', 5,
                               'Consecutive frames without a valid person before lost')
-        self.lost_timeout = declare(self, 'lost_timeout', 0.3,
+        self.lost_timeout = declare(self, 'lost_timeout', 0.5,
                                     'Seconds without a valid frame before lost')
         self.voxel_size = declare(self, 'voxel_size', 0.05, 'Occupancy voxel edge (m)')
         self.occupancy_every = declare(self, 'occupancy_every_n_frames', 3,
@@ -140,6 +140,8 @@ class Vision(Node):
             self.publish_motion(update.state)
             if update.state == LOST:
                 self.get_logger().warning('person lost from tracking')
+                for watcher in self.watchers.values():
+                    watcher.update(self.now(), LOST, self.parts)
 
     def on_skeleton(self, message):
         """Validate one skeleton frame and publish what follows from it."""

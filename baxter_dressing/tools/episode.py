@@ -1,0 +1,324 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+dressing_episode: one simulated dressing episode, every node its own process.
+
+Starts the nodes of config/bringup.yaml under simulated time, starts an episode, prints a
+transcript (each request, what the person did, what was learned) and the report, writes a
+PNG of the final scene and a PNG plot of the episode, stops every process it started and
+exits 0 only if the episode succeeded.
+"""
+
+import argparse
+import json
+import os
+import pathlib
+import random
+import signal
+import subprocess
+import sys
+import time
+
+from baxter_dressing.bringup_description import load_description, node_overrides
+from baxter_dressing.core.records import encode
+from baxter_dressing.resources import config_path
+
+EXIT_SUCCESS, EXIT_FAILED, EXIT_ERROR = 0, 1, 2
+
+
+def parameter_text(value):
+    """Return a parameter value as --ros-args -p text."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    return str(value)
+
+
+def start_nodes(nodes, overrides, log_dir, env):
+    """Start every node as ``python -m baxter_dressing.nodes.<name>``; return the processes."""
+    processes = {}
+    for node in nodes:
+        args = [sys.executable, '-m', f'baxter_dressing.nodes.{node.name}', '--ros-args']
+        for parameter_file in node.parameter_files:
+            args += ['--params-file', str(parameter_file)]
+        if not node.clock_source:
+            args += ['-p', 'use_sim_time:=true']
+        for name, value in overrides.get(node.name, {}).items():
+            args += ['-p', f'{name}:={parameter_text(value)}']
+        log = open(log_dir / f'{node.name}.log', 'w')
+        processes[node.name] = (subprocess.Popen(
+            args, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+            env=dict(env, PYTHONUNBUFFERED='1')), log)
+    return processes
+
+
+def stop_nodes(processes, timeout=5.0):
+    """SIGINT every process group, then SIGKILL what is left."""
+    for process, _ in processes.values():
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGINT)
+    deadline = time.monotonic() + timeout
+    for process, log in processes.values():
+        try:
+            process.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+        log.close()
+
+
+class Observer:
+    """An rclpy client that starts the episode and records what happens."""
+
+    def __init__(self, verbose=True):
+        """Create the node (on simulated time) and its subscriptions."""
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.parameter import Parameter
+        from baxter_dressing.core.records import decode
+        from baxter_dressing.nodes.common import LATCHED, RELIABLE, SENSOR
+        from baxter_dressing.nodes.conversions import pose_array_to_parts
+        from geometry_msgs.msg import PoseArray
+        from std_msgs.msg import String
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(
+            'episode_observer', context=self.context,
+            parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.transcript, self.requests, self.heads, self.verdicts = [], [], [], []
+        self.report = None
+        self.constraints = []
+        self.feasible = []
+
+        def on_report(message):
+            self.report = decode(message.data)
+
+        def on_parts(message):
+            try:
+                parts = pose_array_to_parts(message)
+            except ValueError:
+                return
+            stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+            self.heads.append((stamp, *parts['head'].position))
+
+        def on_transcript(message):
+            self.transcript.append((self.now(), message.data))
+            if verbose:
+                print(f'[{self.now():7.1f} s] {message.data}', flush=True)
+
+        def on_request(message):
+            self.requests.append((self.now(), decode(message.data)))
+
+        def on_constraints(message):
+            self.constraints = decode(message.data).constraints
+
+        def on_map(message):
+            self.feasible = decode(message.data).positions
+
+        node = self.node
+        node.create_subscription(String, 'dressing/episode', on_report, LATCHED)
+        node.create_subscription(String, 'dressing/transcript', on_transcript, RELIABLE)
+        node.create_subscription(String, 'user/request', on_request, RELIABLE)
+        node.create_subscription(String, 'constraints', on_constraints, LATCHED)
+        node.create_subscription(String, 'arm_planner/reachability', on_map, LATCHED)
+        node.create_subscription(PoseArray, 'user/body_parts', on_parts, SENSOR)
+
+    def now(self):
+        """Return the simulated time in seconds."""
+        return self.node.get_clock().now().nanoseconds * 1e-9
+
+    def spin_until(self, predicate, timeout):
+        """Spin until predicate() or ``timeout`` wall seconds; return predicate()."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not predicate():
+            self.executor.spin_once(timeout_sec=0.05)
+        return predicate()
+
+    def call(self, service, timeout=30.0, alive=lambda: True):
+        """
+        Call a std_srvs/Trigger service; return the response or None.
+
+        Waiting for the service stops early when ``alive()`` turns false.
+        """
+        from std_srvs.srv import Trigger
+        client = self.node.create_client(Trigger, service)
+        self.spin_until(lambda: client.service_is_ready() or not alive(), timeout)
+        if not client.service_is_ready():
+            return None
+        future = client.call_async(Trigger.Request())
+        self.spin_until(future.done, timeout)
+        return future.result() if future.done() else None
+
+    def close(self):
+        """Shut the client down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def plot_episode(observer, path, title):
+    """Write a PNG: the head's path seen from above with the feasible region, and over time."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    figure, (top, over_time) = plt.subplots(1, 2, figsize=(12, 5))
+    if observer.feasible:
+        cells = list(zip(*observer.feasible))
+        top.scatter(cells[1], cells[0], s=12, c='#c8e6c9', marker='s', label='reachable head')
+    if observer.heads:
+        _, xs, ys, _ = zip(*observer.heads)
+        top.plot(ys, xs, '-', color='#1565c0', label='head')
+        top.plot(ys[0], xs[0], 'o', color='#1565c0')
+        top.plot(ys[-1], xs[-1], '*', color='#1565c0', markersize=12)
+    for constraint in observer.constraints:
+        if constraint.body_part == 'head' and constraint.dimension == 'x':
+            top.axhline(constraint.value, color='#c62828', linestyle='--',
+                        label=f'learned {constraint.describe()}')
+        if constraint.body_part == 'head' and constraint.dimension == 'y':
+            top.axvline(constraint.value, color='#ef6c00', linestyle='--',
+                        label=f'learned {constraint.describe()}')
+    top.plot(0, 0, 's', color='black', label='Baxter')
+    top.set_xlabel('y in base (m), to the left of the robot')
+    top.set_ylabel('x in base (m): away from the robot')
+    top.invert_xaxis()
+    top.set_title('seen from above')
+    top.legend(fontsize=7, loc='upper right')
+    if observer.heads:
+        times, xs, ys, _ = zip(*observer.heads)
+        over_time.plot(times, xs, label='head x')
+        over_time.plot(times, ys, label='head y')
+    for stamp, request in observer.requests:
+        over_time.axvline(stamp, color='grey', alpha=0.4)
+        over_time.text(stamp, over_time.get_ylim()[1], f' {request.action} {request.amount:g}',
+                       rotation=90, va='top', fontsize=7)
+    over_time.set_xlabel('simulated time (s)')
+    over_time.set_ylabel('m')
+    over_time.set_title('head position and requests')
+    over_time.legend(fontsize=8)
+    figure.suptitle(title)
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+
+
+def build_parser():
+    """Return the argument parser."""
+    parser = argparse.ArgumentParser(prog='dressing_episode',
+                                     description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--profile', default='wheelchair_175',
+                        help='simulated person (config/users): standing_162, standing_183, '
+                             'wheelchair_175 (default)')
+    parser.add_argument('--template', default='hat', help='dressing template (default hat)')
+    parser.add_argument('--user-id', default='', help='knowledge base user (default: profile)')
+    parser.add_argument('--start', default='', help='hips of the person at "x,y" in base')
+    parser.add_argument('--limits', default='',
+                        help='hidden limits instead of those of the profile, or "none"')
+    parser.add_argument('--database', default='',
+                        help='knowledge base file (default: OUTPUT/constraints.db)')
+    parser.add_argument('--real-time-factor', type=float, default=3.0)
+    parser.add_argument('--strategy', default='', help='nearest or uniform pose selection')
+    parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--tracking-loss-start', type=float, default=-1.0,
+                        help='simulated seconds after start when tracking is lost for 2 s')
+    parser.add_argument('--timeout', type=float, default=300.0, help='wall seconds at most')
+    parser.add_argument('--output', default='output', help='folder for logs, PNGs, report')
+    parser.add_argument('--quiet', action='store_true', help='print only the report')
+    return parser
+
+
+def run(args):
+    """Run one episode; return (exit code, report dict or None)."""
+    output = pathlib.Path(args.output)
+    (output / 'logs').mkdir(parents=True, exist_ok=True)
+    nodes, arguments = load_description(config_path('bringup.yaml'))
+    user_id = args.user_id or args.profile
+    values = {
+        'profile': args.profile, 'start': args.start, 'limits': args.limits,
+        'template': args.template, 'user_id': user_id,
+        'database': args.database or str(output / 'constraints.db'),
+        'real_time_factor': args.real_time_factor, 'strategy': args.strategy,
+        'seed': args.seed, 'reachability_cache': str(output / 'reachability'),
+        'tracking_loss_start': args.tracking_loss_start if args.tracking_loss_start >= 0 else '',
+    }
+    env = dict(os.environ)
+    env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.update({'ROS_DOMAIN_ID': env['ROS_DOMAIN_ID'],
+                       'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    processes = start_nodes(nodes, node_overrides(arguments, values), output / 'logs', env)
+    observer = None
+    report = None
+    code = EXIT_ERROR
+    began = time.monotonic()
+    try:
+        observer = Observer(verbose=not args.quiet)
+        response = observer.call(
+            'executive/start', timeout=60.0,
+            alive=lambda: all(process.poll() is None for process, _ in processes.values()))
+        if response is None or not response.success:
+            dead = [name for name, (process, _) in processes.items() if process.poll() is not None]
+            print(f'dressing_episode: could not start the episode '
+                  f'({response.message if response else "no executive"}); '
+                  f'stopped nodes: {dead}; logs in {output / "logs"}', file=sys.stderr)
+            return EXIT_ERROR, None
+        remaining = args.timeout - (time.monotonic() - began)
+        if not observer.spin_until(lambda: observer.report is not None, remaining):
+            print(f'dressing_episode: no report within {args.timeout:.0f} s; '
+                  f'logs in {output / "logs"}', file=sys.stderr)
+            return EXIT_ERROR, None
+        observer.spin_until(lambda: False, 0.5)
+        report = observer.report
+        snapshot = observer.call('arm_sim/snapshot', timeout=10.0)
+        if snapshot is not None and snapshot.success:
+            target = output / 'final_scene.png'
+            target.write_bytes(pathlib.Path(snapshot.message).read_bytes())
+        plot_episode(observer, output / 'episode.png',
+                     f'{report.template} for {report.user_id}: '
+                     f'{"success" if report.success else "failure"}, '
+                     f'{report.duration:.1f} s, {report.interactions} requests')
+        data = json.loads(encode(report))
+        data['wall_time'] = time.monotonic() - began
+        (output / 'report.json').write_text(json.dumps(data, indent=2), encoding='utf-8')
+        print_report(data)
+        code = EXIT_SUCCESS if report.success else EXIT_FAILED
+        return code, data
+    finally:
+        if observer is not None:
+            observer.close()
+        stop_nodes(processes)
+
+
+def print_report(data):
+    """Print the report's figures."""
+    rows = [('success', data['success']), ('reason', data['reason']),
+            ('hat on the head', data['hat_on_head']),
+            ('simulated time', f'{data["duration"]:.1f} s'),
+            ('wall time', f'{data["wall_time"]:.1f} s'),
+            ('requests', data['interactions']), ('failed requests', data['failed_requests']),
+            ('unanswered requests', data['unanswered_requests']),
+            ('pauses', data['pauses']), ('replans', data['replans']),
+            ('planning time', f'{data["planning_time"]:.2f} s'),
+            ('min arm-body distance', 'n/a' if data['min_arm_body_distance'] is None
+             else f'{data["min_arm_body_distance"]:.3f} m'),
+            ('constraints learned', ', '.join(data['constraints_learned']) or 'none')]
+    print('\nEpisode report')
+    for name, value in rows:
+        print(f'  {name:<22} {value}')
+
+
+def _terminate(signum, frame):
+    raise SystemExit(EXIT_ERROR)
+
+
+def main(argv=None):
+    """Entry point of ``dressing_episode``."""
+    args = build_parser().parse_args(argv)
+    # SIGTERM (e.g. from timeout or CI) still stops every node this command started.
+    signal.signal(signal.SIGTERM, _terminate)
+    code, _ = run(args)
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())
