@@ -12,4 +12,5 @@ arm_planner:
     voxel_size: 0.05         # as vision's
     reachability_cache: ''   # empty: $ROS_HOME/baxter_dressing/reachability
     reachability_resolution: 0.05
+    reachability_ik_attempts: 10
     seed: 0

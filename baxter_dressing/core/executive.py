@@ -44,13 +44,13 @@ FINAL_STATES = (SUCCEEDED, FAILED)
 class ExecutiveConfig:
     """Tunables of the executive; the node fills them from ROS parameters."""
 
-    position_tolerance: float = 0.08
+    position_tolerance: float = 0.06
     orientation_tolerance: float = 0.35
     shortfall_threshold: float = 0.04
     relax_margin: float = 0.03
     initial_confidence: float = 1.0
     selection_strategy: str = 'nearest'
-    min_move: float = 0.05
+    min_move: float = 0.08
     max_requests: int = 12
     max_unanswered: int = 2
     max_replans: int = 20
@@ -231,6 +231,7 @@ class Executive:
         self.request_is_step = False
         self.excluded = []
         self.target = None
+        self.reposition_reason = "I can't reach you from here."
         self.needs_replan = False
         self.counts = {'interactions': 0, 'failed_requests': 0, 'unanswered_requests': 0,
                        'pauses': 0, 'replans': 0}
@@ -300,7 +301,8 @@ class Executive:
             commands.append(ExecutePlan(event.token))
             return
         self._say(commands, f'Goal {goal.name} is out of reach ({event.reason}).')
-        self._reposition(commands, "I can't reach you from here.")
+        reason, self.reposition_reason = self.reposition_reason, "I can't reach you from here."
+        self._reposition(commands, reason)
 
     def _on_executionfinished(self, event, commands):
         if self.state != EXECUTING or event.token != self._token:
@@ -365,7 +367,13 @@ class Executive:
         if self.request_is_step:
             self._ask(commands, request, self.current_request.text, is_step=True)
             return
-        self._reposition(commands, 'Thank you. Let us try another place.')
+        # Algorithm 1: back to instantiating the template where the person now is; a new
+        # pose is chosen, with what was just learned, only if the goal is out of reach.
+        self.current_request = None
+        self.pending_requests = []
+        self.reposition_reason = 'Thank you. Let us try another place.'
+        self.state = WAITING_FOR_STILL
+        self._try_plan(commands)
 
     def _on_constraints(self, event, commands):
         self.constraints = list(event.constraints)
@@ -467,7 +475,10 @@ class Executive:
                          'no known feasible pose satisfies what I know of the person')
             return
         self.target = target
-        requests = plan_interactions(self.parts[anchor], target)
+        # A move within the expectation's tolerance would be "complied" before the person
+        # starts it, and they would then move under a moving arm: such moves are not asked.
+        requests = plan_interactions(self.parts[anchor], target,
+                                     min_translation=self.config.position_tolerance)
         if not requests:
             self._finish(commands, False, 'the chosen pose needs no move; nothing to ask')
             return

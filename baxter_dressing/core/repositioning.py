@@ -59,7 +59,7 @@ def moved_whole_body(parts, anchor_part, target_position):
     return {name: pose.translated(offset) for name, pose in parts.items()}
 
 
-def select_pose(feasible, parts, active, rng, strategy='nearest', min_move=0.05,
+def select_pose(feasible, parts, active, rng, strategy='nearest', min_move=0.08,
                 z_weight=3.0, excluded=(), exclusion_radius=0.05):
     """
     Pick a target position for the anchor part, or return None when none fits.
@@ -105,7 +105,7 @@ def _rounded(amount, step):
 
 
 def plan_interactions(anchor_pose, target_position, target_yaw=None, body_part='torso',
-                      min_translation=0.03, min_turn_degrees=10.0, step=0.01):
+                      min_translation=0.04, min_turn_degrees=10.0, step=0.01):
     """
     Return the requests that move the anchor from ``anchor_pose`` to the target.
 

@@ -67,6 +67,8 @@ class ArmPlanner(Node):
         cache = declare(self, 'reachability_cache', '',
                         'Folder of cached maps; empty: $ROS_HOME/baxter_dressing/reachability')
         resolution = declare(self, 'reachability_resolution', 0.05, 'Map grid spacing (m)')
+        self.map_ik_attempts = declare(self, 'reachability_ik_attempts', 10,
+                                       'IK tries per map cell')
         seed = declare(self, 'seed', 0, 'Seed of IK sampling and of OMPL')
         self.grid = Grid(resolution=resolution)
         self.cache_dir = (pathlib.Path(cache) if cache
@@ -79,6 +81,7 @@ class ArmPlanner(Node):
             raise StartupError(f'arm planner not started: cannot load {self.urdf}: '
                                f'{error}') from None
         self.rng = np.random.default_rng(seed)
+        self.map_answers = {}
         self.joint_positions = None
         self.voxels = None
         self.parts = None
@@ -162,6 +165,10 @@ class ArmPlanner(Node):
         except (RecordError, TemplateError, FileNotFoundError) as error:
             self._complaints.warn('reachability', f'rejected reachability request: {error}')
             return
+        if request.id in self.map_answers:
+            # A repeated request (the executive resends until it hears an answer).
+            self.map_publisher.publish(String(data=encode(self.map_answers[request.id])))
+            return
         if self.parts is None or self.voxels is None:
             self.map_publisher.publish(String(data=encode(ReachabilityRecord(
                 request.id, template.anchor_part, self.grid.resolution, [],
@@ -175,7 +182,8 @@ class ArmPlanner(Node):
         seconds = 0.0
         if not cached:
             feasible, statistics = build_map(self.scene, template, self.parts, self.voxels,
-                                             self.voxel_size, self.grid, self.rng)
+                                             self.voxel_size, self.grid, self.rng,
+                                             self.map_ik_attempts)
             seconds = statistics['seconds']
             try:
                 save_cached(self.cache_dir, key, feasible, statistics)
@@ -183,9 +191,10 @@ class ArmPlanner(Node):
                 self.get_logger().warning(f'reachability map not cached: {error}')
         self.get_logger().info(f'reachability of {template.name}: {len(feasible.positions)} '
                                f'feasible cells ({"cached" if cached else f"{seconds:.1f} s"})')
-        self.map_publisher.publish(String(data=encode(ReachabilityRecord(
-            request.id, feasible.anchor_part, feasible.resolution,
-            feasible.positions.tolist(), seconds, cached))))
+        answer = ReachabilityRecord(request.id, feasible.anchor_part, feasible.resolution,
+                                    feasible.positions.tolist(), seconds, cached)
+        self.map_answers[request.id] = answer
+        self.map_publisher.publish(String(data=encode(answer)))
 
 
 def main(args=None):

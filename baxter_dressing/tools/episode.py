@@ -221,6 +221,8 @@ def build_parser():
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--tracking-loss-start', type=float, default=-1.0,
                         help='simulated seconds after start when tracking is lost for 2 s')
+    parser.add_argument('--reachability-cache', default='',
+                        help='folder of cached maps (default: $ROS_HOME/baxter_dressing/...)')
     parser.add_argument('--timeout', type=float, default=300.0, help='wall seconds at most')
     parser.add_argument('--output', default='output', help='folder for logs, PNGs, report')
     parser.add_argument('--quiet', action='store_true', help='print only the report')
@@ -238,7 +240,7 @@ def run(args):
         'template': args.template, 'user_id': user_id,
         'database': args.database or str(output / 'constraints.db'),
         'real_time_factor': args.real_time_factor, 'strategy': args.strategy,
-        'seed': args.seed, 'reachability_cache': str(output / 'reachability'),
+        'seed': args.seed, 'reachability_cache': args.reachability_cache,
         'tracking_loss_start': args.tracking_loss_start if args.tracking_loss_start >= 0 else '',
     }
     env = dict(os.environ)
