@@ -6,10 +6,10 @@ arm_planner:
     clearance: 0.05          # m kept from the person away from the goal
     approach_radius: 0.2     # m around the goal (and start) where the margin is off
     time_budget: 1.0         # s to find a path
-    ik_attempts: 40
+    ik_attempts: 60
     tip_speed: 0.25          # m/s, ISO 10218-1 reduced speed
     velocity_scale: 0.8      # of each joint's velocity limit
-    voxel_size: 0.05         # as vision's
+    voxel_size: 0.04         # as vision's
     reachability_cache: ''   # empty: $ROS_HOME/baxter_dressing/reachability
     reachability_resolution: 0.05
     reachability_ik_attempts: 10

@@ -28,4 +28,4 @@ arguments:
   strategy: [[executive, selection_strategy]]
   seed: [[skeleton_publisher, seed], [executive, seed], [arm_planner, seed]]
   reachability_cache: [[arm_planner, reachability_cache]]
-  tracking_loss_start: [[skeleton_publisher, tracking_loss_start]]
+  tracking_loss_after_motion: [[skeleton_publisher, tracking_loss_after_motion]]

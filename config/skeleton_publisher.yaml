@@ -19,3 +19,5 @@ skeleton_publisher:
     # Tracking lost from this many seconds after start, for tracking_loss_duration; < 0: never.
     tracking_loss_start: -1.0
     tracking_loss_duration: 2.0
+    # Tracking lost this long after the first arm motion starts (occlusion); < 0: never.
+    tracking_loss_after_motion: -1.0

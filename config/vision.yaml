@@ -18,6 +18,6 @@ vision:
     # Lost: this many frames without a valid person, or no valid frame for lost_timeout s.
     lost_after_frames: 5
     lost_timeout: 0.5
-    voxel_size: 0.05
+    voxel_size: 0.04
     occupancy_every_n_frames: 3
     watchdog_rate: 20.0

@@ -10,7 +10,8 @@ from baxter_dressing.core.poses import Pose, PoseGoal
 from baxter_dressing.core.records import decode, encode, PlanRequestRecord
 from baxter_dressing.core.templates import instantiate, load_template
 from baxter_dressing.nodes.common import LATCHED, RELIABLE, SENSOR
-from baxter_dressing.nodes.conversions import joints_to_pose_array, points_to_cloud
+from baxter_dressing.nodes.conversions import (
+    joints_to_pose_array, parts_to_pose_array, points_to_cloud)
 from baxter_dressing.planning.scene import PlanningScene
 from baxter_dressing.resources import config_path, urdf_path
 from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
@@ -68,6 +69,7 @@ class ArmSession:
             self.motion = node.create_publisher(String, 'user/motion', LATCHED)
             self.truth = node.create_publisher(PoseArray, 'sim/user/skeleton', SENSOR)
             self.occupancy = node.create_publisher(PointCloud2, 'user/occupancy', SENSOR)
+            self.parts = node.create_publisher(PoseArray, 'user/body_parts', SENSOR)
             assert self.client.spin_until(lambda: self.joint_states and self.hats, 30), \
                 self.logs()
             assert self.client.spin_until(
@@ -85,7 +87,8 @@ class ArmSession:
         header = Header(frame_id='base', stamp=stamp)
         for _ in range(3):
             self.truth.publish(joints_to_pose_array(self.joints, 'base', stamp))
-            self.occupancy.publish(points_to_cloud(occupancy_voxels(self.joints, 0.05), header))
+            self.occupancy.publish(points_to_cloud(occupancy_voxels(self.joints, 0.04), header))
+            self.parts.publish(parts_to_pose_array(body_parts_from_skeleton(self.joints), header))
             self.client.spin_for(0.1)
 
     def logs(self):

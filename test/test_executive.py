@@ -81,7 +81,7 @@ class FakeWorld:
 
     def _respond(self, command):
         if isinstance(command, PlanGoal):
-            head = np.asarray(command.goal.pose.position) - (0, 0, 0.10)
+            head = np.asarray(command.goal.pose.position) - (0.01, 0, 0.11)
             return [PlanResult(command.token, head_reachable(head), 'out of reach', 0.05)]
         if isinstance(command, ExecutePlan):
             self.now += 2.0

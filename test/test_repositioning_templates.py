@@ -85,13 +85,14 @@ def test_plan_interactions_orders_x_y_z_then_rotation():
 
 
 def test_shipped_templates_load_and_instantiate():
-    """The hat goal is 10 cm above the head, pointing straight out, for any person."""
+    """The hat goal is 10-12 cm above the head, pointing straight out, for any person."""
     hat = load_template(CONFIG / 'hat.yaml')
     for height in (1.62, 1.83):
         parts = person_parts(height=height)
         (goal,) = instantiate(hat, parts)
         assert np.allclose(goal.pose.position,
-                           np.asarray(parts['head'].position) + (0, 0, 0.10))
+                           np.asarray(parts['head'].position) + (0.01, 0, 0.11))
+        assert goal.tolerance[2] == pytest.approx(0.01)
         assert goal.pose.orientation == pytest.approx((0, math.sqrt(0.5), 0, math.sqrt(0.5)))
     backpack = load_template(CONFIG / 'backpack.yaml')
     assert len(backpack.goals) == 4

@@ -11,7 +11,7 @@ import numpy as np
 
 # (from joint, to joint, radius); a joint named twice is a sphere.
 BODY_CAPSULES = (
-    ('head', 'head', 0.10),
+    ('head', 'head', 0.095),
     ('neck', 'head', 0.06),
     ('neck', 'torso', 0.16),
     ('torso', 'hips', 0.16),
@@ -52,13 +52,14 @@ def occupancy_voxels(joints, voxel_size):
     """
     Return the (N, 3) centres of the voxels of a grid of ``voxel_size`` the body occupies.
 
-    A voxel is occupied when its centre is within a capsule's radius plus a quarter voxel,
-    so the boxes match the body to within about half a voxel; the planner's clearance margin
-    covers the difference away from the goal.
+    A voxel is occupied when its centre is within a capsule's radius plus
+    (sqrt(3) - 1) / 2 of a voxel: the least that guarantees every point of the body lies in
+    an occupied voxel (a voxel's corner is half a diagonal from its centre, its faces half
+    an edge). The boxes then stand out from the body by at most half a voxel diagonal more.
     """
     if voxel_size <= 0.0:
         raise ValueError('voxel_size must be positive')
-    margin = voxel_size / 4.0
+    margin = voxel_size * (np.sqrt(3.0) - 1.0) / 2.0
     occupied = set()
     for start, end, radius in body_capsules(joints):
         reach = radius + margin

@@ -68,8 +68,9 @@ def select_pose(feasible, parts, active, rng, strategy='nearest', min_move=0.08,
     it is at least ``min_move`` from where the anchor is now, and it is further than
     ``exclusion_radius`` from every ``excluded`` position (poses that already failed).
     ``nearest`` picks the qualifying interior pose with the smallest move (z weighted by
-    ``z_weight``, since changing height is hard for a seated person), falling back to edge
-    poses; ``uniform`` samples uniformly among qualifying poses, as in the paper.
+    ``z_weight``, since changing height is hard for a seated person); ``uniform`` samples
+    uniformly among them, as the paper does. Both fall back to edge poses when no interior
+    pose qualifies.
     """
     if strategy not in SELECTION_STRATEGIES:
         raise ValueError(f'unknown selection strategy {strategy!r}; expected one of '
@@ -90,12 +91,11 @@ def select_pose(feasible, parts, active, rng, strategy='nearest', min_move=0.08,
             active, moved_whole_body(parts, feasible.anchor_part, position))
     if not qualifies.any():
         return None
-    if strategy == 'uniform':
-        choices = np.flatnonzero(qualifies)
-        return tuple(feasible.positions[choices[rng.randrange(len(choices))]])
     interior = qualifies & feasible.interior_mask()
     pool = interior if interior.any() else qualifies
     choices = np.flatnonzero(pool)
+    if strategy == 'uniform':
+        return tuple(feasible.positions[choices[rng.randrange(len(choices))]])
     best = choices[np.argmin(moves[choices])]
     return tuple(feasible.positions[best])
 

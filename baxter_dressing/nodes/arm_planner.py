@@ -58,12 +58,12 @@ class ArmPlanner(Node):
                            'Within this distance (m) of the goal or start the margin is off')
         self.config = PlannerConfig(
             time_budget=declare(self, 'time_budget', 1.0, 'Seconds to find a path'),
-            ik_attempts=declare(self, 'ik_attempts', 40, 'IK tries per goal'),
+            ik_attempts=declare(self, 'ik_attempts', 60, 'IK tries per goal'),
             tip_speed=declare(self, 'tip_speed', 0.25,
                               'Gripper speed limit (m/s); ISO 10218-1 reduced speed'),
             velocity_scale=declare(self, 'velocity_scale', 0.8,
                                    'Fraction of the joint velocity limits used'))
-        self.voxel_size = declare(self, 'voxel_size', 0.05, 'Edge (m) of /user/occupancy voxels')
+        self.voxel_size = declare(self, 'voxel_size', 0.04, 'Edge (m) of /user/occupancy voxels')
         cache = declare(self, 'reachability_cache', '',
                         'Folder of cached maps; empty: $ROS_HOME/baxter_dressing/reachability')
         resolution = declare(self, 'reachability_resolution', 0.05, 'Map grid spacing (m)')
@@ -142,7 +142,8 @@ class ArmPlanner(Node):
             self._answer(PlanResultRecord(request.id, False, 'no_joint_states'))
             return
         if self.voxels is not None:
-            self.scene.set_person_voxels(self.voxels, self.voxel_size)
+            head = self.parts['head'].position if self.parts is not None else None
+            self.scene.set_person_voxels(self.voxels, self.voxel_size, head)
         config = self.config
         if request.time_budget > 0.0:
             config = PlannerConfig(**{**config.__dict__, 'time_budget': request.time_budget})

@@ -61,6 +61,10 @@ class SkeletonPublisher(Node):
                                     'Probability that a frame has nobody tracked')
         self.loss_start = declare(self, 'tracking_loss_start', -1.0,
                                   'Seconds after start when tracking is lost; < 0: never')
+        self.loss_after_motion = declare(
+            self, 'tracking_loss_after_motion', -1.0,
+            'Seconds after the first arm motion starts when tracking is lost (the arm '
+            'occluding the Kinect, as in the paper); < 0: never')
         self.loss_duration = declare(self, 'tracking_loss_duration', 2.0,
                                      'How long tracking stays lost (s)')
         try:
@@ -86,6 +90,8 @@ class SkeletonPublisher(Node):
         self.skeleton_publisher = self.create_publisher(PoseArray, 'skeleton', SENSOR)
         self.truth_publisher = self.create_publisher(PoseArray, 'sim/user/skeleton', SENSOR)
         self.create_subscription(String, 'user/request', self.on_request, RELIABLE)
+        self.create_subscription(String, 'robot/limb/right/trajectory_status',
+                                 self.on_arm_status, RELIABLE)
         self.create_timer(1.0 / rate, self.on_frame)
         self.get_logger().info(
             f'simulated user {profile.name}: {profile.height:.2f} m {profile.posture}, hips at '
@@ -106,6 +112,15 @@ class SkeletonPublisher(Node):
             return
         self.get_logger().info(f'heard request {record.id}: {record.text or request}')
         self.user.request(request, self.now())
+
+    def on_arm_status(self, message):
+        """Note the arm's first motion: occlusion and spontaneous moves may count from it."""
+        if '"executing"' not in message.data:
+            return
+        self.user.arm_started_moving(self.now())
+        if self.loss_after_motion >= 0.0 and self.loss_start < 0.0:
+            self.loss_start = self.now() - self.started + self.loss_after_motion
+            self.get_logger().info(f'tracking will be lost at {self.loss_start:.1f} s')
 
     def _tracked(self, now):
         since = now - self.started

@@ -89,7 +89,7 @@ class Vision(Node):
                               'Consecutive frames without a valid person before lost')
         self.lost_timeout = declare(self, 'lost_timeout', 0.5,
                                     'Seconds without a valid frame before lost')
-        self.voxel_size = declare(self, 'voxel_size', 0.05, 'Occupancy voxel edge (m)')
+        self.voxel_size = declare(self, 'voxel_size', 0.04, 'Occupancy voxel edge (m)')
         self.occupancy_every = declare(self, 'occupancy_every_n_frames', 3,
                                        'Publish the occupancy every n valid frames')
         self.base_frame = declare(self, 'base_frame', 'base', 'The robot base frame')

@@ -45,7 +45,7 @@ class PlannerConfig:
 
     time_budget: float = 1.0
     approach_distance: float = 0.12  # m: the last stretch runs along the gripper's axis
-    ik_attempts: int = 40
+    ik_attempts: int = 60
     ik_solutions: int = 2
     extension: float = 1.5  # rad: RRT-Connect's longest extension (its range)
     resolution: float = 0.006  # OMPL validity checking resolution, fraction of the space

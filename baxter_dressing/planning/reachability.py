@@ -4,7 +4,8 @@ The reachability map: the paper's set of known feasible poses (section 3.4).
 
 For a template and a person, the map holds the positions of the template's anchor body part
 (the head for the hat), on a grid in x and y at the person's own anchor height, from which
-every goal of the template has a collision-free IK solution in the planner's own model. The
+every goal of the template has two distinct collision-free IK solutions in the planner's
+own model (one lucky solution marks a cell the planner will not reliably use). The
 person, as vision sees them (occupancy voxels and body parts), is moved to each cell.
 
 Maps are cached on disk under a key of the URDF, the template, the grid and the person's
@@ -21,7 +22,7 @@ from baxter_dressing.core.repositioning import FeasibleSet
 from baxter_dressing.core.templates import instantiate
 import numpy as np
 
-CACHE_VERSION = 1
+CACHE_VERSION = 4
 
 
 @dataclass(frozen=True)
@@ -66,18 +67,32 @@ def build_map(scene, template, parts, voxels, voxel_size, grid, rng, ik_attempts
     voxels = np.asarray(voxels).reshape(-1, 3)
     feasible = []
     cells = grid.cells(float(anchor[2]))
+    # Neighbouring cells have neighbouring solutions: IK seeded from a neighbour's solution
+    # succeeds where random seeds rarely do (the sweep goes along y, then x).
+    found = {}
     for cell in cells:
         offset = cell - anchor
         moved = {name: pose.translated(offset) for name, pose in parts.items()}
-        scene.set_person_voxels(voxels + offset, voxel_size)
+        scene.set_person_voxels(voxels + offset, voxel_size, head=moved['head'].position)
+        if not scene.person_clear_of_robot():
+            continue  # the person cannot stand inside the pedestal
+        key = tuple(np.round(cell[:2] / grid.resolution).astype(int))
+        seeds = [solution for dx, dy in ((0, -1), (-1, 0), (-1, -1), (-1, 1))
+                 for solution in found.get((key[0] + dx, key[1] + dy), [])]
         reachable = True
+        solutions = []
         for goal in instantiate(template, moved):
             scene.set_endpoints(None, goal.pose.position)
-            if not scene.solve_ik(goal, rng, attempts=ik_attempts, wanted=1):
+            # Two distinct solutions, not one lucky one: a cell the planner can use reliably.
+            goal_solutions = scene.solve_ik(goal, rng, attempts=ik_attempts + len(seeds),
+                                            wanted=2, seeds=seeds)
+            if len(goal_solutions) < 2:
                 reachable = False
                 break
+            solutions = solutions or goal_solutions
         if reachable:
             feasible.append(cell)
+            found[key] = solutions
     statistics = {'cells': len(cells), 'feasible': len(feasible),
                   'seconds': time.perf_counter() - began}
     return FeasibleSet(template.anchor_part, np.array(feasible).reshape(-1, 3),

@@ -7,13 +7,13 @@ pedestal, head and left arm (the link pairs of collision_pairs), and against the
 occupancy. The person is kept as two compound bodies of voxel boxes: one exact, one grown by
 the clearance margin. Far from the goal the arm must clear the grown body; within
 ``approach_radius`` of the goal (or of where the motion starts) only the exact body counts:
-the gripper and hand may touch it (they carry the garment onto the person) and the wrist,
-right behind them, may enter it by less than half a voxel (the voxels are that much larger
-than the body they stand for).
+the gripper and hand may touch it (they carry the garment onto the person). The head is a
+sphere at vision's head position rather than voxels (see set_person_voxels).
 """
 
 import math
 
+from baxter_dressing.core.body import JOINT_INDEX
 from baxter_dressing.core.geometry import normalize, quaternion_multiply
 from baxter_dressing.core.occupancy import occupancy_voxels
 from baxter_dressing.core.poses import Pose
@@ -25,6 +25,7 @@ import pybullet
 GRIPPER_LINKS = ('hand', 'gripper_base')
 COMPOUND_LIMIT = 16  # pybullet's most shapes in one compound collision shape
 ARM_GROUP, STATIC_GROUP, PERSON_GROUP = 1, 2, 4
+HEAD_RADIUS = 0.095  # m: the head as a sphere about vision's head joint (half-width 7.5-10 cm)
 
 
 def merge_columns(centres, voxel_size):
@@ -86,7 +87,6 @@ class PlanningScene:
         self.velocity = np.array([item[11] for item in info])
         self.tip = self.link_index[f'{arm}_gripper']
         self.gripper_links = {self.link_index[f'{arm}_{name}'] for name in GRIPPER_LINKS}
-        self.wrist = self.link_index[f'{arm}_wrist']
         self.voxel_size = 0.0
         other = 'left' if arm == 'right' else 'right'
         for name, value in zip(ARM_JOINTS, NEUTRAL_POSITIONS):
@@ -140,18 +140,55 @@ class PlanningScene:
             bodies.append(body)
         return bodies
 
-    def set_person_voxels(self, centres, voxel_size):
-        """Replace the person with boxes at voxel ``centres`` (an (N, 3) array in base)."""
+    def _sphere(self, centre, radius):
+        c = self.client
+        shape = pybullet.createCollisionShape(pybullet.GEOM_SPHERE, radius=radius,
+                                              physicsClientId=c)
+        body = pybullet.createMultiBody(0.0, shape, basePosition=[float(v) for v in centre],
+                                        physicsClientId=c)
+        pybullet.setCollisionFilterGroupMask(body, -1, PERSON_GROUP, ARM_GROUP,
+                                             physicsClientId=c)
+        return body
+
+    def set_person_voxels(self, centres, voxel_size, head=None):
+        """
+        Replace the person with boxes at voxel ``centres`` (an (N, 3) array in base).
+
+        With ``head`` (its centre), the voxels of the head are replaced by a sphere of
+        HEAD_RADIUS there: the garment goes onto the head, so the last centimetres of the
+        approach are checked against the head as vision measures it, not against voxels that
+        stand out from it by up to half a voxel diagonal.
+        """
         for body in self.exact_bodies | self.grown_bodies:
             pybullet.removeBody(body, physicsClientId=self.client)
         self.voxel_size = float(voxel_size)
+        centres = np.asarray(centres, dtype=float).reshape(-1, 3)
+        spheres = []
+        if head is not None and len(centres):
+            head = np.asarray(head, dtype=float)
+            near_head = np.linalg.norm(centres - head, axis=1) < HEAD_RADIUS + voxel_size
+            # Only the voxels above the neck: the head sphere does not cover the shoulders.
+            centres = centres[~(near_head & (centres[:, 2] > head[2] - HEAD_RADIUS / 2.0))]
+            spheres = [head]
         boxes = merge_columns(centres, voxel_size)
-        self.exact_bodies = set(self._bodies(boxes, 0.0))
-        self.grown_bodies = set(self._bodies(boxes, self.clearance))
+        self.exact_bodies = set(self._bodies(boxes, 0.0)) | {
+            self._sphere(centre, HEAD_RADIUS) for centre in spheres}
+        self.grown_bodies = set(self._bodies(boxes, self.clearance)) | {
+            self._sphere(centre, HEAD_RADIUS + self.clearance) for centre in spheres}
 
-    def set_person_joints(self, joints, voxel_size=0.05):
+    def person_clear_of_robot(self):
+        """Return True when the person overlaps none of the robot's fixed parts."""
+        for body in self.exact_bodies:
+            for point in pybullet.getClosestPoints(self.robot, body, 0.0,
+                                                   physicsClientId=self.client):
+                if point[3] not in self.arm_links:
+                    return False
+        return True
+
+    def set_person_joints(self, joints, voxel_size=0.04):
         """Replace the person with the occupancy of a (15, 3) skeleton in base."""
-        self.set_person_voxels(occupancy_voxels(joints, voxel_size), voxel_size)
+        self.set_person_voxels(occupancy_voxels(joints, voxel_size), voxel_size,
+                               head=np.asarray(joints)[JOINT_INDEX['head']])
 
     # ------------------------------------------------------------------ kinematics
 
@@ -217,9 +254,7 @@ class PlanningScene:
                 near = self._near_endpoint()
             if other in self.grown_bodies and not near:
                 return False
-            if other in self.exact_bodies and not (
-                    near and (link in self.gripper_links or (
-                        link == self.wrist and contact[8] > -self.voxel_size / 2.0))):
+            if other in self.exact_bodies and not (near and link in self.gripper_links):
                 return False
         return True
 

@@ -11,12 +11,12 @@ fixed constraint in the right gripper, and once released physics decides where i
 import math
 
 from baxter_dressing.core.occupancy import BODY_CAPSULES, body_capsules
+from baxter_dressing.planning.scene import HEAD_RADIUS
 from baxter_dressing.sim.baxter_urdf import ARM_JOINTS, NEUTRAL_POSITIONS
 from baxter_dressing.sim.human_model import BASE_HEIGHT
 import numpy as np
 import pybullet
 
-HEAD_RADIUS = 0.095  # the simulated head: a real adult head is 0.075-0.1 m in half-width
 HAT_RADIUS = 0.085
 HAT_HEIGHT = 0.08
 HAT_MASS = 0.08
@@ -77,6 +77,8 @@ class ArmWorld:
         self.upper = np.array([item[9] for item in info])
         self.velocity_limits = np.array([item[11] for item in info])
         self.tip = link_index[f'{arm}_gripper']
+        self.arm_links = {index for name, index in link_index.items()
+                          if name.startswith(f'{arm}_')}
         self.hand_links = {link_index[f'{arm}_hand'], link_index[f'{arm}_gripper_base'],
                            self.tip}
         for side in ('left', 'right'):
@@ -246,7 +248,7 @@ class ArmWorld:
 
     def arm_body_distance(self, limit=1.5):
         """
-        Return the smallest distance (m) between the robot and the person, up to limit.
+        Return the smallest distance (m) between the dressing arm and the person, up to limit.
 
         The hand and gripper are left out: they carry the garment onto the person.
         """
@@ -254,17 +256,17 @@ class ArmWorld:
         for body in self.person_bodies:
             for point in pybullet.getClosestPoints(self.robot, body, limit,
                                                    physicsClientId=self.client):
-                if point[3] not in self.hand_links:
+                if point[3] in self.arm_links and point[3] not in self.hand_links:
                     best = min(best, point[8])
         return best
 
     def body_contacts(self):
-        """Return the names of the robot links touching the person, the hand's excluded."""
+        """Return the dressing arm's links touching the person, the hand's excluded."""
         touching = set()
         for body in self.person_bodies:
             for point in pybullet.getClosestPoints(self.robot, body, 0.0,
                                                    physicsClientId=self.client):
-                if point[3] not in self.hand_links:
+                if point[3] in self.arm_links and point[3] not in self.hand_links:
                     touching.add(self.link_names[point[3]])
         return touching
 

@@ -11,7 +11,7 @@ A request is answered after a reaction delay, at a human speed, and ends where a
 or take the person's accuracy) or earlier where a limitation blocks the way. A person
 blocked from the start makes a visible attempt (a short lift of the upper body) and stays
 where they are, so vision sees them move and stop short. Optional: tremor, spontaneous
-moves at set times, not responding at all.
+moves at set times (from the start, or from the arm's first motion), not responding at all.
 """
 
 from dataclasses import dataclass, field
@@ -58,6 +58,7 @@ class UserProfile:
     responds: bool = True
     attempt: float = 0.06
     spontaneous: list = field(default_factory=list)
+    spontaneous_from: str = 'start'
 
     def __post_init__(self):
         if self.posture not in POSTURES:
@@ -68,11 +69,16 @@ class UserProfile:
         for name in ('reaction_delay', 'accuracy', 'tremor', 'attempt'):
             if not getattr(self, name) >= 0.0:
                 raise ProfileError(f'{name} must be >= 0')
+        if self.spontaneous_from not in SPONTANEOUS_CLOCKS:
+            raise ProfileError(f'spontaneous_from must be one of {SPONTANEOUS_CLOCKS}')
 
 
 _PROFILE_KEYS = {'name', 'height', 'posture', 'seat_height', 'start', 'heading_degrees',
                  'limits', 'reaction_delay', 'speed', 'arm_speed', 'turn_speed', 'accuracy',
-                 'tremor', 'tremor_frequency', 'responds', 'attempt', 'spontaneous'}
+                 'tremor', 'tremor_frequency', 'responds', 'attempt', 'spontaneous',
+                 'spontaneous_from'}
+# When the times of spontaneous moves count from: the start, or the arm's first motion.
+SPONTANEOUS_CLOCKS = ('start', 'arm_motion')
 
 
 def parse_profile(data, source='profile'):
@@ -152,7 +158,7 @@ class SimulatedUser:
         self.motion = None
         self.attempt_started = None
         self.last_step = now
-        self.started = now
+        self.started = now if profile.spontaneous_from == 'start' else None
         self.spontaneous = sorted(profile.spontaneous, key=lambda item: item[0])
         self.blocked = 0
         broken = [c.describe() for c in self._violations(self.state)]
@@ -214,6 +220,11 @@ class SimulatedUser:
         """Hear a request at ``now``; it is carried out after the reaction delay."""
         if self.profile.responds:
             self.queue.append((now + self.profile.reaction_delay, request))
+
+    def arm_started_moving(self, now):
+        """Start the clock of spontaneous moves that count from the arm's first motion."""
+        if self.started is None:
+            self.started = now
 
     def _target(self, request):
         target = self.state.copy()
@@ -282,7 +293,8 @@ class SimulatedUser:
         """Advance the person to ``now`` (seconds); return True while they are moving."""
         dt = max(0.0, now - self.last_step)
         self.last_step = now
-        while self.spontaneous and now - self.started >= self.spontaneous[0][0]:
+        while (self.spontaneous and self.started is not None
+               and now - self.started >= self.spontaneous[0][0]):
             _, request = self.spontaneous.pop(0)
             self.queue.append((now, request))
         if self.motion is None and self.queue and now >= self.queue[0][0]:

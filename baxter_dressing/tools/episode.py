@@ -219,8 +219,9 @@ def build_parser():
     parser.add_argument('--real-time-factor', type=float, default=3.0)
     parser.add_argument('--strategy', default='', help='nearest or uniform pose selection')
     parser.add_argument('--seed', type=int, default=0)
-    parser.add_argument('--tracking-loss-start', type=float, default=-1.0,
-                        help='simulated seconds after start when tracking is lost for 2 s')
+    parser.add_argument('--tracking-loss-after-motion', type=float, default=-1.0,
+                        help='lose tracking for 2 s this many simulated seconds after the '
+                             'arm first starts moving (the arm occluding the Kinect)')
     parser.add_argument('--reachability-cache', default='',
                         help='folder of cached maps (default: $ROS_HOME/baxter_dressing/...)')
     parser.add_argument('--timeout', type=float, default=300.0, help='wall seconds at most')
@@ -241,7 +242,8 @@ def run(args):
         'database': args.database or str(output / 'constraints.db'),
         'real_time_factor': args.real_time_factor, 'strategy': args.strategy,
         'seed': args.seed, 'reachability_cache': args.reachability_cache,
-        'tracking_loss_start': args.tracking_loss_start if args.tracking_loss_start >= 0 else '',
+        'tracking_loss_after_motion': (args.tracking_loss_after_motion
+                                       if args.tracking_loss_after_motion >= 0 else ''),
     }
     env = dict(os.environ)
     env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))

@@ -1,0 +1,173 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+Whole dressing episodes: every node its own process, over DDS, under simulated time.
+
+The paper's cases A-D (section 4.1) with the simulated people, and the safety behaviours:
+a person moving while the arm moves, a person lost from tracking, a person who never answers.
+"""
+
+import json
+import pathlib
+import subprocess
+import sys
+
+from baxter_dressing.storage.constraint_store import ConstraintStore
+import pytest
+import yaml
+
+pytestmark = pytest.mark.ros
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope='module')
+def maps(tmp_path_factory):
+    """One reachability cache for the module: each person's map is built once."""
+    return tmp_path_factory.mktemp('reachability')
+
+
+def episode(tmp_path, maps, *arguments, timeout=240):
+    """Run dressing_episode; return (exit code, report dict or None, output folder)."""
+    output = tmp_path / 'episode'
+    command = [sys.executable, '-m', 'baxter_dressing.tools.episode', '--output', str(output),
+               '--reachability-cache', str(maps), '--quiet', '--timeout', str(timeout - 30),
+               *arguments]
+    completed = subprocess.run(command, cwd=ROOT, capture_output=True, text=True,
+                               timeout=timeout)
+    report_path = output / 'report.json'
+    report = json.loads(report_path.read_text()) if report_path.exists() else None
+    assert report is not None or completed.returncode == 2, completed.stdout + completed.stderr
+    return completed.returncode, report, output
+
+
+def profile(tmp_path, **changes):
+    """Write a 1.62 m standing profile with ``changes``; return its path."""
+    data = yaml.safe_load((ROOT / 'config/users/standing_162.yaml').read_text())
+    data.update(changes)
+    path = tmp_path / 'person.yaml'
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+def assert_dressed_without_contact(code, report, output):
+    """Check the hat rests on the head, only the hand touched the person, files written."""
+    assert code == 0 and report['success'], report
+    assert report['hat_on_head'] is True
+    assert 'touched' not in report['reason']
+    assert report['min_arm_body_distance'] is not None
+    assert report['min_arm_body_distance'] > -0.005
+    assert (output / 'episode.png').stat().st_size > 10000
+    assert (output / 'final_scene.png').stat().st_size > 10000
+
+
+def learned(output, user):
+    """Return the constraints stored for ``user``."""
+    with ConstraintStore(output / 'constraints.db', read_only=True) as store:
+        return {c.key: c for c in store.constraints(user)}
+
+
+def test_case_a_starts_feasible(tmp_path, maps):
+    """A: the person is in reach; the hat goes on without a single request."""
+    code, report, output = episode(tmp_path, maps, '--profile', 'standing_162',
+                                   '--start', '0.9,0.0', '--limits', 'none')
+    assert_dressed_without_contact(code, report, output)
+    assert report['interactions'] == 0
+
+
+def test_case_b_repositioned(tmp_path, maps):
+    """B: out of reach, no limitation: asked to come closer, then dressed."""
+    code, report, output = episode(tmp_path, maps, '--profile', 'standing_162',
+                                   '--limits', 'none')
+    assert_dressed_without_contact(code, report, output)
+    assert report['interactions'] >= 1 and report['failed_requests'] == 0
+
+
+TRUTH = {('head', 'x', '>'): 0.9, ('head', 'y', '>'): -0.2}
+SEEDS = range(1, 6)
+
+
+def discover(tmp_path, maps, limits, database=None):
+    """
+    Run the 1.62 m user with the paper's uniform sampling until a request fails.
+
+    Seed after seed, until the robot asks for the impossible; return that run.
+    """
+    for seed in SEEDS:
+        arguments = ['--profile', 'standing_162', '--limits', limits, '--strategy',
+                     'uniform', '--seed', str(seed)]
+        if database:
+            arguments += ['--database', database]
+        code, report, output = episode(tmp_path / f'seed{seed}', maps, *arguments)
+        assert_dressed_without_contact(code, report, output)
+        if report['failed_requests']:
+            return report, output
+    pytest.fail(f'no seed of {list(SEEDS)} asked for a pose beyond {limits}')
+
+
+def assert_learned_truly(output):
+    """Every head constraint in the knowledge base is one the person has, to 3 cm."""
+    head = {k: c for k, c in learned(output, 'standing_162').items() if k[0] == 'head'}
+    assert head
+    for key, constraint in head.items():
+        assert constraint.value == pytest.approx(TRUTH[key], abs=0.03)
+    return head
+
+
+def test_case_c_discovers_head_x(tmp_path, maps):
+    """C: head.x > 0.9 is hidden; sampling as the paper does, the robot finds it."""
+    _, output = discover(tmp_path, maps, 'head.x > 0.9')
+    assert ('head', 'x', '>') in assert_learned_truly(output)
+
+
+def test_wheelchair_user_is_dressed(tmp_path, maps):
+    """The seated 1.75 m user with both limitations: dressed, and nothing false learned."""
+    code, report, output = episode(tmp_path, maps, '--profile', 'wheelchair_175')
+    assert_dressed_without_contact(code, report, output)
+    for key, constraint in learned(output, 'wheelchair_175').items():
+        if key[0] == 'head':
+            assert constraint.value == pytest.approx(TRUTH[key], abs=0.03)
+
+
+def test_case_d_two_limitations(tmp_path, maps):
+    """D: head.x > 0.9 and head.y > -0.2; what is learned is true, and the hat goes on."""
+    _, output = discover(tmp_path, maps, 'head.x > 0.9; head.y > -0.2')
+    assert_learned_truly(output)
+
+
+def test_second_episode_learns_from_the_first(tmp_path, maps):
+    """The same person again on the same database: no request fails the second time."""
+    database = str(tmp_path / 'kb.db')
+    first, _ = discover(tmp_path, maps, 'head.x > 0.9', database)
+    code, second, output = episode(tmp_path / 'again', maps, '--profile', 'standing_162',
+                                   '--limits', 'head.x > 0.9', '--strategy', 'uniform',
+                                   '--database', database)
+    assert_dressed_without_contact(code, second, output)
+    assert second['failed_requests'] < first['failed_requests']
+
+
+def test_person_moving_while_the_arm_moves(tmp_path, maps):
+    """Spontaneous moves during the motion: the arm halts, replans and still dresses."""
+    moves = [{'at': at, 'action': action, 'body_part': 'torso', 'amount': 0.06}
+             for at, action in ((1.0, 'right'), (5.0, 'left'))]
+    person = profile(tmp_path, start=[0.9, 0.0], spontaneous=moves,
+                     spontaneous_from='arm_motion')
+    code, report, output = episode(tmp_path, maps, '--profile', person, '--user-id', 'restless')
+    assert_dressed_without_contact(code, report, output)
+    assert report['pauses'] >= 1 and report['replans'] >= 1
+
+
+def test_person_lost_from_tracking(tmp_path, maps):
+    """Tracking lost during the motion: the arm halts; once seen still again, it finishes."""
+    code, report, output = episode(tmp_path, maps, '--profile', 'standing_162',
+                                   '--start', '0.9,0.0', '--limits', 'none',
+                                   '--tracking-loss-after-motion', '1.0')
+    assert_dressed_without_contact(code, report, output)
+    assert report['pauses'] >= 1
+
+
+def test_person_who_never_responds(tmp_path, maps):
+    """No answer to requests: the episode ends, with the reason, long before the timeout."""
+    person = profile(tmp_path, responds=False)
+    code, report, _ = episode(tmp_path, maps, '--profile', person, '--user-id', 'silent')
+    assert code == 1 and not report['success']
+    assert 'did not respond' in report['reason']
+    assert report['unanswered_requests'] == 2
