@@ -29,3 +29,4 @@ arguments:
   seed: [[skeleton_publisher, seed], [executive, seed], [arm_planner, seed]]
   reachability_cache: [[arm_planner, reachability_cache]]
   tracking_loss_after_motion: [[skeleton_publisher, tracking_loss_after_motion]]
+  auto_start: [[executive, auto_start]]   # ros2 launch: start once the person is seen
