@@ -20,6 +20,8 @@ NODES = {
 TOOLS = {
     'dressing_kb': 'baxter_dressing.tools.caregiver:main',
     'dressing_benchmark_planning': 'baxter_dressing.tools.benchmark_planning:main',
+    'dressing_episode': 'baxter_dressing.tools.episode:main',
+    'dressing_evaluate': 'baxter_dressing.tools.evaluate:main',
 }
 
 

@@ -65,6 +65,41 @@ def stop_nodes(processes, timeout=5.0):
         log.close()
 
 
+class MemorySampler:
+    """Peak resident memory of every node process, sampled at most twice a second."""
+
+    def __init__(self, processes):
+        """Watch the processes of start_nodes."""
+        import psutil
+        self.handles = {name: psutil.Process(process.pid)
+                        for name, (process, _) in processes.items()}
+        self.peak = dict.fromkeys(self.handles, 0)
+        self.total = 0
+        self.last = 0.0
+
+    def sample(self):
+        """Record the current resident set sizes."""
+        now = time.monotonic()
+        if now - self.last < 0.5:
+            return
+        self.last = now
+        total = 0
+        for name, handle in self.handles.items():
+            try:
+                rss = handle.memory_info().rss
+            except Exception:  # the process ended: psutil raises its own errors
+                continue
+            self.peak[name] = max(self.peak[name], rss)
+            total += rss
+        self.total = max(self.total, total)
+
+    def peaks(self):
+        """Return {node: peak MB, 'all': peak MB of the sum}."""
+        result = {name: round(value / 2 ** 20, 1) for name, value in self.peak.items()}
+        result['all'] = round(self.total / 2 ** 20, 1)
+        return result
+
+
 class Observer:
     """An rclpy client that starts the episode and records what happens."""
 
@@ -128,11 +163,17 @@ class Observer:
         """Return the simulated time in seconds."""
         return self.node.get_clock().now().nanoseconds * 1e-9
 
-    def spin_until(self, predicate, timeout):
-        """Spin until predicate() or ``timeout`` wall seconds; return predicate()."""
+    def spin_until(self, predicate, timeout, every=None):
+        """
+        Spin until predicate() or ``timeout`` wall seconds; return predicate().
+
+        ``every``, if given, is called between spins (e.g. to sample memory).
+        """
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and not predicate():
             self.executor.spin_once(timeout_sec=0.05)
+            if every is not None:
+                every()
         return predicate()
 
     def call(self, service, timeout=30.0, alive=lambda: True):
@@ -267,7 +308,9 @@ def run(args):
                   f'stopped nodes: {dead}; logs in {output / "logs"}', file=sys.stderr)
             return EXIT_ERROR, None
         remaining = args.timeout - (time.monotonic() - began)
-        if not observer.spin_until(lambda: observer.report is not None, remaining):
+        memory = MemorySampler(processes)
+        if not observer.spin_until(lambda: observer.report is not None, remaining,
+                                   every=memory.sample):
             print(f'dressing_episode: no report within {args.timeout:.0f} s; '
                   f'logs in {output / "logs"}', file=sys.stderr)
             return EXIT_ERROR, None
@@ -283,6 +326,7 @@ def run(args):
                      f'{report.duration:.1f} s, {report.interactions} requests')
         data = json.loads(encode(report))
         data['wall_time'] = time.monotonic() - began
+        data['peak_memory_mb'] = memory.peaks()
         (output / 'report.json').write_text(json.dumps(data, indent=2), encoding='utf-8')
         print_report(data)
         code = EXIT_SUCCESS if report.success else EXIT_FAILED
