@@ -11,7 +11,9 @@ beside the paper's, writes them as CSV and the plots as PNG.
 """
 
 import argparse
+import contextlib
 import csv
+import io
 import pathlib
 import signal
 import statistics
@@ -47,7 +49,8 @@ def one_episode(output, user, extra, seed, database, cache, real_time_factor):
     arguments = ['--profile', user, '--seed', str(seed), '--output', str(output),
                  '--database', str(database), '--reachability-cache', str(cache),
                  '--real-time-factor', str(real_time_factor), '--quiet', *extra]
-    code, report = run_episode(episode_parser().parse_args(arguments))
+    with contextlib.redirect_stdout(io.StringIO()):
+        code, report = run_episode(episode_parser().parse_args(arguments))
     if report is None:
         return {'success': False, 'reason': f'did not run (exit {code})', 'duration': 0.0,
                 'interactions': 0, 'failed_requests': 0, 'pauses': 0, 'replans': 0,
