@@ -22,6 +22,7 @@ TOOLS = {
     'dressing_benchmark_planning': 'baxter_dressing.tools.benchmark_planning:main',
     'dressing_episode': 'baxter_dressing.tools.episode:main',
     'dressing_evaluate': 'baxter_dressing.tools.evaluate:main',
+    'dressing_benchmark_safety': 'baxter_dressing.tools.benchmark_safety:main',
 }
 
 

@@ -32,14 +32,18 @@ def parameter_text(value):
     return str(value)
 
 
-def start_nodes(nodes, overrides, log_dir, env):
-    """Start every node as ``python -m baxter_dressing.nodes.<name>``; return the processes."""
+def start_nodes(nodes, overrides, log_dir, env, sim_time=True):
+    """
+    Start every node as ``python -m baxter_dressing.nodes.<name>``; return the processes.
+
+    With ``sim_time`` every node but the clock source runs with use_sim_time.
+    """
     processes = {}
     for node in nodes:
         args = [sys.executable, '-m', f'baxter_dressing.nodes.{node.name}', '--ros-args']
         for parameter_file in node.parameter_files:
             args += ['--params-file', str(parameter_file)]
-        if not node.clock_source:
+        if sim_time and not node.clock_source:
             args += ['-p', 'use_sim_time:=true']
         for name, value in overrides.get(node.name, {}).items():
             args += ['-p', f'{name}:={parameter_text(value)}']
