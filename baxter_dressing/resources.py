@@ -40,6 +40,18 @@ def config_path(*parts):
     return share_directory().joinpath('config', *parts)
 
 
+def named_config(name, folder):
+    """
+    Return the YAML file a name stands for: ``config/<folder>/<name>.yaml``.
+
+    A name ending in .yaml or .yml, or an absolute path, is a file already.
+    """
+    path = pathlib.Path(name)
+    if path.suffix in ('.yaml', '.yml') or path.is_absolute():
+        return path
+    return config_path(folder, f'{name}.yaml')
+
+
 def urdf_path(name='baxter.urdf'):
     """Return the path of a URDF under urdf/."""
     return share_directory() / 'urdf' / name

@@ -23,7 +23,7 @@ from baxter_dressing.planning.planner import plan, PlannerConfig, seed_ompl
 from baxter_dressing.planning.reachability import (
     build_map, cache_key, Grid, load_cached, person_signature, save_cached)
 from baxter_dressing.planning.scene import PlanningScene
-from baxter_dressing.resources import config_path, urdf_path
+from baxter_dressing.resources import named_config, urdf_path
 from baxter_dressing.storage.constraint_store import default_database_path
 from geometry_msgs.msg import PoseArray
 import numpy as np
@@ -32,14 +32,6 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
-
-
-def resolve_template(name):
-    """Return the path of a template given by name (config/templates/NAME.yaml) or path."""
-    path = pathlib.Path(name)
-    if path.suffix in ('.yaml', '.yml') or path.is_absolute():
-        return path
-    return config_path('templates', f'{name}.yaml')
 
 
 class ArmPlanner(Node):
@@ -161,7 +153,7 @@ class ArmPlanner(Node):
         """Publish the reachability map of a template for the person now seen."""
         try:
             request = decode(message.data, ReachabilityRequestRecord)
-            template_path = resolve_template(request.template)
+            template_path = named_config(request.template, 'templates')
             template = load_template(template_path)
         except (RecordError, TemplateError, FileNotFoundError) as error:
             self._complaints.warn('reachability', f'rejected reachability request: {error}')

@@ -20,10 +20,10 @@ from baxter_dressing.core.records import (
 from baxter_dressing.core.repositioning import FeasibleSet
 from baxter_dressing.core.templates import load_template, TemplateError
 from baxter_dressing.display import render_screen
-from baxter_dressing.nodes.arm_planner import resolve_template
 from baxter_dressing.nodes.common import (
     declare, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
 from baxter_dressing.nodes.conversions import pose_array_to_parts
+from baxter_dressing.resources import named_config
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, PoseArray
 import numpy as np
@@ -115,7 +115,7 @@ class ExecutiveNode(Node):
         for name, description in descriptions.items():
             config[name] = declare(self, name, getattr(defaults, name), description)
         try:
-            self.template = load_template(resolve_template(self.template_name))
+            self.template = load_template(named_config(self.template_name, 'templates'))
             self.config = ExecutiveConfig(**config)
         except (TemplateError, FileNotFoundError, TypeError, ValueError) as error:
             raise StartupError(f'executive not started: {error}') from None

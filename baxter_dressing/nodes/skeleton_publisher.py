@@ -7,29 +7,19 @@ Publishes what a Kinect skeleton tracker would on /skeleton, answers requests fr
 joints on /sim/user/skeleton for the simulated arm. A real tracker replaces this node.
 """
 
-import pathlib
-
 from baxter_dressing.core.constraints import parse_constraint
 from baxter_dressing.core.records import decode, RecordError, RequestRecord
 from baxter_dressing.nodes.common import (
     declare, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
 from baxter_dressing.nodes.conversions import joints_to_pose_array
 from baxter_dressing.nodes.vision import rotation_from_rpy
-from baxter_dressing.resources import config_path
+from baxter_dressing.resources import named_config
 from baxter_dressing.sim.simulated_user import (
     kinect_observation, load_profile, ProfileError, SimulatedUser)
 from geometry_msgs.msg import PoseArray
 import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import String
-
-
-def resolve_profile(name):
-    """Return the path of a profile given by name (config/users/NAME.yaml) or path."""
-    path = pathlib.Path(name)
-    if path.suffix in ('.yaml', '.yml') or path.is_absolute():
-        return path
-    return config_path('users', f'{name}.yaml')
 
 
 class SkeletonPublisher(Node):
@@ -68,7 +58,7 @@ class SkeletonPublisher(Node):
         self.loss_duration = declare(self, 'tracking_loss_duration', 2.0,
                                      'How long tracking stays lost (s)')
         try:
-            profile = load_profile(resolve_profile(profile_name))
+            profile = load_profile(named_config(profile_name, 'users'))
             if start_override:
                 x, y = (float(v) for v in start_override.split(','))
                 profile.start = (x, y)
