@@ -117,7 +117,7 @@ def test_the_released_hat_lands_on_the_head_or_falls():
         joints = person(0.9)
         world.set_person(joints)
         head = joints[0]
-        world.release_hat(0.0)
+        world.release_hat()
         import pybullet
         pybullet.resetBasePositionAndOrientation(world.hat, [head[0], head[1], head[2] + 0.12],
                                                  [0, 0, 0, 1], physicsClientId=world.client)

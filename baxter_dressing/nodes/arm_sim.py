@@ -259,7 +259,7 @@ class ArmSim(Node):
 
     def on_release(self, request, response):
         """Service: open the gripper."""
-        response.success = self.world.release_hat(self.sim_time)
+        response.success = self.world.release_hat()
         response.message = 'released the hat' if response.success else 'the gripper is empty'
         return response
 

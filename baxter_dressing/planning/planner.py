@@ -23,7 +23,6 @@ from ompl import geometric as og
 from ompl import util as ou
 
 ou.setLogLevel(ou.LogLevel.LOG_WARN)
-REASONS = ('no_ik', 'start_invalid', 'no_path')
 
 
 @dataclass

@@ -21,7 +21,6 @@ HAT_RADIUS = 0.085
 HAT_HEIGHT = 0.08
 HAT_MASS = 0.08
 HAT_WALL_SEGMENTS = 12
-HAT_STATES = ('held', 'falling', 'on_head', 'off_head')
 HOLDING_TORQUE = 500.0  # N m: the joints hold their commanded positions rigidly
 
 
@@ -92,7 +91,6 @@ class ArmWorld:
         self.head_body = None
         self.hat = None
         self.hat_constraint = None
-        self.hat_released_at = None
         self.hat_still_since = None
         if with_hat:
             self._make_hat()
@@ -182,14 +180,12 @@ class ArmWorld:
             self.robot, self.tip, self.hat, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
             [0, 0, 0], childFrameOrientation=list(level_tip_orientation), physicsClientId=c)
         pybullet.changeConstraint(self.hat_constraint, maxForce=50.0, physicsClientId=c)
-        self.hat_released_at = None
 
-    def release_hat(self, now):
+    def release_hat(self):
         """Open the gripper: the hat is free."""
         if self.hat_constraint is not None:
             pybullet.removeConstraint(self.hat_constraint, physicsClientId=self.client)
             self.hat_constraint = None
-            self.hat_released_at = now
             self.hat_still_since = None
             return True
         return False
