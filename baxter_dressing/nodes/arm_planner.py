@@ -9,6 +9,7 @@ Reachability maps for a template are built for the person now seen, or loaded fr
 cache, on /arm_planner/reachability_request.
 """
 
+import collections
 import pathlib
 
 from baxter_dressing.core.poses import PoseGoal
@@ -32,6 +33,10 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
+
+
+HEAD_FRAMES = 15  # half a second of frames
+HEAD_STILL_DISTANCE = 0.03  # m between frames: the head moved, start the average again
 
 
 class ArmPlanner(Node):
@@ -74,6 +79,7 @@ class ArmPlanner(Node):
                                f'{error}') from None
         self.rng = np.random.default_rng(seed)
         self.map_answers = {}
+        self.heads = collections.deque(maxlen=HEAD_FRAMES)
         self.joint_positions = None
         self.voxels = None
         self.parts = None
@@ -112,11 +118,27 @@ class ArmPlanner(Node):
             self._complaints.warn('occupancy', f'rejected occupancy: {error}')
 
     def on_body_parts(self, message):
-        """Keep the latest body parts (for reachability maps)."""
+        """Keep the latest body parts, and the head averaged while it is still."""
         try:
             self.parts = pose_array_to_parts(message)
         except ValueError as error:
             self._complaints.warn('body parts', f'rejected body parts: {error}')
+            return
+        head = np.asarray(self.parts['head'].position)
+        if self.heads and np.linalg.norm(head - self.heads[-1]) > HEAD_STILL_DISTANCE:
+            self.heads.clear()
+        self.heads.append(head)
+
+    def head_estimate(self):
+        """
+        Return the head's position: the mean of its recent frames while it is still.
+
+        One frame is off by about a centimetre of tracker noise; the wrist passes within a
+        centimetre of the head on the final approach, so the planner averages.
+        """
+        if not self.heads:
+            return None
+        return np.mean(self.heads, axis=0)
 
     def _answer(self, record):
         self.result_publisher.publish(String(data=encode(record)))
@@ -134,8 +156,7 @@ class ArmPlanner(Node):
             self._answer(PlanResultRecord(request.id, False, 'no_joint_states'))
             return
         if self.voxels is not None:
-            head = self.parts['head'].position if self.parts is not None else None
-            self.scene.set_person_voxels(self.voxels, self.voxel_size, head)
+            self.scene.set_person_voxels(self.voxels, self.voxel_size, self.head_estimate())
         config = self.config
         if request.time_budget > 0.0:
             config = PlannerConfig(**{**config.__dict__, 'time_budget': request.time_budget})
