@@ -48,19 +48,13 @@ def profile(tmp_path, **changes):
     return str(path)
 
 
-# Known defect (README, Figures): in about one episode in ten the wrist grazes the head by
-# a few millimetres on the final approach. It is allowed here, and only that; any other
-# link touching the person, or the wrist by more than 1 cm, fails.
-KNOWN_GRAZE = 'the arm touched the person: right_wrist)'
-
-
 def assert_dressed_without_contact(code, report, output):
-    """Check the hat rests on the head, no link but the hand touched, files written."""
+    """Check the hat rests on the head, no link but the hand came near the body, files written."""
     assert code == 0 and report['success'], report
     assert report['hat_on_head'] is True
-    assert 'touched' not in report['reason'] or report['reason'].endswith(KNOWN_GRAZE)
+    assert 'touched' not in report['reason'], report['reason']
     assert report['min_arm_body_distance'] is not None
-    assert report['min_arm_body_distance'] > -0.01
+    assert report['min_arm_body_distance'] > 0.0, report['min_arm_body_distance']
     assert (output / 'episode.png').stat().st_size > 10000
     assert (output / 'final_scene.png').stat().st_size > 10000
 

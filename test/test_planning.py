@@ -9,12 +9,13 @@ from baxter_dressing.core.templates import instantiate, load_template
 from baxter_dressing.planning.planner import plan, PlannerConfig, seed_ompl
 from baxter_dressing.planning.reachability import (
     build_map, cache_key, Grid, load_cached, person_signature, save_cached)
-from baxter_dressing.planning.scene import merge_columns, PlanningScene
+from baxter_dressing.planning.scene import HEAD_RADIUS, merge_columns, PlanningScene
 from baxter_dressing.resources import config_path, urdf_path
 from baxter_dressing.sim.arm_world import ArmWorld
 from baxter_dressing.sim.baxter_urdf import NEUTRAL_POSITIONS
 from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
 import numpy as np
+import pybullet
 import pytest
 
 HAT = load_template(config_path('templates', 'hat.yaml'))
@@ -73,6 +74,57 @@ def test_hat_goal_solved_within_tolerance_and_clear_of_the_person(scene, height)
     speeds = [np.linalg.norm(b - a) / (t1 - t0) for a, b, t0, t1 in zip(
         tips[:-1], tips[1:], outcome.times[:-1], outcome.times[1:])]
     assert max(speeds) <= 0.25 + 1e-6
+    # The links behind the hand keep head_clearance from the head, even at the goal.
+    head = body_parts_from_skeleton(joints)['head'].position
+    scene.set_arm(outcome.positions[-1])
+    behind_hand = [scene.link_index[f'right_{name}'] for name in (
+        'upper_elbow', 'lower_elbow', 'upper_forearm', 'lower_forearm', 'wrist')]
+    probe = scene._sphere(head, HEAD_RADIUS)
+    try:
+        gaps = [point[8] for link in behind_hand for point in pybullet.getClosestPoints(
+            scene.robot, probe, 1.0, linkIndexA=link, physicsClientId=scene.client)]
+    finally:
+        pybullet.removeBody(probe, physicsClientId=scene.client)
+    assert min(gaps) >= scene.head_clearance - 1e-3
+
+
+def test_moving_the_person_equals_setting_them_there(scene):
+    """move_person shifts the bodies; the same person again reuses them."""
+    joints = person(0.9)
+    voxels = occupancy_voxels(joints, 0.04)
+    head = body_parts_from_skeleton(joints)['head'].position
+    offset = np.array([-0.25, 0.1, 0.0])
+    states = np.random.default_rng(4).uniform(scene.lower, scene.upper, size=(300, 7))
+    scene.set_endpoints(None, None)
+    scene.set_person_voxels(voxels + offset, 0.04, head=np.asarray(head) + offset)
+    expected = [scene.valid(state) for state in states]
+    scene.set_person_voxels(voxels, 0.04, head=head)
+    bodies = set(scene.exact_bodies)
+    scene.set_person_voxels(voxels.copy(), 0.04, head=head)
+    assert scene.exact_bodies == bodies
+    scene.move_person(offset)
+    assert [scene.valid(state) for state in states] == expected
+    assert 0 < sum(expected) < len(expected)
+    scene.move_person((0.0, 0.0, 0.0))
+
+
+def test_ik_is_seeded_by_solutions_of_nearby_goals(scene):
+    """Goals 1-3 cm from a solved one are solved by the first attempt, next to its solution."""
+    joints = person(0.9)
+    scene.set_person_joints(joints)
+    (goal,) = instantiate(HAT, body_parts_from_skeleton(joints))
+    scene.set_endpoints(None, goal.pose.position)
+    scene.remembered.clear()
+    rng = np.random.default_rng(5)
+    (first,) = scene.solve_ik(goal, rng, attempts=60, wanted=1)
+    assert len(scene.remembered) == 1
+    for dy in (-0.02, -0.01, 0.01, 0.02, 0.03):
+        scene.remembered.clear()
+        scene.remembered.append((scene.tip_pose(first), first))
+        nearby = type(goal)(goal.pose.translated((0.0, dy, 0.0)), goal.tolerance)
+        # A random seed succeeds in one attempt about a third of the time, and far away.
+        (solution,) = scene.solve_ik(nearby, rng, attempts=1, wanted=1)
+        assert np.max(np.abs(solution - first)) < 0.5
 
 
 def test_out_of_reach_and_blocked_starts_are_named(scene):

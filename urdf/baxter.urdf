@@ -380,13 +380,13 @@
       <inertia ixx="0.0006929" ixy="0" ixz="0" iyy="0.0006929" iyz="0" izz="0.000631674"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.056775" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.06" length="0.11355"/></geometry>
+      <origin xyz="0 0 0.026775" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.06" length="0.05355"/></geometry>
       <material name="red"/>
     </visual>
     <collision>
-      <origin xyz="0 0 0.056775" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.06" length="0.11355"/></geometry>
+      <origin xyz="0 0 0.026775" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.06" length="0.05355"/></geometry>
     </collision>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -398,12 +398,12 @@
       <geometry><sphere radius="0.06"/></geometry>
     </collision>
     <visual>
-      <origin xyz="0 0 0.11355" rpy="0 0 0"/>
+      <origin xyz="0 0 0.05355" rpy="0 0 0"/>
       <geometry><sphere radius="0.06"/></geometry>
       <material name="red"/>
     </visual>
     <collision>
-      <origin xyz="0 0 0.11355" rpy="0 0 0"/>
+      <origin xyz="0 0 0.05355" rpy="0 0 0"/>
       <geometry><sphere radius="0.06"/></geometry>
     </collision>
   </link>
@@ -740,13 +740,13 @@
       <inertia ixx="0.0006929" ixy="0" ixz="0" iyy="0.0006929" iyz="0" izz="0.000631674"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.056775" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.06" length="0.11355"/></geometry>
+      <origin xyz="0 0 0.026775" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.06" length="0.05355"/></geometry>
       <material name="red"/>
     </visual>
     <collision>
-      <origin xyz="0 0 0.056775" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.06" length="0.11355"/></geometry>
+      <origin xyz="0 0 0.026775" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.06" length="0.05355"/></geometry>
     </collision>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -758,12 +758,12 @@
       <geometry><sphere radius="0.06"/></geometry>
     </collision>
     <visual>
-      <origin xyz="0 0 0.11355" rpy="0 0 0"/>
+      <origin xyz="0 0 0.05355" rpy="0 0 0"/>
       <geometry><sphere radius="0.06"/></geometry>
       <material name="red"/>
     </visual>
     <collision>
-      <origin xyz="0 0 0.11355" rpy="0 0 0"/>
+      <origin xyz="0 0 0.05355" rpy="0 0 0"/>
       <geometry><sphere radius="0.06"/></geometry>
     </collision>
   </link>

@@ -51,8 +51,11 @@ class ArmPlanner(Node):
         arm = declare(self, 'arm', 'right', 'The arm that dresses')
         clearance = declare(self, 'clearance', 0.05,
                             'Margin (m) kept from the person except near the goal')
-        approach = declare(self, 'approach_radius', 0.15,
+        approach = declare(self, 'approach_radius', 0.2,
                            'Within this distance (m) of the goal or start the margin is off')
+        head_clearance = declare(
+            self, 'head_clearance', 0.015,
+            'Margin (m) the links behind the hand keep from the head, even at the goal')
         self.config = PlannerConfig(
             time_budget=declare(self, 'time_budget', 1.0, 'Seconds to find a path'),
             ik_attempts=declare(self, 'ik_attempts', 60, 'IK tries per goal'),
@@ -73,7 +76,9 @@ class ArmPlanner(Node):
         self.urdf = pathlib.Path(urdf) if urdf else urdf_path()
         try:
             seed_ompl(seed + 1)
-            self.scene = PlanningScene(self.urdf, arm, clearance, approach)
+            self.scene = PlanningScene(self.urdf, arm, clearance, approach, head_clearance)
+        except ValueError as error:
+            raise StartupError(f'arm planner not started: {error}') from None
         except Exception as error:  # pybullet raises plain errors for a bad URDF
             raise StartupError(f'arm planner not started: cannot load {self.urdf}: '
                                f'{error}') from None
@@ -190,7 +195,7 @@ class ArmPlanner(Node):
             return
         signature = person_signature(self.parts, self.voxels, template.anchor_part)
         key = cache_key(self.urdf.read_text(), pathlib.Path(template_path).read_text(),
-                        self.grid, signature)
+                        self.grid, signature, {'head_clearance': self.scene.head_clearance})
         feasible = load_cached(self.cache_dir, key)
         cached = feasible is not None
         seconds = 0.0

@@ -8,8 +8,9 @@ every goal of the template has two distinct collision-free IK solutions in the p
 own model (one lucky solution marks a cell the planner will not reliably use). The
 person, as vision sees them (occupancy voxels and body parts), is moved to each cell.
 
-Maps are cached on disk under a key of the URDF, the template, the grid and the person's
-shape (anchor height and body extent, rounded), so a change to either rebuilds them.
+Maps are cached on disk under a key of the URDF, the template, the grid, the planning
+scene's settings that decide a goal's validity (its head clearance) and the person's shape
+(anchor height and body extent, rounded), so a change to any of them rebuilds the map.
 """
 
 from dataclasses import asdict, dataclass
@@ -22,7 +23,7 @@ from baxter_dressing.core.repositioning import FeasibleSet
 from baxter_dressing.core.templates import instantiate
 import numpy as np
 
-CACHE_VERSION = 4
+CACHE_VERSION = 5
 
 
 @dataclass(frozen=True)
@@ -51,12 +52,12 @@ def person_signature(parts, voxels, anchor_part):
     return {'anchor_z': round(float(anchor[2]) / 0.05) * 0.05, 'extent': extent}
 
 
-def cache_key(urdf_text, template_text, grid, signature):
-    """Return the cache key (hex) of a map."""
+def cache_key(urdf_text, template_text, grid, signature, scene_settings=None):
+    """Return the cache key (hex) of a map; ``scene_settings`` is a JSON-able dict."""
     text = json.dumps({'version': CACHE_VERSION, 'urdf': hashlib.sha256(
         urdf_text.encode()).hexdigest(), 'template': hashlib.sha256(
         template_text.encode()).hexdigest(), 'grid': asdict(grid),
-        'person': signature}, sort_keys=True)
+        'person': signature, 'scene': scene_settings or {}}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
@@ -70,10 +71,11 @@ def build_map(scene, template, parts, voxels, voxel_size, grid, rng, ik_attempts
     # Neighbouring cells have neighbouring solutions: IK seeded from a neighbour's solution
     # succeeds where random seeds rarely do (the sweep goes along y, then x).
     found = {}
+    scene.set_person_voxels(voxels, voxel_size, head=parts['head'].position)
     for cell in cells:
         offset = cell - anchor
         moved = {name: pose.translated(offset) for name, pose in parts.items()}
-        scene.set_person_voxels(voxels + offset, voxel_size, head=moved['head'].position)
+        scene.move_person(offset)
         if not scene.person_clear_of_robot():
             continue  # the person cannot stand inside the pedestal
         key = tuple(np.round(cell[:2] / grid.resolution).astype(int))
@@ -93,6 +95,7 @@ def build_map(scene, template, parts, voxels, voxel_size, grid, rng, ik_attempts
         if reachable:
             feasible.append(cell)
             found[key] = solutions
+    scene.move_person((0.0, 0.0, 0.0))
     statistics = {'cells': len(cells), 'feasible': len(feasible),
                   'seconds': time.perf_counter() - began}
     return FeasibleSet(template.anchor_part, np.array(feasible).reshape(-1, 3),

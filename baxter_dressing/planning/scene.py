@@ -4,19 +4,25 @@ The planner's world: Baxter and the person in a pybullet DIRECT client of its ow
 
 State validity is a pybullet collision check of the right arm against itself, the torso,
 pedestal, head and left arm (the link pairs of collision_pairs), and against the person's
-occupancy. The person is kept as two compound bodies of voxel boxes: one exact, one grown by
-the clearance margin. Far from the goal the arm must clear the grown body; within
+occupancy. The robot is loaded with its capsules fused (see capsules.py). The person is
+kept as two sets of compound bodies of capsules around voxel columns: one exact, one
+grown by the clearance margin. Far from the goal the arm must clear the grown body; within
 ``approach_radius`` of the goal (or of where the motion starts) only the exact body counts:
 the gripper and hand may touch it (they carry the garment onto the person). The head is a
-sphere at vision's head position rather than voxels (see set_person_voxels).
+sphere at vision's head position rather than voxels (see set_person_voxels), and near the
+goal the links behind the hand still keep ``head_clearance`` from it.
 """
 
+import collections
 import math
+import pathlib
+import tempfile
 
 from baxter_dressing.core.body import JOINT_INDEX
 from baxter_dressing.core.geometry import normalize, quaternion_multiply
 from baxter_dressing.core.occupancy import occupancy_voxels
 from baxter_dressing.core.poses import Pose
+from baxter_dressing.planning.capsules import fuse_capsules
 from baxter_dressing.sim.baxter_urdf import ARM_JOINTS, NEUTRAL_POSITIONS
 from baxter_dressing.sim.collision_pairs import link_names, self_collision_pairs
 import numpy as np
@@ -26,6 +32,8 @@ GRIPPER_LINKS = ('hand', 'gripper_base')
 COMPOUND_LIMIT = 16  # pybullet's most shapes in one compound collision shape
 ARM_GROUP, STATIC_GROUP, PERSON_GROUP = 1, 2, 4
 HEAD_RADIUS = 0.095  # m: the head as a sphere about vision's head joint (half-width 7.5-10 cm)
+REMEMBERED_SOLUTIONS = 64  # recent IK solutions kept as seeds for the next goals
+REMEMBERED_SEEDS = 3  # of them tried first, the nearest to the new goal
 
 
 def merge_columns(centres, voxel_size):
@@ -62,16 +70,31 @@ def merge_columns(centres, voxel_size):
 class PlanningScene:
     """Baxter's right arm and the person, for validity checks, FK and IK."""
 
-    def __init__(self, urdf_path, arm='right', clearance=0.05, approach_radius=0.2):
-        """Load the robot into a new DIRECT client; the other arm rests at neutral."""
+    def __init__(self, urdf_path, arm='right', clearance=0.05, approach_radius=0.2,
+                 head_clearance=0.015):
+        """
+        Load the robot into a new DIRECT client; the other arm rests at neutral.
+
+        ``head_clearance`` is what the links behind the hand keep from the head even on the
+        final approach: the hat's approach passes the wrist just behind the head, and
+        vision's head position is off by millimetres.
+        """
+        if min(clearance, approach_radius, head_clearance) < 0.0:
+            raise ValueError('clearance, approach_radius and head_clearance must be >= 0')
         self.client = pybullet.connect(pybullet.DIRECT)
         self.arm = arm
         self.clearance = float(clearance)
         self.approach_radius = float(approach_radius)
+        self.head_clearance = float(head_clearance)
         c = self.client
-        self.robot = pybullet.loadURDF(str(urdf_path), useFixedBase=True,
-                                       flags=pybullet.URDF_USE_SELF_COLLISION,
-                                       physicsClientId=c)
+        urdf_path = pathlib.Path(urdf_path)
+        text, _ = fuse_capsules(urdf_path.read_text(encoding='utf-8'), urdf_path.parent)
+        with tempfile.TemporaryDirectory(prefix='baxter_dressing_') as folder:
+            fused_path = pathlib.Path(folder) / urdf_path.name
+            fused_path.write_text(text, encoding='utf-8')
+            self.robot = pybullet.loadURDF(str(fused_path), useFixedBase=True,
+                                           flags=pybullet.URDF_USE_SELF_COLLISION,
+                                           physicsClientId=c)
         names = link_names(self.robot, c)
         self.link_index = {name: index for index, name in names.items()}
         joint_index = {pybullet.getJointInfo(self.robot, i, physicsClientId=c)[1].decode(): i
@@ -110,6 +133,10 @@ class PlanningScene:
                                                  physicsClientId=c)
         self.exact_bodies = set()
         self.grown_bodies = set()
+        self.head_body = None
+        self._person = None  # the (voxels, voxel size, head) the bodies were made from
+        self._placed = {}  # body: its base position as made
+        self.remembered = collections.deque(maxlen=REMEMBERED_SOLUTIONS)
         self.checks = 0
         self.goal_position = None
         self.start_position = None
@@ -123,14 +150,21 @@ class PlanningScene:
     # ------------------------------------------------------------------ the person
 
     def _bodies(self, boxes, grow):
-        """Create static bodies holding ``boxes`` [(centre, half extents)], 16 to a body."""
+        """
+        Create static bodies covering ``boxes`` [(centre, half extents)], 16 to a body.
+
+        Each voxel column becomes the vertical capsule around it, grown by ``grow``: it
+        covers the column (its radius reaches the column's corners) and pybullet checks
+        the arm's capsules against it in closed form, where a box needs GJK/EPA.
+        """
         c = self.client
         bodies = []
         for first in range(0, len(boxes), COMPOUND_LIMIT):
             chunk = boxes[first:first + COMPOUND_LIMIT]
             shape = pybullet.createCollisionShapeArray(
-                [pybullet.GEOM_BOX] * len(chunk),
-                halfExtents=[[float(h) + grow for h in half] for _, half in chunk],
+                [pybullet.GEOM_CAPSULE] * len(chunk),
+                radii=[math.hypot(half[0], half[1]) + grow for _, half in chunk],
+                lengths=[2.0 * float(half[2]) for _, half in chunk],
                 collisionFramePositions=[[float(v) for v in centre] for centre, _ in chunk],
                 physicsClientId=c)
             body = pybullet.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape,
@@ -152,17 +186,26 @@ class PlanningScene:
 
     def set_person_voxels(self, centres, voxel_size, head=None):
         """
-        Replace the person with boxes at voxel ``centres`` (an (N, 3) array in base).
+        Replace the person with the voxels at ``centres`` (an (N, 3) array in base).
 
         With ``head`` (its centre), the voxels of the head are replaced by a sphere of
         HEAD_RADIUS there: the garment goes onto the head, so the last centimetres of the
         approach are checked against the head as vision measures it, not against voxels that
-        stand out from it by up to half a voxel diagonal.
+        stand out from it by up to half a voxel diagonal. The same person again (as for
+        each plan while they stand still) only moves the bodies back into place.
         """
+        centres = np.asarray(centres, dtype=float).reshape(-1, 3)
+        person = (centres, float(voxel_size), None if head is None else np.asarray(head))
+        if self._person is not None and all(
+                (a is None and b is None) or (a is not None and b is not None and
+                                              np.array_equal(a, b))
+                for a, b in zip(person, self._person)):
+            self.move_person((0.0, 0.0, 0.0))
+            return
+        self._person = person
         for body in self.exact_bodies | self.grown_bodies:
             pybullet.removeBody(body, physicsClientId=self.client)
         self.voxel_size = float(voxel_size)
-        centres = np.asarray(centres, dtype=float).reshape(-1, 3)
         spheres = []
         if head is not None and len(centres):
             head = np.asarray(head, dtype=float)
@@ -171,17 +214,38 @@ class PlanningScene:
             centres = centres[~(near_head & (centres[:, 2] > head[2] - HEAD_RADIUS / 2.0))]
             spheres = [head]
         boxes = merge_columns(centres, voxel_size)
-        self.exact_bodies = set(self._bodies(boxes, 0.0)) | {
-            self._sphere(centre, HEAD_RADIUS) for centre in spheres}
+        # The "exact" head is grown by head_clearance: only the gripper may touch it, and the
+        # gripper may touch anything near the goal, so the growth binds the other links only.
+        self.head_body = (self._sphere(spheres[0], HEAD_RADIUS + self.head_clearance)
+                          if spheres else None)
+        self.exact_bodies = set(self._bodies(boxes, 0.0)) | (
+            {self.head_body} if spheres else set())
         self.grown_bodies = set(self._bodies(boxes, self.clearance)) | {
-            self._sphere(centre, HEAD_RADIUS + self.clearance) for centre in spheres}
+            self._sphere(centre, HEAD_RADIUS + max(self.clearance, self.head_clearance))
+            for centre in spheres}
+        self._placed = {body: pybullet.getBasePositionAndOrientation(
+            body, physicsClientId=self.client)[0]
+            for body in self.exact_bodies | self.grown_bodies}
+
+    def move_person(self, offset):
+        """
+        Shift the person last set by ``offset`` (m, in base) from where they were set.
+
+        Creating the bodies costs milliseconds; moving them costs microseconds, so the
+        reachability map moves one person from cell to cell.
+        """
+        for body, position in self._placed.items():
+            pybullet.resetBasePositionAndOrientation(
+                body, [float(a) + float(b) for a, b in zip(position, offset)], (0, 0, 0, 1),
+                physicsClientId=self.client)
 
     def person_clear_of_robot(self):
         """Return True when the person overlaps none of the robot's fixed parts."""
         for body in self.exact_bodies:
+            overlap = self.head_clearance if body == self.head_body else 0.0
             for point in pybullet.getClosestPoints(self.robot, body, 0.0,
                                                    physicsClientId=self.client):
-                if point[3] not in self.arm_links:
+                if point[3] not in self.arm_links and point[8] < -overlap:
                     return False
         return True
 
@@ -261,7 +325,8 @@ class PlanningScene:
     def clearance_to_person(self, positions, limit=1.0):
         """Return the smallest distance from the arm to the exact person (m), up to limit."""
         self.set_arm(positions)
-        distances = [point[8] for body in self.exact_bodies
+        distances = [point[8] + (self.head_clearance if body == self.head_body else 0.0)
+                     for body in self.exact_bodies
                      for point in pybullet.getClosestPoints(self.robot, body, limit,
                                                             physicsClientId=self.client)]
         return min([limit] + distances)
@@ -273,7 +338,9 @@ class PlanningScene:
         Return up to ``wanted`` valid joint solutions whose tip pose satisfies ``goal``.
 
         Target poses are sampled inside the goal's tolerances; each IK run starts from one
-        of ``seeds`` (e.g. the current arm) or from a random configuration.
+        of ``seeds`` (e.g. the current arm), then from the remembered solutions of the
+        nearest earlier goals (goals come in runs: the same garment on a person who moved a
+        little), then from random configurations.
         """
         c = self.client
         n = len(self.movable)
@@ -284,7 +351,7 @@ class PlanningScene:
         ranges = [high - low for low, high in zip(lower, upper)]
         solutions = []
         tolerance = np.asarray(goal.tolerance)
-        seeds = list(seeds)
+        seeds = list(seeds) + self._nearest_remembered(goal.pose)
         for attempt in range(attempts):
             seed = (np.asarray(seeds[attempt]) if attempt < len(seeds)
                     else rng.uniform(self.lower, self.upper))
@@ -309,9 +376,19 @@ class PlanningScene:
             if any(np.linalg.norm(candidate - other) < 0.1 for other in solutions):
                 continue
             solutions.append(candidate)
+            self.remembered.append((self.tip_pose(candidate), candidate))
             if len(solutions) >= wanted:
                 break
         return solutions
+
+    def _nearest_remembered(self, pose):
+        """Return the remembered solutions whose tip poses are nearest ``pose``."""
+        def distance(entry):
+            other = entry[0]
+            turn = 1.0 - abs(float(np.dot(other.orientation, pose.orientation)))
+            return float(np.linalg.norm(np.subtract(other.position, pose.position))) + turn
+        nearest = sorted(self.remembered, key=distance)[:REMEMBERED_SEEDS]
+        return [solution for _, solution in nearest]
 
 
 def interpolate(path, max_step):

@@ -111,18 +111,27 @@ def _shapes(xyz, rpy, geometry, material):
             + _shape('collision', xyz, rpy, geometry))
 
 
-def _capsule_link(name, end, radius, mass, material):
+def _capsule_link(name, end, radius, mass, material, inset=0.0):
+    """
+    Return a link whose collision is a capsule from its origin towards ``end``.
+
+    The capsule's segment stops ``inset`` short of ``end``, so its round cap stands out
+    ``radius - inset`` past it.
+    """
     end = np.asarray(end, dtype=float)
     length = float(np.linalg.norm(end))
-    middle = tuple(end / 2.0)
+    segment_end = end * (length - inset) / length
+    segment = length - inset
+    middle = tuple(segment_end / 2.0)
     rpy = _segment_rpy(end)
-    body = _shapes(middle, rpy, f'<cylinder radius="{radius}" length="{length:.6g}"/>',
+    body = _shapes(middle, rpy, f'<cylinder radius="{radius}" length="{segment:.6g}"/>',
                    material)
     body += _shapes((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), f'<sphere radius="{radius}"/>', material)
-    body += _shapes(tuple(end), (0.0, 0.0, 0.0), f'<sphere radius="{radius}"/>', material)
+    body += _shapes(tuple(segment_end), (0.0, 0.0, 0.0), f'<sphere radius="{radius}"/>',
+                    material)
     inertia = (mass * (3 * radius ** 2 + length ** 2) / 12.0,) * 2 + (mass * radius ** 2 / 2,)
-    return (f'  <link name="{name}">\n' + _inertial(mass, middle, rpy, inertia) + body
-            + '  </link>\n')
+    return (f'  <link name="{name}">\n' + _inertial(mass, tuple(end / 2.0), rpy, inertia)
+            + body + '  </link>\n')
 
 
 def _joint(name, kind, parent, child, xyz, rpy, limits=None):
@@ -155,7 +164,11 @@ def _arm(side):
             ARM_CHAIN, ends):
         text += _joint(f'{side}_{joint}', 'revolute', parent, f'{side}_{child}', xyz, rpy,
                        (lower, upper, velocity, effort))
-        text += _capsule_link(f'{side}_{child}', end, CAPSULE_RADIUS[child], mass, 'red')
+        # The wrist's cap ends at the hand's mounting plate: a cap centred on the plate would
+        # stand 6 cm out past it, around the hand, where the real wrist has nothing.
+        radius = CAPSULE_RADIUS[child]
+        text += _capsule_link(f'{side}_{child}', end, radius, mass, 'red',
+                              inset=radius if child == 'wrist' else 0.0)
         parent = f'{side}_{child}'
     text += _joint(f'{side}_hand', 'fixed', f'{side}_wrist', f'{side}_hand', HAND_OFFSET,
                    (0, 0, 0))
