@@ -7,7 +7,7 @@ solutions whose tip pose satisfies the goal. RRT-Connect plans to a pre-goal a l
 along the gripper's axis, and a straight final approach ends the path. The answer is
 infeasible when no goal solution exists (``no_ik``), when the start itself is in collision
 (``start_invalid``) or when no path is found within the time budget (``no_path``). Paths
-are simplified, made dense, and timed within the joints' velocity limits and a gripper
+are shortened, made dense, and timed within the joints' velocity limits and a gripper
 speed limit near the person (ISO 10218-1's 250 mm/s is the reference).
 """
 
@@ -103,8 +103,9 @@ def shorten(information, path):
     """
     Shorten an OMPL path in place: drop needless vertices, then rope-shortcut it.
 
-    Two passes rather than OMPL's full simplify(): on this problem they give the same
-    path length (median 5.0 rad) for a fortieth of the validity checks.
+    Two passes rather than OMPL's full simplify(): on the planning benchmark they give the
+    same median path length (5.0 rad) for a fifth of the validity checks (206 rather than
+    1,100 a plan).
     """
     simplifier = og.PathSimplifier(information)
     simplifier.reduceVertices(path)
