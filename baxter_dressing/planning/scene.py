@@ -82,6 +82,11 @@ class PlanningScene:
         if min(clearance, approach_radius, head_clearance) < 0.0:
             raise ValueError('clearance, approach_radius and head_clearance must be >= 0')
         self.client = pybullet.connect(pybullet.DIRECT)
+        # This client never renders. pybullet's built-in software renderer would tessellate
+        # every capsule made (about 0.15 ms each), most of the cost of setting the person.
+        renderer = pybullet.loadPlugin('tinyRendererPlugin', physicsClientId=self.client)
+        if renderer >= 0:
+            pybullet.unloadPlugin(renderer, physicsClientId=self.client)
         self.arm = arm
         self.clearance = float(clearance)
         self.approach_radius = float(approach_radius)
