@@ -73,6 +73,28 @@ def row(experiment, case, user, trial, report):
             'peak_memory_mb': report.get('peak_memory_mb', {}).get('all')}
 
 
+def read_rows(path):
+    """Return the rows of a results.csv written by an earlier run, with their types."""
+    def number(kind):
+        return lambda text: kind(text) if text not in ('', 'None') else None
+
+    def flag(text):
+        return {'True': True, 'False': False}.get(text)
+
+    types = {'trial': int, 'success': flag, 'hat_on_head': flag, 'duration': float,
+             'wall_time': float, 'interactions': int, 'failed_requests': int, 'pauses': int,
+             'replans': int, 'planning_time': float, 'min_arm_body_distance': number(float),
+             'peak_memory_mb': number(float)}
+    with open(path, newline='', encoding='utf-8') as stream:
+        reader = csv.DictReader(stream)
+        missing = set(FIELDS) - set(reader.fieldnames or ())
+        if missing:
+            raise ValueError(f'{path} is not a dressing_evaluate results.csv: no '
+                             f'{", ".join(sorted(missing))}')
+        return [{name: types.get(name, str)(value) for name, value in line.items()}
+                for line in reader]
+
+
 def teach_perfect_model(database, user):
     """Store the person's true constraints (confidence 1) before the trials."""
     with ConstraintStore(database) as store:
@@ -92,7 +114,8 @@ def summarise(rows):
     """Print Table 1 and section 4.2 beside the paper's numbers."""
     print('\nTable 1 (simulated) beside the paper (Baxter, 2 users, 40 trials a case)')
     print(f'{"case":<5}{"trials":>7}{"success":>9}{"time (s)":>16}{"paper":>14}'
-          f'{"requests":>10}{"paper":>7}{"failed":>8}{"pauses":>8}{"min dist (m)":>14}')
+          f'{"requests":>10}{"paper":>7}{"failed":>8}{"pauses":>8}{"replans":>9}'
+          f'{"min dist (m)":>14}')
     for case in CASES:
         trials = [r for r in rows if r['experiment'] == 'table1' and r['case'] == case]
         if not trials:
@@ -109,6 +132,7 @@ def summarise(rows):
               f'{statistics.fmean(r["interactions"] for r in trials):>10.2f}{paper[2]:>7.1f}'
               f'{statistics.fmean(r["failed_requests"] for r in trials):>8.2f}'
               f'{statistics.fmean(r["pauses"] for r in trials):>8.2f}'
+              f'{statistics.fmean(r["replans"] for r in trials):>9.2f}'
               f'{min(distances) if distances else float("nan"):>14.3f}')
     learned = [r for r in rows if r['experiment'] == 'learned']
     if learned:
@@ -126,6 +150,13 @@ def summarise(rows):
         for r in curve:
             print(f'  episode {r["trial"] + 1:>2}: {r["duration"]:6.1f} s, '
                   f'{r["interactions"]} requests, {r["failed_requests"]} failed')
+    ran = [r for r in rows if r['wall_time']]
+    if ran:
+        simulated = sum(r['duration'] for r in ran)
+        wall = sum(r['wall_time'] for r in ran)
+        print(f'\nSimulated {simulated:.0f} s of dressing in {wall:.0f} s of wall time '
+              f'({simulated / wall:.2f} x real time; wall time runs from the start request to '
+              f'the written report)')
     memory = [r['peak_memory_mb'] for r in rows if r['peak_memory_mb']]
     if memory:
         print(f'\nPeak resident memory of all nodes together: {max(memory):.0f} MB '
@@ -164,6 +195,8 @@ def plot(rows, path):
                    label='time (s)')
         curve.plot([r['trial'] + 1 for r in points], [r['interactions'] for r in points],
                    's-', label='requests')
+        curve.plot([r['trial'] + 1 for r in points], [r['failed_requests'] for r in points],
+                   'x-', label='failed requests')
         curve.set_xlabel('episode')
         curve.legend()
     curve.set_title('learning curve')
@@ -184,9 +217,22 @@ def main(argv=None):
     parser.add_argument('--cases', default='ABCD')
     parser.add_argument('--real-time-factor', type=float, default=3.0)
     parser.add_argument('--output', default='evaluation')
+    parser.add_argument('--from-csv', metavar='RESULTS_CSV',
+                        help='run nothing: print the tables and write results.png into '
+                             '--output from the results.csv of an earlier run')
     args = parser.parse_args(argv)
     signal.signal(signal.SIGTERM, _terminate)
     output = pathlib.Path(args.output)
+    if args.from_csv:
+        try:
+            rows = read_rows(args.from_csv)
+        except (OSError, ValueError) as error:
+            print(f'dressing_evaluate: {error}', file=sys.stderr)
+            return 2
+        output.mkdir(parents=True, exist_ok=True)
+        summarise(rows)
+        plot(rows, output / 'results.png')
+        return 0 if all(r['success'] for r in rows) else 1
     output.mkdir(parents=True, exist_ok=True)
     cache = output / 'reachability'
     users = [user for user in args.users.split(',') if user]
