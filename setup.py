@@ -23,6 +23,7 @@ TOOLS = {
     'dressing_episode': 'baxter_dressing.tools.episode:main',
     'dressing_evaluate': 'baxter_dressing.tools.evaluate:main',
     'dressing_benchmark_safety': 'baxter_dressing.tools.benchmark_safety:main',
+    'dressing_reachability': 'baxter_dressing.tools.maps:main',
 }
 
 

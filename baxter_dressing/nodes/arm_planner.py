@@ -205,7 +205,8 @@ class ArmPlanner(Node):
                                              self.map_ik_attempts)
             seconds = statistics['seconds']
             try:
-                save_cached(self.cache_dir, key, feasible, statistics)
+                save_cached(self.cache_dir, key, feasible, statistics,
+                            {'template': template.name, 'person': signature})
             except OSError as error:
                 self.get_logger().warning(f'reachability map not cached: {error}')
         self.get_logger().info(f'reachability of {template.name}: {len(feasible.positions)} '

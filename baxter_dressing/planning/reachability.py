@@ -113,13 +113,14 @@ def load_cached(cache_dir, key):
         return None
 
 
-def save_cached(cache_dir, key, feasible, statistics):
-    """Write a map to the cache (atomically)."""
+def save_cached(cache_dir, key, feasible, statistics, about=None):
+    """Write a map to the cache (atomically); ``about`` says what it is of, for people."""
     folder = pathlib.Path(cache_dir)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f'reachability-{key}.json'
     temporary = path.with_suffix('.tmp')
     temporary.write_text(json.dumps({
+        'version': CACHE_VERSION, 'about': about or {},
         'anchor_part': feasible.anchor_part, 'resolution': feasible.resolution,
         'positions': feasible.positions.tolist(), 'statistics': statistics}),
         encoding='utf-8')

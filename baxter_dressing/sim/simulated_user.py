@@ -203,9 +203,13 @@ class SimulatedUser:
         """Return the person's true (15, 3) joints in base at ``now``."""
         return self._joints(self.state, now)
 
+    def resting_joints(self):
+        """Return the person's true (15, 3) joints in base, without tremor or attempt."""
+        return self._joints(self.state)
+
     def body_parts(self):
         """Return the person's true body parts in base (no tremor or attempt)."""
-        return body_parts_from_skeleton(self._joints(self.state))
+        return body_parts_from_skeleton(self.resting_joints())
 
     def _violations(self, state):
         try:
