@@ -195,7 +195,7 @@ class ArmPlanner(Node):
             return
         signature = person_signature(self.parts, self.voxels, template.anchor_part)
         key = cache_key(self.urdf.read_text(), pathlib.Path(template_path).read_text(),
-                        self.grid, signature, {'head_clearance': self.scene.head_clearance})
+                        self.grid, signature, self.scene.goal_settings())
         feasible = load_cached(self.cache_dir, key)
         cached = feasible is not None
         seconds = 0.0

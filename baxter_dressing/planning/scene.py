@@ -36,6 +36,11 @@ REMEMBERED_SOLUTIONS = 64  # recent IK solutions kept as seeds for the next goal
 REMEMBERED_SEEDS = 3  # of them tried first, the nearest to the new goal
 
 
+def _same(a, b):
+    """Return True when a and b are both None or equal arrays (or numbers)."""
+    return (a is None) == (b is None) and (a is None or np.array_equal(a, b))
+
+
 def merge_columns(centres, voxel_size):
     """
     Return [(centre, half extents)] boxes covering the voxels, merged along z.
@@ -146,6 +151,10 @@ class PlanningScene:
         self.goal_position = None
         self.start_position = None
 
+    def goal_settings(self):
+        """Return the settings that decide whether a goal is valid, for map cache keys."""
+        return {'head_clearance': self.head_clearance}
+
     def close(self):
         """Disconnect the client."""
         if self.client is not None:
@@ -201,10 +210,7 @@ class PlanningScene:
         """
         centres = np.asarray(centres, dtype=float).reshape(-1, 3)
         person = (centres, float(voxel_size), None if head is None else np.asarray(head))
-        if self._person is not None and all(
-                (a is None and b is None) or (a is not None and b is not None and
-                                              np.array_equal(a, b))
-                for a, b in zip(person, self._person)):
+        if self._person is not None and all(map(_same, person, self._person)):
             self.move_person((0.0, 0.0, 0.0))
             return
         self._person = person

@@ -65,7 +65,7 @@ def build(args):
         signature = person_signature(parts, voxels, template.anchor_part)
         key = cache_key(urdf.read_text(encoding='utf-8'),
                         pathlib.Path(template_path).read_text(encoding='utf-8'), grid,
-                        signature, {'head_clearance': scene.head_clearance})
+                        signature, scene.goal_settings())
         feasible = None if args.force else load_cached(args.cache, key)
         if feasible is not None:
             print(f'{template.name} for {profile.name}: {len(feasible.positions)} feasible '
