@@ -7,9 +7,9 @@ import pathlib
 from baxter_dressing.core.actions import Expectation, verify_expectation
 from baxter_dressing.core.constraints import Constraint
 from baxter_dressing.core.executive import (
-    Abort, AskUser, BodyParts, ExecutePlan, ExecutionFinished, Executive, ExecutiveConfig,
-    Finished, HaltArm, Motion, OpenGripper, PlanGoal, PlanResult, SendEvidence, Start, Tick,
-    Verdict)
+    Abort, AskUser, BodyParts, ExecutePlan, ExecutionAccepted, ExecutionFinished, Executive,
+    ExecutiveConfig, Finished, GripperReleased, HaltArm, Motion, OpenGripper, PlanGoal,
+    PlanResult, SendEvidence, Start, Tick, Verdict)
 from baxter_dressing.core.poses import PoseGoal
 from baxter_dressing.core.records import VerdictRecord
 from baxter_dressing.core.repositioning import FeasibleSet
@@ -71,7 +71,9 @@ class FakeWorld:
         for _ in range(max_events):
             if not events:
                 self.now += 0.1
-                events.extend([BodyParts(self.now, self.parts()), Tick(self.now)])
+                # Vision's streams: body parts and the motion state, then time passes.
+                events.extend([BodyParts(self.now, self.parts()), Motion(self.now, 'stopped'),
+                               Tick(self.now)])
             for command in executive.handle(events.popleft()):
                 self.log.append(command)
                 if isinstance(command, Finished):
@@ -87,10 +89,13 @@ class FakeWorld:
             self.now += 2.0
             if self.moves_left:
                 self.moves_left -= 1
-                return [Motion(self.now, 'moving'), Motion(self.now + 1.0, 'stopped'),
+                return [ExecutionAccepted(command.token), Motion(self.now, 'moving'),
+                        Motion(self.now + 1.0, 'stopped'),
                         ExecutionFinished(command.token, False, 'halted')]
-            return [BodyParts(self.now, self.parts()),
+            return [ExecutionAccepted(command.token), BodyParts(self.now, self.parts()),
                     ExecutionFinished(command.token, True)]
+        if isinstance(command, OpenGripper):
+            return [GripperReleased(True, 'released')]
         if isinstance(command, AskUser):
             self.now += 5.0
             if not self.responds:

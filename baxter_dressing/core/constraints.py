@@ -21,6 +21,7 @@ its confidence, so less certain constraints get tested and refined.
 
 from dataclasses import dataclass, replace
 import math
+import re
 
 from baxter_dressing.core.actions import dimension_value, moved_parts, shortfall
 from baxter_dressing.core.body import check_body_part
@@ -29,6 +30,11 @@ from baxter_dressing.core.geometry import wrap_angle
 CONSTRAINT_DIMENSIONS = ('x', 'y', 'z', 'yaw')
 RELATIONS = ('>', '<')
 EVIDENCE_KINDS = ('shortfall', 'passed')
+# Physical bounds: nothing the robot can reach or see lies further from its base.
+MAX_COORDINATE = 5.0  # m
+MAX_COUNT = 1_000_000
+# A user id is a short name, never a path: it keys the database and names export files.
+USER_ID_PATTERN = re.compile(r'[A-Za-z0-9][A-Za-z0-9_.-]{0,63}')
 
 
 def _difference(dimension, value, bound):
@@ -56,8 +62,16 @@ class Constraint:
             raise ValueError(f'relation must be ">" or "<", got {self.relation!r}')
         if not math.isfinite(self.value):
             raise ValueError(f'constraint value must be finite, got {self.value}')
-        if self.n_satisfied < 0 or self.n_failed < 0:
-            raise ValueError('evidence counts must be >= 0')
+        if self.dimension == 'yaw':
+            if abs(self.value) > 2 * math.pi:
+                raise ValueError(f'a yaw constraint must be within +-2 pi rad, got '
+                                 f'{self.value:g}')
+            object.__setattr__(self, 'value', wrap_angle(self.value))
+        elif abs(self.value) > MAX_COORDINATE:
+            raise ValueError(f'constraint value {self.value:g} m is more than '
+                             f'{MAX_COORDINATE:g} m from the base')
+        if not (0 <= self.n_satisfied <= MAX_COUNT and 0 <= self.n_failed <= MAX_COUNT):
+            raise ValueError(f'evidence counts must be in [0, {MAX_COUNT}]')
         if not 0.0 <= self.initial_confidence <= 1.0:
             raise ValueError('initial confidence must be in [0, 1]')
 
@@ -181,10 +195,10 @@ def apply_evidence(constraints, evidence, initial_confidence):
                 initial_confidence=initial_confidence)
         else:
             by_key[evidence.key] = replace(existing, value=evidence.value,
-                                           n_satisfied=existing.n_satisfied + 1)
+                                           n_satisfied=min(MAX_COUNT, existing.n_satisfied + 1))
     elif existing is not None:
         by_key[evidence.key] = replace(existing, value=evidence.value,
-                                       n_failed=existing.n_failed + 1)
+                                       n_failed=min(MAX_COUNT, existing.n_failed + 1))
     return sorted(by_key.values(), key=lambda constraint: constraint.key)
 
 

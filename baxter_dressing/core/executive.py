@@ -12,8 +12,17 @@ constraints, plan the repositioning requests (x, y, z, rotation), ask them one a
 learn from vision's verdicts, and loop until every goal is done.
 
 Algorithm 2 and the safety rules: the arm moves only while the person is stopped. When
-vision says moving or lost, or body parts stop arriving (watchdog), the arm is halted at
-once; once the person is still again the goal is re-instantiated and replanned.
+vision says moving or lost, or its body parts or motion stream stop arriving (watchdog), the
+arm is halted at once; once the person is still again the goal is re-instantiated and
+replanned.
+
+Every wait has a bound and a named reason: waiting for the person to hold still
+(``still_timeout``), for the planner (``plan_timeout``, tried ``plan_attempts`` times), for
+the arm driver to accept a trajectory (``accept_timeout``) and to finish it (its duration
+plus ``execution_margin``), for the gripper (``release_timeout``) and for vision's verdict
+(the request's timeout plus ``verdict_margin``). When one runs out the arm is halted and the
+episode tries again or ends with a reason that names what did not answer. A clock that
+jumps back (a restarted simulator) ends the episode.
 """
 
 from dataclasses import dataclass, field
@@ -34,6 +43,7 @@ IDLE = 'idle'
 WAITING_FOR_STILL = 'waiting_for_still'
 PLANNING = 'planning'
 EXECUTING = 'executing'
+RELEASING = 'releasing'
 REQUESTING = 'requesting'
 SUCCEEDED = 'succeeded'
 FAILED = 'failed'
@@ -55,10 +65,45 @@ class ExecutiveConfig:
     max_unanswered: int = 2
     max_replans: int = 20
     max_selection_attempts: int = 5
-    watchdog_timeout: float = 0.5
+    watchdog_timeout: float = 0.3
     respond_within: float = 10.0
     request_timeout: float = 60.0
+    still_timeout: float = 60.0
+    plan_timeout: float = 10.0
+    plan_attempts: int = 3
+    accept_timeout: float = 2.0
+    execution_margin: float = 5.0
+    driver_attempts: int = 2
+    release_timeout: float = 5.0
+    verdict_margin: float = 5.0
+    clock_jump: float = 1.0
     seed: int = 0
+
+    def __post_init__(self):
+        """Refuse values that cannot work, saying which and why."""
+        positive = ('position_tolerance', 'orientation_tolerance', 'shortfall_threshold',
+                    'watchdog_timeout', 'respond_within', 'request_timeout', 'still_timeout',
+                    'plan_timeout', 'accept_timeout', 'release_timeout', 'clock_jump')
+        for name in positive:
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not 0.0 < value < 1e6:
+                raise ValueError(f'{name} must be a positive number of seconds or metres, '
+                                 f'got {value!r}')
+        for name in ('relax_margin', 'min_move', 'execution_margin', 'verdict_margin'):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not 0.0 <= value < 1e6:
+                raise ValueError(f'{name} must be >= 0, got {value!r}')
+        for name in ('max_requests', 'max_unanswered', 'max_replans', 'max_selection_attempts',
+                     'plan_attempts', 'driver_attempts'):
+            value = getattr(self, name)
+            if not isinstance(value, int) or not 1 <= value <= 1000:
+                raise ValueError(f'{name} must be an integer from 1 to 1000, got {value!r}')
+        if not 0.0 <= self.initial_confidence <= 1.0:
+            raise ValueError(f'initial_confidence must be in [0, 1], got '
+                             f'{self.initial_confidence!r}')
+        if self.selection_strategy not in ('nearest', 'uniform'):
+            raise ValueError(f'selection_strategy must be nearest or uniform, got '
+                             f'{self.selection_strategy!r}')
 
 
 # Events (inputs)
@@ -93,12 +138,28 @@ class Motion:
 
 @dataclass
 class PlanResult:
-    """The planner's answer for the plan with ``token``."""
+    """The planner's answer for the plan with ``token``; ``duration`` of its trajectory (s)."""
 
     token: int
     feasible: bool
     reason: str = ''
     planning_time: float = 0.0
+    duration: float = 0.0
+
+
+@dataclass
+class ExecutionAccepted:
+    """The arm driver accepted the trajectory of the plan with ``token`` (status executing)."""
+
+    token: int
+
+
+@dataclass
+class GripperReleased:
+    """The gripper answered the release: ``success`` and its message."""
+
+    success: bool
+    message: str = ''
 
 
 @dataclass
@@ -127,7 +188,7 @@ class Constraints:
 
 @dataclass
 class Tick:
-    """Time passes: checks the watchdog."""
+    """Time passes: checks the watchdog and every bounded wait."""
 
     now: float
 
@@ -213,6 +274,7 @@ class Executive:
         self.parts = None
         self.parts_stamp = None
         self.motion = LOST
+        self.motion_stamp = None
         self.clock = None
         self.constraints = []
         self._token = 0
@@ -233,6 +295,11 @@ class Executive:
         self.target = None
         self.reposition_reason = "I can't reach you from here."
         self.needs_replan = False
+        self.deadline = None       # (time, what runs out) of the current state's wait
+        self.waiting_since = None  # when the person was last asked to hold still
+        self.plan_duration = 0.0
+        self.plan_failures = 0     # plans the planner did not answer in time, in a row
+        self.driver_failures = 0   # trajectories the arm driver did not finish in time
         self.counts = {'interactions': 0, 'failed_requests': 0, 'unanswered_requests': 0,
                        'pauses': 0, 'replans': 0}
         self.planning_time = 0.0
@@ -247,10 +314,15 @@ class Executive:
         handler = getattr(self, f'_on_{type(event).__name__.lower()}', None)
         if handler is None:
             raise TypeError(f'unknown event {type(event).__name__}')
+        commands = []
+        if isinstance(event, Tick) and self.clock is not None:
+            if event.now < self.clock - self.config.clock_jump:
+                self._clock_jumped(commands, self.clock - event.now)
+                self.clock = event.now
+                return commands
         stamp = getattr(event, 'now', getattr(event, 'stamp', None))
         if stamp is not None:
             self.clock = max(self.clock, stamp) if self.clock is not None else stamp
-        commands = []
         handler(event, commands)
         return commands
 
@@ -269,7 +341,7 @@ class Executive:
         self.episode_id = event.episode_id
         self.constraints = list(event.constraints)
         self.started = event.now
-        self.state = WAITING_FOR_STILL
+        self._wait_for_still()
         self._say(commands, f'Episode {event.episode_id}: {event.template.name} for user '
                             f'{event.user_id} ({len(self.constraints)} known constraints).')
         self._try_plan(commands)
@@ -280,6 +352,7 @@ class Executive:
 
     def _on_motion(self, event, commands):
         previous, self.motion = self.motion, event.state
+        self.motion_stamp = event.now
         if event.state in (MOVING, LOST):
             if self.state in (PLANNING, EXECUTING):
                 self._pause(commands, f'the person is {event.state}')
@@ -289,6 +362,7 @@ class Executive:
     def _on_planresult(self, event, commands):
         if self.state != PLANNING or event.token != self._token:
             return
+        self.plan_failures = 0
         self.planning_time += event.planning_time
         if self.motion != STOPPED:
             self._pause(commands, 'the person moved while I planned')
@@ -296,6 +370,8 @@ class Executive:
         goal = self.template.goals[self.goal_index]
         if event.feasible:
             self.state = EXECUTING
+            self.plan_duration = max(0.0, event.duration)
+            self.deadline = (self.clock + self.config.accept_timeout, 'accept')
             self._say(commands, f'Moving to goal {self.goal_index + 1}/'
                                 f'{len(self.template.goals)} ({goal.name}).')
             commands.append(ExecutePlan(event.token))
@@ -304,24 +380,49 @@ class Executive:
         reason, self.reposition_reason = self.reposition_reason, "I can't reach you from here."
         self._reposition(commands, reason)
 
+    def _on_executionaccepted(self, event, commands):
+        if self.state != EXECUTING or event.token != self._token:
+            return
+        if self.deadline is not None and self.deadline[1] == 'accept':
+            self.deadline = (self.clock + self.plan_duration + self.config.execution_margin,
+                             'finish')
+
     def _on_executionfinished(self, event, commands):
         if self.state != EXECUTING or event.token != self._token:
             return
+        self.driver_failures = 0
         if not event.success:
             self._say(commands, f'The arm stopped before the goal ({event.reason}).')
-            self.state = WAITING_FOR_STILL
+            self._wait_for_still()
             self.needs_replan = True
             self._try_plan(commands)
             return
         goal = self.template.goals[self.goal_index]
         self._say(commands, f'Reached goal {goal.name}.')
         if goal.release:
+            self.state = RELEASING
+            self.deadline = (self.clock + self.config.release_timeout, 'release')
             commands.append(OpenGripper(self.goal_index))
             self._say(commands, 'Releasing the garment.')
+            return
+        self._after_goal(commands)
+
+    def _after_goal(self, commands):
+        goal = self.template.goals[self.goal_index]
         if goal.user_step is not None:
             self._ask(commands, goal.user_step, goal.user_step_text, is_step=True)
             return
         self._next_goal(commands)
+
+    def _on_gripperreleased(self, event, commands):
+        if self.state != RELEASING:
+            return
+        self.deadline = None
+        if not event.success:
+            self._finish(commands, False, f'the gripper did not release the garment '
+                                          f'({event.message or "no reason given"})')
+            return
+        self._after_goal(commands)
 
     def _on_verdict(self, event, commands):
         record = event.record
@@ -330,19 +431,15 @@ class Executive:
         if record.id != self.current_request.id:
             return
         request = self.current_request.motion_request()
+        self.deadline = None
         if record.outcome in ('timeout', 'cancelled'):
-            self.counts['unanswered_requests'] += 1
             self._say(commands, f'No answer to the request ({record.detail or record.outcome}).')
-            if self.counts['unanswered_requests'] >= self.config.max_unanswered:
-                self._finish(commands, False,
-                             f'the person did not respond to '
-                             f'{self.counts["unanswered_requests"]} requests')
-                return
-            self._ask(commands, request, self.current_request.text, self.request_is_step)
+            self._unanswered(commands, '')
             return
         if set(record.actual) != set(self.request_start_parts):
             self._say(commands, 'The verdict lacks body parts; asking again.')
-            self._ask(commands, request, self.current_request.text, self.request_is_step)
+            self._ask(commands, request, self.current_request.reason, self.request_is_step,
+                      again=True)
             return
         self.parts = record.actual
         evidence = evidence_from_verdict(
@@ -359,33 +456,112 @@ class Executive:
                 self._ask(commands, self.pending_requests.pop(0), '')
             else:
                 self.current_request = None
-                self.state = WAITING_FOR_STILL
+                self._wait_for_still()
                 self._try_plan(commands)
             return
         self.counts['failed_requests'] += 1
         self._say(commands, 'The person stopped short of where I asked.')
         if self.request_is_step:
-            self._ask(commands, request, self.current_request.text, is_step=True)
+            self._ask(commands, request, self.current_request.reason, is_step=True, again=True)
             return
         # Algorithm 1: back to instantiating the template where the person now is; a new
         # pose is chosen, with what was just learned, only if the goal is out of reach.
         self.current_request = None
         self.pending_requests = []
         self.reposition_reason = 'Thank you. Let us try another place.'
-        self.state = WAITING_FOR_STILL
+        self._wait_for_still()
         self._try_plan(commands)
+
+    def _unanswered(self, commands, why):
+        """Count an unanswered request; ask it again or end the episode."""
+        self.counts['unanswered_requests'] += 1
+        if self.counts['unanswered_requests'] >= self.config.max_unanswered:
+            self._finish(commands, False, why or (
+                f'the person did not respond to {self.counts["unanswered_requests"]} '
+                f'requests'))
+            return
+        request = self.current_request
+        self._ask(commands, request.motion_request(), request.reason, self.request_is_step,
+                  again=True)
 
     def _on_constraints(self, event, commands):
         self.constraints = list(event.constraints)
 
     def _on_tick(self, event, commands):
         if self.state in (PLANNING, EXECUTING):
-            stale = (self.parts_stamp is None
-                     or event.now - self.parts_stamp > self.config.watchdog_timeout)
+            stale = self._stale_vision(event.now)
             if stale:
-                self._pause(commands, 'body parts stopped arriving')
-        elif self.state == WAITING_FOR_STILL:
+                self._pause(commands, stale)
+                return
+        if self.state == WAITING_FOR_STILL:
             self._try_plan(commands)
+            if self.state == WAITING_FOR_STILL and self.waiting_since is not None:
+                if event.now - self.waiting_since > self.config.still_timeout:
+                    self._finish(commands, False, self._not_still_reason())
+            return
+        if self.deadline is not None and event.now > self.deadline[0]:
+            self._deadline_passed(commands, self.deadline[1])
+
+    def _stale_vision(self, now):
+        """Return why vision's streams are not fresh, or '' when they are."""
+        timeout = self.config.watchdog_timeout
+        if self.parts_stamp is None or now - self.parts_stamp > timeout:
+            return 'body parts stopped arriving'
+        if self.motion_stamp is None or now - self.motion_stamp > timeout:
+            return f'no motion state from vision for more than {timeout:g} s'
+        return ''
+
+    def _not_still_reason(self):
+        waited = self.config.still_timeout
+        if self.motion_stamp is None or self.clock - self.motion_stamp > 1.0:
+            return (f'no motion state from vision for {waited:g} s (is vision running?)')
+        if self.motion == LOST:
+            return f'the person was not seen for {waited:g} s (lost from tracking)'
+        if self.motion == MOVING:
+            return f'the person did not hold still for {waited:g} s'
+        return f'no fresh body parts from vision for {waited:g} s'
+
+    def _deadline_passed(self, commands, what):
+        """A bounded wait ran out: halt, then try again or end with what did not answer."""
+        self.deadline = None
+        if what == 'plan':
+            self.plan_failures += 1
+            self._token += 1  # a late answer to this plan is stale
+            timeout = self.config.plan_timeout
+            if self.plan_failures >= self.config.plan_attempts:
+                self._finish(commands, False, f'the arm planner did not answer '
+                                              f'{self.plan_failures} plan requests within '
+                                              f'{timeout:g} s each (is arm_planner running?)')
+                return
+            self._say(commands, f'The arm planner did not answer within {timeout:g} s; '
+                                f'asking again.')
+            self._wait_for_still()
+            self._try_plan(commands)
+        elif what in ('accept', 'finish'):
+            self.driver_failures += 1
+            detail = ('did not accept the trajectory (no executing status) within '
+                      f'{self.config.accept_timeout:g} s' if what == 'accept' else
+                      'did not report the end of the trajectory within '
+                      f'{self.plan_duration + self.config.execution_margin:.1f} s')
+            self._pause(commands, f'the arm driver {detail}')
+            if self.driver_failures >= self.config.driver_attempts:
+                self._finish(commands, False, f'the arm driver {detail}, '
+                                              f'{self.driver_failures} times in a row')
+        elif what == 'release':
+            self._finish(commands, False, f'the gripper did not confirm the release within '
+                                          f'{self.config.release_timeout:g} s')
+        elif what == 'verdict':
+            self._say(commands, 'Vision gave no verdict on the request in time.')
+            self._unanswered(commands, 'vision gave no verdict within '
+                             f'{self.config.request_timeout + self.config.verdict_margin:g} s '
+                             f'(is vision running?)')
+
+    def _clock_jumped(self, commands, back):
+        if self.state in (IDLE,) + FINAL_STATES:
+            return
+        commands.append(HaltArm(f'the clock jumped back by {back:.1f} s'))
+        self._finish(commands, False, f'the clock jumped back by {back:.1f} s '
+                                      f'(did the simulator or the clock source restart?)')
 
     def _on_abort(self, event, commands):
         if self.state in (IDLE,) + FINAL_STATES:
@@ -404,16 +580,22 @@ class Executive:
         if self.state == EXECUTING:
             self.counts['pauses'] += 1
             self._say(commands, f'Halting the arm: {reason}.')
-        self.state = WAITING_FOR_STILL
+        self._wait_for_still()
         self.needs_replan = True
         self._token += 1  # whatever the planner or arm answers for the old plan is stale
+
+    def _wait_for_still(self):
+        """Enter WAITING_FOR_STILL; its bound counts from the first time it is entered."""
+        if self.state != WAITING_FOR_STILL or self.waiting_since is None:
+            self.waiting_since = self.clock if self.clock is not None else self.started
+        self.state = WAITING_FOR_STILL
+        self.deadline = None
 
     def _try_plan(self, commands):
         """Plan the current goal if the person is still and freshly seen."""
         if self.state != WAITING_FOR_STILL or self.motion != STOPPED or self.parts is None:
             return
-        if (self.parts_stamp is None
-                or self.clock - self.parts_stamp > self.config.watchdog_timeout):
+        if self._stale_vision(self.clock):
             return
         replan = self.needs_replan
         if replan:
@@ -426,6 +608,8 @@ class Executive:
         goal = instantiate_goal(self.template.goals[self.goal_index], self.parts)
         self._token += 1
         self.state = PLANNING
+        self.waiting_since = None
+        self.deadline = (self.clock + self.config.plan_timeout, 'plan')
         commands.append(PlanGoal(self._token, self.goal_index, goal, replan=replan))
 
     def _check_passed_constraints(self, commands):
@@ -487,13 +671,21 @@ class Executive:
         self.pending_requests = requests[1:]
         self._ask(commands, requests[0], reason)
 
-    def _ask(self, commands, request, reason, is_step=False):
+    def _ask(self, commands, request, reason, is_step=False, again=False):
+        """
+        Ask one request; ``reason`` is said before it (for a user step: the whole sentence).
+
+        Asked ``again``, the sentence says so once ("Let me ask again."), never twice.
+        """
         if self.counts['interactions'] >= self.config.max_requests:
             self._finish(commands, False, f'gave up after {self.config.max_requests} requests')
             return
         self.counts['interactions'] += 1
         request_id = f'{self.episode_id}-r{self.counts["interactions"]}'
-        text = reason if is_step and reason else request_sentence(request, reason)
+        if is_step and reason:
+            text = reason
+        else:
+            text = request_sentence(request, 'Let me ask again.' if again else reason)
         expectations = expectations_for(request, self.parts, self.config.position_tolerance,
                                         self.config.orientation_tolerance)
         record = RequestRecord(request_id, request.action, request.body_part, request.amount,
@@ -507,6 +699,8 @@ class Executive:
         self.request_start_parts = dict(self.parts)
         self.request_is_step = is_step
         self.state = REQUESTING
+        self.deadline = (self.clock + self.config.request_timeout + self.config.verdict_margin,
+                         'verdict')
         self._say(commands, f'Request {self.counts["interactions"]}: "{text}"')
         commands.append(AskUser(record, expectation))
 
@@ -515,12 +709,13 @@ class Executive:
         if self.goal_index >= len(self.template.goals):
             self._finish(commands, True, 'every goal reached')
             return
-        self.state = WAITING_FOR_STILL
+        self._wait_for_still()
         self._try_plan(commands)
 
     def _finish(self, commands, success, reason):
         end = self.clock if self.clock is not None else self.started
         self.state = SUCCEEDED if success else FAILED
+        self.deadline = None
         self._say(commands, f'Episode {"succeeded" if success else "failed"}: {reason}.')
         self.report = EpisodeReportRecord(
             episode_id=self.episode_id, user_id=self.user_id, template=self.template.name,

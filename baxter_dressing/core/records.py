@@ -9,21 +9,45 @@ raises ``RecordError`` with a message saying exactly what is wrong, so a node ca
 drop the message.
 
 Poses are ``{"position": [x, y, z], "orientation": [qx, qy, qz, qw]}`` in ``base``.
+
+Every record is bounded, because any peer on the ROS graph can publish one: the text is
+at most ``MAX_RECORD_BYTES`` and nests at most ``MAX_NESTING`` deep; numbers are finite
+and within physical bounds (positions within ``MAX_COORDINATE`` of the base, tolerances,
+amounts, times and counts within sane ranges); strings are short and free of control
+characters; ids and user ids are short names of a safe character set, never paths.
+``decode`` raises nothing but ``RecordError``, whatever the text.
 """
 
 from dataclasses import asdict, dataclass, field, fields, MISSING
 import json
 import math
+import re
 
 from baxter_dressing.core.actions import ACTIONS, MotionRequest
 from baxter_dressing.core.body import BODY_PARTS
 from baxter_dressing.core.constraints import (
-    Constraint, CONSTRAINT_DIMENSIONS, Evidence, EVIDENCE_KINDS, RELATIONS)
+    Constraint, CONSTRAINT_DIMENSIONS, Evidence, EVIDENCE_KINDS, MAX_COORDINATE, MAX_COUNT,
+    RELATIONS, USER_ID_PATTERN)
 from baxter_dressing.core.poses import Pose, POSE_DIMENSIONS
 
 SCHEMA_PREFIX = 'baxter_dressing'
 VERDICT_OUTCOMES = ('complied', 'missed', 'timeout', 'cancelled')
-MAX_RECORD_BYTES = 1 << 20
+MAX_RECORD_BYTES = 512 * 1024
+MAX_NESTING = 8            # the deepest record (a reachability map) nests 4 levels
+MAX_ID_LENGTH = 128
+MAX_TEXT_LENGTH = 1000     # a sentence, a reason, a detail
+MAX_TRANSCRIPT_LINES = 500
+MAX_LIST_ITEMS = 10000     # trajectory points, map cells
+MAX_EVIDENCE_ITEMS = 32    # one verdict yields at most a few per body part
+MAX_POSITION_TOLERANCE = 1.0   # m
+MAX_QUATERNION_TOLERANCE = 2.0  # a quaternion component differs by at most 2
+MAX_TRANSLATION_AMOUNT = 3.0   # m a person is asked to move at once
+MAX_TURN_AMOUNT = 180.0        # degrees
+MAX_SECONDS = 24 * 3600.0      # durations, timeouts, trajectory times
+MAX_STAMP = 1e10               # s since the epoch (year 2286), or simulated time
+MAX_JOINT_ANGLE = 2 * math.pi
+ID_PATTERN = re.compile(r'[A-Za-z0-9][A-Za-z0-9_.:-]*')
+_CONTROL_CHARACTERS = re.compile(r'[\x00-\x1f\x7f-\x9f]')
 
 
 class RecordError(ValueError):
@@ -32,25 +56,75 @@ class RecordError(ValueError):
 
 # Validators take (value, where) and return the cleaned value or raise RecordError.
 
-def _string(value, where):
+def _shown(value):
+    """Return a short, safe rendering of a rejected value for an error message."""
+    if isinstance(value, (dict, list)):
+        return f'a {type(value).__name__}'
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + '...'
+
+
+def _text(max_length=MAX_TEXT_LENGTH):
+    def check(value, where):
+        if not isinstance(value, str):
+            raise RecordError(f'{where}: expected a string, got {type(value).__name__}')
+        if len(value) > max_length:
+            raise RecordError(f'{where}: {len(value)} characters, more than {max_length}')
+        if _CONTROL_CHARACTERS.search(value):
+            raise RecordError(f'{where}: control characters are not allowed')
+        return value
+    return check
+
+
+_string = _text()
+
+
+def _identifier(value, where):
+    """Check an id: a short name of letters, digits and _ . : - (never a path)."""
     if not isinstance(value, str):
         raise RecordError(f'{where}: expected a string, got {type(value).__name__}')
+    if not 0 < len(value) <= MAX_ID_LENGTH or not ID_PATTERN.fullmatch(value):
+        raise RecordError(f'{where}: {_shown(value)} is not an id (1-{MAX_ID_LENGTH} letters, '
+                          f'digits and _ . : -, starting with a letter or digit)')
+    return value
+
+
+def check_user_id(value, where='user_id'):
+    """Return ``value`` if it is a valid user id, else raise RecordError saying why."""
+    if not isinstance(value, str):
+        raise RecordError(f'{where}: expected a string, got {type(value).__name__}')
+    if not USER_ID_PATTERN.fullmatch(value):
+        raise RecordError(f'{where}: {_shown(value)} is not a user id (1-64 letters, digits '
+                          f'and _ . -, starting with a letter or digit)')
     return value
 
 
 def _number(value, where):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise RecordError(f'{where}: expected a number, got {type(value).__name__}')
+    try:
+        value = float(value)
+    except OverflowError:
+        raise RecordError(f'{where}: {_shown(value)} is out of range') from None
     if not math.isfinite(value):
         raise RecordError(f'{where}: must be finite, got {value}')
-    return float(value)
-
-
-def _non_negative(value, where):
-    value = _number(value, where)
-    if value < 0.0:
-        raise RecordError(f'{where}: must be >= 0, got {value}')
     return value
+
+
+def _bounded(low, high):
+    def check(value, where):
+        value = _number(value, where)
+        if not low <= value <= high:
+            raise RecordError(f'{where}: {value:g} is outside [{low:g}, {high:g}]')
+        return value
+    return check
+
+
+_non_negative = _bounded(0.0, MAX_SECONDS)
+_coordinate = _bounded(-MAX_COORDINATE, MAX_COORDINATE)
+_stamp = _bounded(0.0, MAX_STAMP)
+_seconds = _bounded(0.0, MAX_SECONDS)
+_distance = _bounded(-MAX_COORDINATE, 10 * MAX_COORDINATE)
 
 
 def _count(value, where):
@@ -58,19 +132,21 @@ def _count(value, where):
         raise RecordError(f'{where}: expected an integer, got {type(value).__name__}')
     if value < 0:
         raise RecordError(f'{where}: must be >= 0, got {value}')
+    if value > MAX_COUNT:
+        raise RecordError(f'{where}: must be at most {MAX_COUNT}, got {_shown(value)}')
     return value
 
 
 def _boolean(value, where):
     if not isinstance(value, bool):
-        raise RecordError(f'{where}: expected true or false, got {value!r}')
+        raise RecordError(f'{where}: expected true or false, got {_shown(value)}')
     return value
 
 
 def _choice(*choices):
     def check(value, where):
-        if value not in choices:
-            raise RecordError(f'{where}: {value!r} is not one of {", ".join(choices)}')
+        if not isinstance(value, str) or value not in choices:
+            raise RecordError(f'{where}: {_shown(value)} is not one of {", ".join(choices)}')
         return value
     return check
 
@@ -81,26 +157,34 @@ def _optional(validator):
     return check
 
 
-def _list_of(validator):
+def _list_of(validator, max_items=MAX_LIST_ITEMS):
     def check(value, where):
         if not isinstance(value, list):
             raise RecordError(f'{where}: expected a list, got {type(value).__name__}')
+        if len(value) > max_items:
+            raise RecordError(f'{where}: {len(value)} items, more than {max_items}')
         return [validator(item, f'{where}[{index}]') for index, item in enumerate(value)]
     return check
 
 
-def _vector(length):
+def _vector(length, item=_number):
     def check(value, where):
         if not isinstance(value, list) or len(value) != length:
             raise RecordError(f'{where}: expected a list of {length} numbers')
-        return [_number(item, f'{where}[{index}]') for index, item in enumerate(value)]
+        return [item(entry, f'{where}[{index}]') for index, entry in enumerate(value)]
     return check
+
+
+_position = _vector(3, _coordinate)
+_quaternion = _vector(4, _bounded(-1.0 - 1e-6, 1.0 + 1e-6))
 
 
 def _pose(value, where):
     _object(value, where, ('position', 'orientation'))
-    position = _vector(3)(value['position'], f'{where}.position')
-    orientation = _vector(4)(value['orientation'], f'{where}.orientation')
+    position = _position(value['position'], f'{where}.position')
+    orientation = _quaternion(value['orientation'], f'{where}.orientation')
+    if math.sqrt(sum(q * q for q in orientation)) < 0.5:
+        raise RecordError(f'{where}.orientation: not a unit quaternion')
     try:
         return Pose(tuple(position), tuple(orientation))
     except ValueError as error:
@@ -113,6 +197,16 @@ def _parts(value, where):
     for name in value:
         _choice(*BODY_PARTS)(name, f'{where} key')
     return {name: _pose(pose, f'{where}.{name}') for name, pose in value.items()}
+
+
+def _tolerance(value, where):
+    """Seven tolerances: three positions (m) and four quaternion components."""
+    tolerance = _vector(len(POSE_DIMENSIONS))(value, where)
+    limits = [MAX_POSITION_TOLERANCE] * 3 + [MAX_QUATERNION_TOLERANCE] * 4
+    for index, (item, limit) in enumerate(zip(tolerance, limits)):
+        if not 0.0 <= item <= limit:
+            raise RecordError(f'{where}[{index}]: {item:g} is outside [0, {limit:g}]')
+    return tolerance
 
 
 def _object(value, where, required, optional=()):
@@ -133,9 +227,7 @@ def _pose_to_json(pose):
 
 def _expected_part(value, where):
     _object(value, where, ('body_part', 'pose', 'tolerance'))
-    tolerance = _vector(len(POSE_DIMENSIONS))(value['tolerance'], f'{where}.tolerance')
-    if any(t < 0.0 for t in tolerance):
-        raise RecordError(f'{where}.tolerance: must be >= 0')
+    tolerance = _tolerance(value['tolerance'], f'{where}.tolerance')
     return {'body_part': _choice(*BODY_PARTS)(value['body_part'], f'{where}.body_part'),
             'pose': _pose(value['pose'], f'{where}.pose'), 'tolerance': tolerance}
 
@@ -149,7 +241,7 @@ def _misses(value, where):
         if not isinstance(dims, dict):
             raise RecordError(f'{where}.{part}: expected an object')
         result[part] = {_choice(*POSE_DIMENSIONS)(dim, f'{where}.{part} key'):
-                        _number(error, f'{where}.{part}.{dim}') for dim, error in dims.items()}
+                        _distance(error, f'{where}.{part}.{dim}') for dim, error in dims.items()}
     return result
 
 
@@ -164,7 +256,7 @@ def _constraint(value, where):
             _number(value['value'], f'{where}.value'),
             _count(value['n_satisfied'], f'{where}.n_satisfied'),
             _count(value['n_failed'], f'{where}.n_failed'),
-            _number(value['initial_confidence'], f'{where}.initial_confidence'))
+            _bounded(0.0, 1.0)(value['initial_confidence'], f'{where}.initial_confidence'))
     except ValueError as error:
         if isinstance(error, RecordError):
             raise
@@ -180,11 +272,26 @@ def constraint_to_json(constraint):
 
 def _evidence(value, where):
     _object(value, where, ('kind', 'body_part', 'dimension', 'relation', 'value'))
-    return Evidence(_choice(*EVIDENCE_KINDS)(value['kind'], f'{where}.kind'),
-                    _choice(*BODY_PARTS)(value['body_part'], f'{where}.body_part'),
-                    _choice(*CONSTRAINT_DIMENSIONS)(value['dimension'], f'{where}.dimension'),
-                    _choice(*RELATIONS)(value['relation'], f'{where}.relation'),
-                    _number(value['value'], f'{where}.value'))
+    try:
+        return Evidence(
+            _choice(*EVIDENCE_KINDS)(value['kind'], f'{where}.kind'),
+            _choice(*BODY_PARTS)(value['body_part'], f'{where}.body_part'),
+            _choice(*CONSTRAINT_DIMENSIONS)(value['dimension'], f'{where}.dimension'),
+            _choice(*RELATIONS)(value['relation'], f'{where}.relation'),
+            _number(value['value'], f'{where}.value'))
+    except ValueError as error:
+        if isinstance(error, RecordError):
+            raise
+        raise RecordError(f'{where}: {error}') from None
+
+
+def _evidence_list(value, where):
+    """At most MAX_EVIDENCE_ITEMS observations, at most one per constraint key."""
+    items = _list_of(_evidence, MAX_EVIDENCE_ITEMS)(value, where)
+    keys = [item.key for item in items]
+    if len(set(keys)) != len(keys):
+        raise RecordError(f'{where}: two observations of the same constraint')
+    return items
 
 
 @dataclass
@@ -192,8 +299,10 @@ class RequestRecord:
     """A repositioning request to the person (topic /user/request)."""
 
     KIND = 'request'
-    FIELDS = {'id': _string, 'action': _choice(*ACTIONS), 'body_part': _choice(*BODY_PARTS),
-              'amount': _number, 'text': _string, 'reason': _string}
+    FIELDS = {'id': _identifier, 'action': _choice(*ACTIONS),
+              'body_part': _choice(*BODY_PARTS),
+              'amount': _bounded(0.0, max(MAX_TRANSLATION_AMOUNT, MAX_TURN_AMOUNT)),
+              'text': _string, 'reason': _string}
     id: str  # noqa: A003 (the wire field is "id")
     action: str
     body_part: str
@@ -201,8 +310,15 @@ class RequestRecord:
     text: str = ''
     reason: str = ''
 
+    def check(self):
+        """Bound the amount by its kind on decoding: metres for moves, degrees for turns."""
+        limit = MAX_TURN_AMOUNT if self.action.startswith('turn_') else MAX_TRANSLATION_AMOUNT
+        if self.amount > limit:
+            raise RecordError(f'request.amount: {self.amount:g} is more than {limit:g} '
+                              f'for {self.action}')
+
     def motion_request(self):
-        """Return the core MotionRequest this record carries."""
+        """Return the core MotionRequest this record carries (ValueError if it is none)."""
         return MotionRequest(self.action, self.body_part, self.amount)
 
 
@@ -211,8 +327,8 @@ class ExpectationRecord:
     """Where body parts are expected after a request (topic /vision/expectation)."""
 
     KIND = 'expectation'
-    FIELDS = {'id': _string, 'expected': _list_of(_expected_part),
-              'respond_within': _non_negative, 'timeout': _non_negative}
+    FIELDS = {'id': _identifier, 'expected': _list_of(_expected_part, 16),
+              'respond_within': _seconds, 'timeout': _seconds}
     id: str  # noqa: A003 (the wire field is "id")
     expected: list
     respond_within: float = 10.0
@@ -224,8 +340,8 @@ class VerdictRecord:
     """Vision's answer to an expectation (topic /vision/verdict)."""
 
     KIND = 'verdict'
-    FIELDS = {'id': _string, 'outcome': _choice(*VERDICT_OUTCOMES), 'actual': _parts,
-              'misses': _misses, 'stamp': _number, 'detail': _string}
+    FIELDS = {'id': _identifier, 'outcome': _choice(*VERDICT_OUTCOMES), 'actual': _parts,
+              'misses': _misses, 'stamp': _stamp, 'detail': _string}
     id: str  # noqa: A003 (the wire field is "id")
     outcome: str
     actual: dict = field(default_factory=dict)
@@ -244,7 +360,7 @@ class ConstraintSetRecord:
     """A user's constraints (topic /constraints, latched)."""
 
     KIND = 'constraints'
-    FIELDS = {'user_id': _string, 'constraints': _list_of(_constraint)}
+    FIELDS = {'user_id': check_user_id, 'constraints': _list_of(_constraint, 256)}
     user_id: str
     constraints: list
 
@@ -254,7 +370,7 @@ class EvidenceRecord:
     """Observations about a user's constraints (topic /constraints/evidence)."""
 
     KIND = 'evidence'
-    FIELDS = {'id': _string, 'user_id': _string, 'evidence': _list_of(_evidence)}
+    FIELDS = {'id': _identifier, 'user_id': check_user_id, 'evidence': _evidence_list}
     id: str  # noqa: A003 (the wire field is "id")
     user_id: str
     evidence: list
@@ -266,13 +382,13 @@ class EpisodeReportRecord:
 
     KIND = 'episode_report'
     FIELDS = {
-        'episode_id': _string, 'user_id': _string, 'template': _string, 'success': _boolean,
-        'reason': _string, 'duration': _non_negative, 'interactions': _count,
-        'failed_requests': _count, 'unanswered_requests': _count, 'pauses': _count,
-        'replans': _count, 'goals_done': _count, 'goals_total': _count,
-        'planning_time': _non_negative, 'constraints_learned': _list_of(_string),
-        'min_arm_body_distance': _optional(_number), 'hat_on_head': _optional(_boolean),
-        'transcript': _list_of(_string)}
+        'episode_id': _identifier, 'user_id': check_user_id, 'template': _identifier,
+        'success': _boolean, 'reason': _string, 'duration': _seconds,
+        'interactions': _count, 'failed_requests': _count, 'unanswered_requests': _count,
+        'pauses': _count, 'replans': _count, 'goals_done': _count, 'goals_total': _count,
+        'planning_time': _seconds, 'constraints_learned': _list_of(_text(200), 256),
+        'min_arm_body_distance': _optional(_distance), 'hat_on_head': _optional(_boolean),
+        'transcript': _list_of(_text(400), MAX_TRANSCRIPT_LINES)}
     episode_id: str
     user_id: str
     template: str
@@ -295,16 +411,17 @@ class EpisodeReportRecord:
 
 def _goal(value, where):
     _object(value, where, ('pose', 'tolerance'))
-    tolerance = _vector(len(POSE_DIMENSIONS))(value['tolerance'], f'{where}.tolerance')
-    if any(t < 0.0 for t in tolerance):
-        raise RecordError(f'{where}.tolerance: must be >= 0')
-    return {'pose': _pose(value['pose'], f'{where}.pose'), 'tolerance': tolerance}
+    return {'pose': _pose(value['pose'], f'{where}.pose'),
+            'tolerance': _tolerance(value['tolerance'], f'{where}.tolerance')}
+
+
+_joint_positions = _list_of(_bounded(-MAX_JOINT_ANGLE, MAX_JOINT_ANGLE), 32)
 
 
 def _trajectory_point(value, where):
     _object(value, where, ('positions', 'time'))
-    positions = _list_of(_number)(value['positions'], f'{where}.positions')
-    return {'positions': positions, 'time': _non_negative(value['time'], f'{where}.time')}
+    positions = _joint_positions(value['positions'], f'{where}.positions')
+    return {'positions': positions, 'time': _seconds(value['time'], f'{where}.time')}
 
 
 @dataclass
@@ -312,8 +429,8 @@ class PlanRequestRecord:
     """Plan the arm to a pose goal (topic /arm_planner/request)."""
 
     KIND = 'plan_request'
-    FIELDS = {'id': _string, 'goal': _goal, 'start': _list_of(_number),
-              'time_budget': _non_negative}
+    FIELDS = {'id': _identifier, 'goal': _goal, 'start': _joint_positions,
+              'time_budget': _bounded(0.0, 60.0)}
     id: str  # noqa: A003 (the wire field is "id")
     goal: dict
     start: list = field(default_factory=list)  # empty: from /robot/joint_states
@@ -325,9 +442,9 @@ class PlanResultRecord:
     """The planner's answer (topic /arm_planner/result)."""
 
     KIND = 'plan_result'
-    FIELDS = {'id': _string, 'feasible': _boolean, 'reason': _string,
-              'planning_time': _non_negative, 'joint_names': _list_of(_string),
-              'points': _list_of(_trajectory_point), 'length': _non_negative,
+    FIELDS = {'id': _identifier, 'feasible': _boolean, 'reason': _string,
+              'planning_time': _seconds, 'joint_names': _list_of(_identifier, 32),
+              'points': _list_of(_trajectory_point), 'length': _bounded(0.0, 1e4),
               'checks': _count}
     id: str  # noqa: A003 (the wire field is "id")
     feasible: bool
@@ -341,10 +458,15 @@ class PlanResultRecord:
 
 @dataclass
 class ReachabilityRequestRecord:
-    """Build (or load) the reachability map of a template for the person now seen."""
+    """
+    Build (or load) the reachability map of a template for the person now seen.
+
+    ``template`` is a template's name (never a path): arm_planner knows the templates of
+    the package's config folder and those its operator named at start-up.
+    """
 
     KIND = 'reachability_request'
-    FIELDS = {'id': _string, 'template': _string}
+    FIELDS = {'id': _identifier, 'template': _identifier}
     id: str  # noqa: A003 (the wire field is "id")
     template: str
 
@@ -354,9 +476,9 @@ class ReachabilityRecord:
     """Known feasible positions of a template's anchor part (topic /arm_planner/reachability)."""
 
     KIND = 'reachability'
-    FIELDS = {'id': _string, 'anchor_part': _choice(*BODY_PARTS), 'resolution': _number,
-              'positions': _list_of(_vector(3)), 'build_seconds': _non_negative,
-              'cached': _boolean, 'detail': _string}
+    FIELDS = {'id': _identifier, 'anchor_part': _choice(*BODY_PARTS),
+              'resolution': _bounded(0.005, 1.0), 'positions': _list_of(_position),
+              'build_seconds': _seconds, 'cached': _boolean, 'detail': _string}
     id: str  # noqa: A003 (the wire field is "id")
     anchor_part: str
     resolution: float
@@ -378,8 +500,8 @@ class TrajectoryStatusRecord:
     """
 
     KIND = 'trajectory_status'
-    FIELDS = {'trajectory_id': _string, 'status': _choice(*TRAJECTORY_STATES),
-              'reason': _string, 'stamp': _number, 'error': _non_negative}
+    FIELDS = {'trajectory_id': _text(64), 'status': _choice(*TRAJECTORY_STATES),
+              'reason': _string, 'stamp': _stamp, 'error': _bounded(0.0, 100.0)}
     trajectory_id: str
     status: str
     reason: str = ''
@@ -392,8 +514,8 @@ class SafetyRecord:
     """Arm-person distance and contacts over one motion (topic /sim/safety)."""
 
     KIND = 'safety'
-    FIELDS = {'trajectory_id': _string, 'min_distance': _number,
-              'contacts': _list_of(_string), 'stamp': _number}
+    FIELDS = {'trajectory_id': _text(64), 'min_distance': _distance,
+              'contacts': _list_of(_identifier, 64), 'stamp': _stamp}
     trajectory_id: str
     min_distance: float
     contacts: list = field(default_factory=list)
@@ -406,7 +528,7 @@ class HatRecord:
 
     KIND = 'hat'
     FIELDS = {'state': _choice('held', 'falling', 'on_head', 'off_head'),
-              'position': _vector(3), 'stamp': _number}
+              'position': _vector(3, _bounded(-100.0, 100.0)), 'stamp': _stamp}
     state: str
     position: list
     stamp: float = 0.0
@@ -452,12 +574,20 @@ def decode(text, expected_type=None):
 
     With ``expected_type`` the record must be of that type.
     """
+    if not isinstance(text, str):
+        raise RecordError(f'a record is text, got {type(text).__name__}')
     if len(text) > MAX_RECORD_BYTES:
         raise RecordError(f'record is {len(text)} bytes, more than {MAX_RECORD_BYTES}')
+    depth = nesting_depth(text)
+    if depth > MAX_NESTING:
+        raise RecordError(f'record nests {depth} levels deep, more than {MAX_NESTING}')
     try:
         data = json.loads(text, parse_constant=_reject_constant)
     except json.JSONDecodeError as error:
-        raise RecordError(f'invalid JSON: {error}') from None
+        raise RecordError(f'invalid JSON: {str(error)[:80]}') from None
+    except (RecursionError, MemoryError, ValueError) as error:
+        # ValueError: e.g. an integer literal of more digits than Python converts.
+        raise RecordError(f'invalid JSON: {type(error).__name__}: {str(error)[:80]}') from None
     if not isinstance(data, dict):
         raise RecordError('a record must be a JSON object')
     schema = data.get('schema')
@@ -465,11 +595,12 @@ def decode(text, expected_type=None):
         raise RecordError('missing schema field')
     parts = schema.split('/')
     if len(parts) != 3 or parts[0] != SCHEMA_PREFIX or parts[1] not in RECORD_TYPES:
-        raise RecordError(f'unknown schema {schema!r}')
+        raise RecordError(f'unknown schema {_shown(schema)}')
     record_type = RECORD_TYPES[parts[1]]
     if parts[2] != str(SCHEMA_VERSION):
-        raise RecordError(f'schema {schema!r}: version {parts[2]} is not supported '
-                          f'(this build reads version {SCHEMA_VERSION})')
+        version = parts[2] if parts[2].isdigit() and len(parts[2]) < 9 else _shown(parts[2])
+        raise RecordError(f'schema {_shown(schema)}: version {version} is not '
+                          f'supported (this build reads version {SCHEMA_VERSION})')
     if expected_type is not None and record_type is not expected_type:
         raise RecordError(f'expected a {expected_type.KIND} record, got {parts[1]}')
     required = [item.name for item in fields(record_type)
@@ -479,7 +610,32 @@ def decode(text, expected_type=None):
     _object(body, parts[1], required, optional)
     values = {key: record_type.FIELDS[key](value, f'{parts[1]}.{key}')
               for key, value in body.items()}
-    return record_type(**values)
+    record = record_type(**values)
+    if hasattr(record, 'check'):
+        record.check()
+    return record
+
+
+def nesting_depth(text):
+    """
+    Return how deeply the brackets of a JSON text nest, without parsing it.
+
+    Brackets inside strings are skipped. Parsing a deeply nested text would recurse once per
+    level, so the depth is measured first, in one linear pass over the bracket characters.
+    """
+    depth = deepest = 0
+    for match in _STRUCTURE.finditer(text):
+        token = match.group()
+        if token in '[{':
+            depth += 1
+            deepest = max(deepest, depth)
+        elif token in ']}':
+            depth -= 1
+    return deepest
+
+
+# A JSON string (skipped whole) or one bracket.
+_STRUCTURE = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')
 
 
 def _reject_constant(name):
@@ -494,7 +650,5 @@ def validate_user_export(data):
     _object(data, 'user_export', ('schema', 'user_id', 'constraints'), ('episodes',))
     if data['schema'] != USER_EXPORT_SCHEMA:
         raise RecordError(f'user_export: schema must be {USER_EXPORT_SCHEMA!r}')
-    user_id = _string(data['user_id'], 'user_export.user_id')
-    if not user_id:
-        raise RecordError('user_export.user_id: must not be empty')
-    return user_id, _list_of(_constraint)(data['constraints'], 'user_export.constraints')
+    user_id = check_user_id(data['user_id'], 'user_export.user_id')
+    return user_id, _list_of(_constraint, 256)(data['constraints'], 'user_export.constraints')

@@ -30,7 +30,7 @@ from geometry_msgs.msg import PoseArray
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
-from rclpy.node import Node
+
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
 
@@ -39,7 +39,7 @@ HEAD_FRAMES = 15  # half a second of frames
 HEAD_STILL_DISTANCE = 0.03  # m between frames: the head moved, start the average again
 
 
-class ArmPlanner(Node):
+class ArmPlanner(GuardedNode):
     """The arm planner node."""
 
     NODE_NAME = 'arm_planner'

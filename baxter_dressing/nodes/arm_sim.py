@@ -24,7 +24,7 @@ from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PoseArray, PoseStamped
 import numpy as np
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
+
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -60,7 +60,7 @@ class Execution:
         return now - self.begin >= self.times[-1]
 
 
-class ArmSim(Node):
+class ArmSim(GuardedNode):
     """The simulated Baxter arm."""
 
     NODE_NAME = 'arm_sim'

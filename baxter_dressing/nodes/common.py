@@ -1,15 +1,20 @@
 # SPDX-License-Identifier: Apache-2.0
-"""What every node shares: parameter declaration, QoS profiles, the main() pattern."""
+"""What every node shares: parameters, QoS profiles, guarded callbacks, the main() pattern."""
 
+import functools
+import os
+import signal
 import sys
 import time
 
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
-# Latched: a late subscriber gets the last message (constraints, motion state, screen).
+# Latched: a late subscriber gets the last message (constraints, episode report, screen).
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
@@ -17,16 +22,36 @@ LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
 RELIABLE = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
                       durability=DurabilityPolicy.VOLATILE,
                       reliability=ReliabilityPolicy.RELIABLE)
-# Sensor streams: the newest sample matters, not every one.
+# Sensor streams as published: reliable, volatile, depth 5. A reliable publisher matches
+# best-effort and reliable subscribers alike.
 SENSOR = QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST,
                     durability=DurabilityPolicy.VOLATILE,
                     reliability=ReliabilityPolicy.RELIABLE)
+# Sensor streams as subscribed: best effort, volatile, depth 5 (rclpy's
+# qos_profile_sensor_data). It matches best-effort and reliable publishers alike, so a
+# driver's camera or joint-state publisher connects whatever its reliability.
+SENSOR_IN = QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST,
+                       durability=DurabilityPolicy.VOLATILE,
+                       reliability=ReliabilityPolicy.BEST_EFFORT)
+# Supervision streams (/user/motion, /executive/heartbeat) as published: reliable and
+# transient local with depth 1, which every subscriber's QoS matches; a fresh sample comes
+# at a fixed rate, so a subscriber judges the sender's health by the age of the last one.
+STREAM = LATCHED
+# Supervision streams as subscribed: best effort, volatile, depth 10 (matches any publisher;
+# history is useless for a stream, freshness is the point).
+STREAM_IN = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                       durability=DurabilityPolicy.VOLATILE,
+                       reliability=ReliabilityPolicy.BEST_EFFORT)
+
+# Files the nodes write hold data about a person (logs, databases, caches, pictures).
+PRIVATE_UMASK = 0o077
 
 
-def declare(node, name, default, description):
+def declare(node, name, default, description, read_only=False):
     """Declare a parameter with a description and return its value."""
     return node.declare_parameter(
-        name, default, ParameterDescriptor(description=description)).value
+        name, default, ParameterDescriptor(description=description,
+                                           read_only=read_only)).value
 
 
 class RateLimitedLog:
@@ -39,40 +64,118 @@ class RateLimitedLog:
         self._last = {}
         self._suppressed = {}
 
-    def warn(self, key, text):
-        """Warn ``text`` unless the same ``key`` was warned within the period."""
+    def warn(self, key, text, level='warning'):
+        """Log ``text`` unless the same ``key`` was logged within the period."""
         now = time.monotonic()
         if now - self._last.get(key, -1e9) >= self.period:
             extra = self._suppressed.pop(key, 0)
             suffix = f' ({extra} more like this suppressed)' if extra else ''
-            self.logger.warning(text + suffix)
+            getattr(self.logger, level)(text + suffix)
             self._last[key] = now
         else:
             self._suppressed[key] = self._suppressed.get(key, 0) + 1
+
+    def error(self, key, text):
+        """Like ``warn``, at error level."""
+        self.warn(key, text, 'error')
 
 
 class StartupError(RuntimeError):
     """A node cannot start; the message says why and what to do. The process exits 2."""
 
 
+class GuardedNode(Node):
+    """
+    A Node whose every subscription, service and timer callback is guarded.
+
+    A callback that raises is the last line of defence against an input nobody foresaw: the
+    exception is logged (rate-limited, with its type, the topic and a running count), the
+    node's ``on_callback_error`` runs (arm nodes halt there), and the node goes on. Without
+    this, one bad message would end ``rclpy.spin`` and with it the process.
+    """
+
+    def __init__(self, node_name, **kwargs):
+        """Create the node; see rclpy.node.Node."""
+        super().__init__(node_name, **kwargs)
+        self.callback_failures = 0
+        self._failure_log = RateLimitedLog(self.get_logger())
+
+    def on_callback_error(self, what, error):
+        """Bring the node to its safe state after a callback failed (override)."""
+
+    def on_shutdown(self):
+        """Run while the node can still publish, before it is destroyed (override)."""
+
+    def _guard(self, callback, what, on_failure=None):
+        @functools.wraps(callback)
+        def guarded(*args):
+            try:
+                return callback(*args)
+            except Exception as error:  # noqa: B902 (the last line of defence)
+                self.callback_failures += 1
+                self._failure_log.error(
+                    what, f'{what}: {type(error).__name__}: {str(error)[:200]} (dropped; '
+                          f'{self.callback_failures} callback failures so far)')
+                try:
+                    self.on_callback_error(what, error)
+                except Exception as second:  # noqa: B902
+                    self.get_logger().error(f'safe-state hook failed too: {second!r}')
+                return on_failure(*args) if on_failure is not None else None
+        return guarded
+
+    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+        """Create a subscription whose callback is guarded."""
+        return super().create_subscription(
+            msg_type, topic, self._guard(callback, f'message on {topic}'), qos_profile,
+            **kwargs)
+
+    def create_service(self, srv_type, srv_name, callback, **kwargs):
+        """Create a service whose callback is guarded (a failure answers the response)."""
+        def failed(request, response):
+            if hasattr(response, 'success'):
+                response.success = False
+            if hasattr(response, 'message'):
+                response.message = 'internal error; see the node log'
+            return response
+        return super().create_service(
+            srv_type, srv_name, self._guard(callback, f'service {srv_name}', failed), **kwargs)
+
+    def create_timer(self, timer_period_sec, callback, **kwargs):
+        """Create a timer whose callback is guarded."""
+        name = getattr(callback, '__name__', 'timer')
+        return super().create_timer(timer_period_sec, self._guard(callback, f'timer {name}'),
+                                    **kwargs)
+
+
+SPIN_PERIOD = 0.1  # s: how soon a Ctrl-C or SIGTERM is noticed when nothing happens
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def run(node_class, args=None, executor_class=None):
     """
-    Spin ``node_class()`` until shutdown, as ros2/examples' minimal_publisher does.
+    Spin ``node_class()`` until Ctrl-C or SIGTERM, as ros2/examples' minimal_publisher does.
 
-    ``executor_class`` (e.g. MultiThreadedExecutor) spins the node instead of rclpy.spin,
-    for nodes whose callback groups run in parallel.
+    ``executor_class`` (e.g. MultiThreadedExecutor) spins the node, for nodes whose callback
+    groups run in parallel. Files the node writes (its ROS log too) are private to the user:
+    the umask is set before rclpy starts logging. rclpy's own signal handlers are left out
+    so that a Ctrl-C or SIGTERM reaches the node while its context still works: its
+    ``on_shutdown`` can then still halt the arm or publish a last report, and the process
+    exits 0 without a traceback, also on a second Ctrl-C.
     """
-    rclpy.init(args=args)
-    node = None
+    os.umask(PRIVATE_UMASK)
     exit_code = 0
+    node = None
     try:
+        signal.signal(signal.SIGTERM, _interrupt)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = node_class()
-        if executor_class is None:
-            rclpy.spin(node)
-        else:
-            executor = executor_class()
-            executor.add_node(node)
-            executor.spin()
+        executor = (executor_class or SingleThreadedExecutor)()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_PERIOD)
     except StartupError as error:
         rclpy.logging.get_logger(getattr(node_class, 'NODE_NAME', 'baxter_dressing')).fatal(
             str(error))
@@ -80,8 +183,19 @@ def run(node_class, args=None, executor_class=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        _shut_down(node)
     if exit_code:
         sys.exit(exit_code)
+
+
+def _shut_down(node):
+    """Let the node halt what it drives, destroy it, shut rclpy down; never a traceback."""
+    steps = (lambda: node is not None and node.on_shutdown(),
+             lambda: node is not None and node.destroy_node(), rclpy.try_shutdown)
+    for step in steps:
+        try:
+            step()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        except Exception as error:  # noqa: B902 (shutting down: report and go on)
+            print(f'shutdown: {type(error).__name__}: {error}', file=sys.stderr)

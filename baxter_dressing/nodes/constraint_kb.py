@@ -23,7 +23,7 @@ from baxter_dressing.storage.constraint_store import (
     ConstraintStore, default_database_path, StoreError)
 from geometry_msgs.msg import Point
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
+
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
@@ -72,7 +72,7 @@ def constraint_markers(constraints, frame_id, stamp, centre=(0.9, 0.0, 0.3)):
     return markers
 
 
-class ConstraintKnowledgeBase(Node):
+class ConstraintKnowledgeBase(GuardedNode):
     """The constraint knowledge base node."""
 
     NODE_NAME = 'constraint_kb'

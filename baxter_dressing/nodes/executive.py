@@ -27,7 +27,7 @@ from baxter_dressing.resources import named_config
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, PoseArray
 import numpy as np
-from rclpy.node import Node
+
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
@@ -78,7 +78,7 @@ def image_message(pixels, stamp):
                  data=np.ascontiguousarray(pixels).tobytes())
 
 
-class ExecutiveNode(Node):
+class ExecutiveNode(GuardedNode):
     """The dressing executive."""
 
     NODE_NAME = 'executive'

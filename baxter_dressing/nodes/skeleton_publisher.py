@@ -18,11 +18,11 @@ from baxter_dressing.sim.simulated_user import (
     kinect_observation, load_profile, ProfileError, SimulatedUser)
 from geometry_msgs.msg import PoseArray
 import numpy as np
-from rclpy.node import Node
+
 from std_msgs.msg import String
 
 
-class SkeletonPublisher(Node):
+class SkeletonPublisher(GuardedNode):
     """The simulated person and Kinect."""
 
     NODE_NAME = 'skeleton_publisher'

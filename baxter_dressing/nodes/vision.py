@@ -23,7 +23,7 @@ from baxter_dressing.nodes.common import (
 from baxter_dressing.nodes.conversions import parts_to_pose_array, points_to_cloud
 from geometry_msgs.msg import PoseArray
 import numpy as np
-from rclpy.node import Node
+
 from rclpy.time import Time
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
@@ -68,7 +68,7 @@ def body_part_markers(parts, header, state):
     return markers
 
 
-class Vision(Node):
+class Vision(GuardedNode):
     """The vision node."""
 
     NODE_NAME = 'vision'

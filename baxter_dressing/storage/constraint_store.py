@@ -22,7 +22,8 @@ import time
 
 from baxter_dressing.core.constraints import apply_evidence, Constraint
 from baxter_dressing.core.records import (
-    constraint_to_json, RecordError, USER_EXPORT_SCHEMA, validate_user_export)
+    check_user_id, constraint_to_json, ID_PATTERN, MAX_ID_LENGTH, RecordError,
+    USER_EXPORT_SCHEMA, validate_user_export)
 
 # Each entry brings the schema from version i to i + 1.
 MIGRATIONS = (
@@ -65,10 +66,19 @@ MIGRATIONS = (
 )
 SCHEMA_VERSION = len(MIGRATIONS)
 BUSY_TIMEOUT_MS = 5000
+MAX_REPORT_BYTES = 256 * 1024
 
 
 class StoreError(RuntimeError):
     """The database cannot be used; the message names the file and what to do."""
+
+
+def valid_user_id(user_id):
+    """Return ``user_id`` if it is a valid user id (a short name), else raise ValueError."""
+    try:
+        return check_user_id(user_id)
+    except RecordError as error:
+        raise ValueError(str(error)) from None
 
 
 def default_database_path():
@@ -236,8 +246,7 @@ class ConstraintStore:
 
     @staticmethod
     def _ensure_user(connection, user_id):
-        if not user_id:
-            raise ValueError('user id must not be empty')
+        valid_user_id(user_id)
         connection.execute('INSERT OR IGNORE INTO users (user_id, created) VALUES (?, ?)',
                            (user_id, time.time()))
 
@@ -263,6 +272,10 @@ class ConstraintStore:
 
         A batch whose ``evidence_id`` was already applied changes nothing.
         """
+        if (not isinstance(evidence_id, str) or len(evidence_id) > MAX_ID_LENGTH
+                or not ID_PATTERN.fullmatch(evidence_id)):
+            raise ValueError(f'evidence id must be 1-{MAX_ID_LENGTH} characters of letters, '
+                             f'digits and _ . : -')
         with self._transaction() as connection:
             self._ensure_user(connection, user_id)
             seen = connection.execute('SELECT 1 FROM applied_evidence WHERE evidence_id = ?',
@@ -300,7 +313,11 @@ class ConstraintStore:
             return cursor.rowcount
 
     def add_episode(self, user_id, report):
-        """Log an episode report (an EpisodeReportRecord as a dict)."""
+        """Log an episode report (an EpisodeReportRecord as a dict); ValueError if too big."""
+        text = json.dumps(report)
+        if len(text) > MAX_REPORT_BYTES:
+            raise ValueError(f'episode report of {len(text)} bytes, more than '
+                             f'{MAX_REPORT_BYTES}')
         with self._transaction() as connection:
             self._ensure_user(connection, user_id)
             connection.execute(
@@ -308,7 +325,7 @@ class ConstraintStore:
                 'outcome, duration, interactions, report) VALUES (?, ?, ?, ?, ?, ?, ?, ?)',
                 (report['episode_id'], user_id, time.time(), report['template'],
                  'success' if report['success'] else f'failed: {report["reason"]}',
-                 report['duration'], report['interactions'], json.dumps(report)))
+                 report['duration'], report['interactions'], text))
 
     def export_user(self, user_id):
         """Return the user's constraints and episodes as a JSON-ready dict."""
