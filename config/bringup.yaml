@@ -21,7 +21,7 @@ arguments:
   profile: [[skeleton_publisher, profile]]
   start: [[skeleton_publisher, start_override]]
   limits: [[skeleton_publisher, limits_override]]
-  template: [[executive, template]]
+  template: [[executive, template], [arm_planner, template]]
   user_id: [[executive, user_id], [constraint_kb, user_id]]
   database: [[constraint_kb, database_path]]
   real_time_factor: [[arm_sim, real_time_factor]]

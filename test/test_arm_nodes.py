@@ -9,7 +9,7 @@ from baxter_dressing.core.occupancy import occupancy_voxels
 from baxter_dressing.core.poses import Pose, PoseGoal
 from baxter_dressing.core.records import decode, encode, PlanRequestRecord
 from baxter_dressing.core.templates import instantiate, load_template
-from baxter_dressing.nodes.common import LATCHED, RELIABLE, SENSOR
+from baxter_dressing.nodes.common import LATCHED, RELIABLE, SENSOR, STREAM
 from baxter_dressing.nodes.conversions import (
     joints_to_pose_array, parts_to_pose_array, points_to_cloud)
 from baxter_dressing.planning.scene import PlanningScene
@@ -29,6 +29,21 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 pytestmark = pytest.mark.ros
 HAT = load_template(config_path('templates', 'hat.yaml'))
 ARM = [f'right_{j}' for j in ('s0', 's1', 'e0', 'e1', 'w0', 'w1', 'w2')]
+
+
+class Stream:
+    """A supervision stream, as vision and the executive publish: the last message at 100 Hz."""
+
+    def __init__(self, node, msg_type, topic, first):
+        """Publish ``first`` on ``topic`` until told otherwise."""
+        self.publisher = node.create_publisher(msg_type, topic, STREAM)
+        self.current = first
+        node.create_timer(0.01, lambda: self.publisher.publish(self.current))
+
+    def publish(self, message):
+        """Publish ``message`` now and from then on."""
+        self.current = message
+        self.publisher.publish(message)
 
 
 def person(x, height=1.62):
@@ -66,7 +81,9 @@ class ArmSession:
             self.requests = node.create_publisher(String, 'arm_planner/request', RELIABLE)
             self.trajectory = node.create_publisher(
                 JointTrajectory, 'robot/limb/right/joint_trajectory', RELIABLE)
-            self.motion = node.create_publisher(String, 'user/motion', LATCHED)
+            self.motion = Stream(node, String, 'user/motion', String(data='stopped'))
+            self.heartbeat = Stream(node, Header, 'executive/heartbeat',
+                                    Header(frame_id='executing'))
             self.truth = node.create_publisher(PoseArray, 'sim/user/skeleton', SENSOR)
             self.occupancy = node.create_publisher(PointCloud2, 'user/occupancy', SENSOR)
             self.parts = node.create_publisher(PoseArray, 'user/body_parts', SENSOR)
@@ -113,6 +130,7 @@ class ArmSession:
                 positions=point['positions'],
                 time_from_start=Duration(sec=int(seconds),
                                          nanosec=int((seconds % 1.0) * 1e9))))
+        self.client.spin_for(0.1)  # the supervision streams are fresh, as in a live system
         self.trajectory.publish(message)
         return f'{sec}.000000000'
 
@@ -192,6 +210,7 @@ def small_move(arm, sec, offset=0.4, seconds=4.0):
     message.header.stamp.sec = sec
     message.points.append(JointTrajectoryPoint(positions=target,
                                                time_from_start=Duration(sec=int(seconds))))
+    arm.client.spin_for(0.1)  # the supervision streams are fresh, as in a live system
     arm.trajectory.publish(message)
     return f'{sec}.000000000', current, target
 

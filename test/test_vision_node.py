@@ -46,8 +46,7 @@ class VisionSession:
         try:
             node = self.client.node
             self.motion, self.verdicts, self.parts, self.clouds = [], [], [], []
-            node.create_subscription(String, 'user/motion',
-                                     lambda m: self.motion.append(m.data), LATCHED)
+            node.create_subscription(String, 'user/motion', self._on_motion, LATCHED)
             node.create_subscription(String, 'vision/verdict',
                                      lambda m: self.verdicts.append(decode(m.data)), RELIABLE)
             node.create_subscription(PoseArray, 'user/body_parts', self.parts.append, SENSOR)
@@ -62,6 +61,11 @@ class VisionSession:
         except BaseException:
             self.close()
             raise
+
+    def _on_motion(self, message):
+        # /user/motion is a stream; these tests look at its changes.
+        if not self.motion or self.motion[-1] != message.data:
+            self.motion.append(message.data)
 
     def send(self, joints, frame_id='kinect', stamp=None):
         """Publish one skeleton frame stamped now, then spin one frame period."""

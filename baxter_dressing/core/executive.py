@@ -201,6 +201,14 @@ class Abort:
     reason: str
 
 
+@dataclass
+class Fault:
+    """Something failed inside the node (a callback raised): stop moving, plan again."""
+
+    now: float
+    reason: str
+
+
 # Commands (outputs)
 
 @dataclass
@@ -522,7 +530,7 @@ class Executive:
         return f'no fresh body parts from vision for {waited:g} s'
 
     def _deadline_passed(self, commands, what):
-        """A bounded wait ran out: halt, then try again or end with what did not answer."""
+        """Handle a bounded wait that ran out: halt, then retry, or end naming what was silent."""
         self.deadline = None
         if what == 'plan':
             self.plan_failures += 1
@@ -562,6 +570,10 @@ class Executive:
         commands.append(HaltArm(f'the clock jumped back by {back:.1f} s'))
         self._finish(commands, False, f'the clock jumped back by {back:.1f} s '
                                       f'(did the simulator or the clock source restart?)')
+
+    def _on_fault(self, event, commands):
+        if self.state in (PLANNING, EXECUTING):
+            self._pause(commands, event.reason)
 
     def _on_abort(self, event, commands):
         if self.state in (IDLE,) + FINAL_STATES:

@@ -136,6 +136,10 @@ class MotionMonitor:
             return self._lose()
         return MotionUpdate(self.state, False)
 
+    def lose(self):
+        """Declare the person lost now and forget the history (bad input, clock jump)."""
+        return self._lose()
+
     def _lose(self):
         for detector in self.detectors.values():
             detector.reset()

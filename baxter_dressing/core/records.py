@@ -491,6 +491,48 @@ class ReachabilityRecord:
 TRAJECTORY_STATES = ('executing', 'succeeded', 'halted', 'rejected')
 
 
+def trajectory_id(sec, nanosec):
+    """Return the id of a trajectory whose header stamp is (sec, nanosec): "sec.nanosec"."""
+    return f'{sec}.{nanosec:09d}'
+
+
+def trajectory_id_values(text):
+    """
+    Return the stamps, in nanoseconds, that a trajectory id may stand for.
+
+    The contract's form is ``sec.nanosec`` with nine digits of nanoseconds; a driver that
+    writes the stamp as decimal seconds (``12.5``, ``12.500000001``) or leaves out the zero
+    padding (``12.5`` for nanosec 5) still names the same trajectory, so ids are matched by
+    value: every reading of the text is returned, and a status matches a trajectory when its
+    stamp is among them. Text that is no stamp gives an empty set.
+    """
+    text = text.strip()
+    whole, _, fraction = text.partition('.')
+    if not whole.isdigit() or (fraction and not fraction.isdigit()) or len(text) > 40:
+        return set()
+    seconds = int(whole)
+    values = set()
+    if fraction:
+        # Decimal seconds: the fraction's digits beyond nanoseconds are dropped.
+        values.add(seconds * 1_000_000_000 + int((fraction + '0' * 9)[:9]))
+        if len(fraction) <= 9:
+            values.add(seconds * 1_000_000_000 + int(fraction))  # nanosec without padding
+    else:
+        values.add(seconds * 1_000_000_000)
+    return values
+
+
+# Decimal seconds printed from a double keep about 16 significant digits: 0.1 us at the
+# epoch's 1.7e9 s. Two trajectories are never sent within a microsecond of each other.
+TRAJECTORY_ID_TOLERANCE_NS = 1000
+
+
+def trajectory_id_matches(text, stamp_ns):
+    """Return True when the id ``text`` names the trajectory stamped ``stamp_ns``."""
+    return any(abs(value - stamp_ns) <= TRAJECTORY_ID_TOLERANCE_NS
+               for value in trajectory_id_values(text))
+
+
 @dataclass
 class TrajectoryStatusRecord:
     """

@@ -19,6 +19,7 @@ A goal may name a ``user_step``: a request the person is asked to do once the ar
 
 from dataclasses import dataclass
 import math
+import re
 
 from baxter_dressing.core.actions import MotionRequest
 from baxter_dressing.core.body import BODY_PARTS, heading
@@ -133,6 +134,8 @@ def parse_template(data, source='template'):
     try:
         _check_keys(data, ('name', 'description', 'anchor_part', 'goals'), source)
         name = str(_require(data, 'name', source))
+        if not re.fullmatch(r'[A-Za-z0-9][A-Za-z0-9_-]{0,63}', name):
+            raise TemplateError(f'name: {name[:40]!r} must be 1-64 letters, digits, _ and -')
         anchor = _require(data, 'anchor_part', source)
         if anchor not in BODY_PARTS:
             raise TemplateError(f'anchor_part: unknown body part {anchor!r}')
@@ -150,7 +153,7 @@ def load_template(path):
     try:
         with open(path, encoding='utf-8') as stream:
             data = yaml.safe_load(stream)
-    except OSError as error:
+    except (OSError, UnicodeDecodeError) as error:
         raise TemplateError(f'cannot read template {path}: {error}') from None
     except yaml.YAMLError as error:
         raise TemplateError(f'{path}: invalid YAML: {error}') from None

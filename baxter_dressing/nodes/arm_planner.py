@@ -6,7 +6,9 @@ Plan requests come as JSON on /arm_planner/request and are answered on /arm_plan
 with a timed joint trajectory (or the reason it is infeasible). The person is the latest
 /user/occupancy; the start is the latest /robot/joint_states unless the request gives one.
 Reachability maps for a template are built for the person now seen, or loaded from the
-cache, on /arm_planner/reachability_request.
+cache, on /arm_planner/reachability_request. A request names a template; the planner knows
+those of the package's config/templates and the one its operator gave at start-up (the
+``template`` parameter), and never reads a file a message names.
 """
 
 import collections
@@ -18,13 +20,13 @@ from baxter_dressing.core.records import (
     ReachabilityRequestRecord, RecordError)
 from baxter_dressing.core.templates import load_template, TemplateError
 from baxter_dressing.nodes.common import (
-    declare, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
+    declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR_IN, StartupError)
 from baxter_dressing.nodes.conversions import cloud_to_points, pose_array_to_parts
 from baxter_dressing.planning.planner import plan, PlannerConfig, seed_ompl
 from baxter_dressing.planning.reachability import (
     build_map, cache_key, Grid, load_cached, person_signature, save_cached)
 from baxter_dressing.planning.scene import PlanningScene
-from baxter_dressing.resources import named_config, urdf_path
+from baxter_dressing.resources import config_path, named_config, urdf_path
 from baxter_dressing.storage.constraint_store import default_database_path
 from geometry_msgs.msg import PoseArray
 import numpy as np
@@ -37,6 +39,28 @@ from std_msgs.msg import String
 
 HEAD_FRAMES = 15  # half a second of frames
 HEAD_STILL_DISTANCE = 0.03  # m between frames: the head moved, start the average again
+MAX_OCCUPANCY_POINTS = 200_000
+MAX_COORDINATE = 5.0  # m: nothing the arm can meet is further from the base
+MAX_MAP_ANSWERS = 32  # repeated map requests answered from memory
+
+
+def load_templates(extra=''):
+    """
+    Return {name: (Template, YAML text)}: config/templates, and ``extra`` (a name or path).
+
+    Raise StartupError naming the file when one cannot be read.
+    """
+    paths = sorted(config_path('templates').glob('*.yaml'))
+    if extra:
+        paths.append(named_config(extra, 'templates'))
+    templates = {}
+    for path in paths:
+        try:
+            template = load_template(path)
+            templates[template.name] = (template, pathlib.Path(path).read_text('utf-8'))
+        except (TemplateError, OSError, UnicodeDecodeError) as error:
+            raise StartupError(f'arm planner not started: template {path}: {error}') from None
+    return templates
 
 
 class ArmPlanner(GuardedNode):
@@ -70,6 +94,10 @@ class ArmPlanner(GuardedNode):
         self.map_ik_attempts = declare(self, 'reachability_ik_attempts', 10,
                                        'IK tries per map cell')
         seed = declare(self, 'seed', 0, 'Seed of IK sampling and of OMPL')
+        extra_template = declare(self, 'template', '',
+                                 'A template (name or YAML path) to know besides those in '
+                                 'config/templates; read at start-up only', read_only=True)
+        self.templates = load_templates(extra_template)
         self.grid = Grid(resolution=resolution)
         self.cache_dir = (pathlib.Path(cache) if cache
                           else default_database_path().parent / 'reachability')
@@ -92,9 +120,10 @@ class ArmPlanner(GuardedNode):
         planning = MutuallyExclusiveCallbackGroup()
         self.result_publisher = self.create_publisher(String, 'arm_planner/result', RELIABLE)
         self.map_publisher = self.create_publisher(String, 'arm_planner/reachability', LATCHED)
-        self.create_subscription(JointState, 'robot/joint_states', self.on_joint_states, SENSOR)
-        self.create_subscription(PointCloud2, 'user/occupancy', self.on_occupancy, SENSOR)
-        self.create_subscription(PoseArray, 'user/body_parts', self.on_body_parts, SENSOR)
+        self.create_subscription(JointState, 'robot/joint_states', self.on_joint_states,
+                                 SENSOR_IN)
+        self.create_subscription(PointCloud2, 'user/occupancy', self.on_occupancy, SENSOR_IN)
+        self.create_subscription(PoseArray, 'user/body_parts', self.on_body_parts, SENSOR_IN)
         self.create_subscription(String, 'arm_planner/request', self.on_request, RELIABLE,
                                  callback_group=planning)
         self.create_subscription(String, 'arm_planner/reachability_request',
@@ -110,15 +139,26 @@ class ArmPlanner(GuardedNode):
         return super().destroy_node()
 
     def on_joint_states(self, message):
-        """Keep the arm's latest joint positions."""
+        """Keep the arm's latest joint positions (finite ones of every joint it plans)."""
         positions = dict(zip(message.name, message.position))
         if all(name in positions for name in self.scene.joint_names):
-            self.joint_positions = [positions[name] for name in self.scene.joint_names]
+            values = [positions[name] for name in self.scene.joint_names]
+            if not np.all(np.isfinite(values)) or np.max(np.abs(values)) > 2 * np.pi:
+                self._complaints.warn('joints', 'rejected joint states: positions not finite '
+                                                'or beyond 2 pi')
+                return
+            self.joint_positions = values
 
     def on_occupancy(self, message):
         """Keep the person's latest occupancy."""
         try:
-            self.voxels = cloud_to_points(message)
+            if message.width * message.height > MAX_OCCUPANCY_POINTS:
+                raise ValueError(f'{message.width * message.height} points, more than '
+                                 f'{MAX_OCCUPANCY_POINTS}')
+            voxels = cloud_to_points(message)
+            if voxels.size and np.max(np.abs(voxels)) > MAX_COORDINATE:
+                raise ValueError(f'points more than {MAX_COORDINATE:g} m from the base')
+            self.voxels = voxels
         except ValueError as error:
             self._complaints.warn('occupancy', f'rejected occupancy: {error}')
 
@@ -157,8 +197,11 @@ class ArmPlanner(GuardedNode):
             self._complaints.warn('request', f'rejected plan request: {error}')
             return
         start = request.start or self.joint_positions
-        if start is None or len(start) != len(self.scene.joints):
+        if start is None:
             self._answer(PlanResultRecord(request.id, False, 'no_joint_states'))
+            return
+        if len(start) != len(self.scene.joints):
+            self._answer(PlanResultRecord(request.id, False, 'start_invalid'))
             return
         if self.voxels is not None:
             self.scene.set_person_voxels(self.voxels, self.voxel_size, self.head_estimate())
@@ -179,11 +222,18 @@ class ArmPlanner(GuardedNode):
         """Publish the reachability map of a template for the person now seen."""
         try:
             request = decode(message.data, ReachabilityRequestRecord)
-            template_path = named_config(request.template, 'templates')
-            template = load_template(template_path)
-        except (RecordError, TemplateError, FileNotFoundError) as error:
+        except RecordError as error:
             self._complaints.warn('reachability', f'rejected reachability request: {error}')
             return
+        if request.template not in self.templates:
+            self._complaints.warn('template', f'rejected reachability request: no template '
+                                              f'named {request.template!r} (known: '
+                                              f'{", ".join(sorted(self.templates))})')
+            self.map_publisher.publish(String(data=encode(ReachabilityRecord(
+                request.id, 'head', self.grid.resolution, [],
+                detail=f'unknown template {request.template!r}'))))
+            return
+        template, template_text = self.templates[request.template]
         if request.id in self.map_answers:
             # A repeated request (the executive resends until it hears an answer).
             self.map_publisher.publish(String(data=encode(self.map_answers[request.id])))
@@ -194,8 +244,8 @@ class ArmPlanner(GuardedNode):
                 detail='nobody seen yet'))))
             return
         signature = person_signature(self.parts, self.voxels, template.anchor_part)
-        key = cache_key(self.urdf.read_text(), pathlib.Path(template_path).read_text(),
-                        self.grid, signature, self.scene.goal_settings())
+        key = cache_key(self.urdf.read_text(), template_text, self.grid, signature,
+                        self.scene.goal_settings())
         feasible = load_cached(self.cache_dir, key)
         cached = feasible is not None
         seconds = 0.0
@@ -214,6 +264,8 @@ class ArmPlanner(GuardedNode):
         answer = ReachabilityRecord(request.id, feasible.anchor_part, feasible.resolution,
                                     feasible.positions.tolist(), seconds, cached)
         self.map_answers[request.id] = answer
+        while len(self.map_answers) > MAX_MAP_ANSWERS:
+            del self.map_answers[next(iter(self.map_answers))]
         self.map_publisher.publish(String(data=encode(answer)))
 
 

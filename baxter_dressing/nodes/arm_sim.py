@@ -2,20 +2,32 @@
 """
 arm_sim: pybullet standing in for Baxter, and the clock of a simulated episode.
 
-Follows trajectory_msgs/JointTrajectory on /robot/limb/right/joint_trajectory within the
-joint velocity limits (an empty trajectory halts, as with ros2_control's trajectory
-controller), publishes /robot/joint_states, and halts by itself whenever vision says the
-person is moving or lost. With ``publish_clock`` it steps the world at
-``real_time_factor`` times real time and publishes /clock for every other node.
+Follows trajectory_msgs/JointTrajectory on /robot/limb/right/joint_trajectory (an empty
+trajectory halts, as with ros2_control's trajectory controller) and publishes
+/robot/joint_states. It keeps the duties the README's driver contract gives every arm
+driver: it refuses trajectories outside the joint limits or badly formed, caps the joints
+at their velocity limits and the gripper at ``max_tip_speed`` whatever the timing asks,
+and moves only while it holds fresh permission from vision (``/user/motion`` says
+stopped) and from the executive (``/executive/heartbeat``), halting by itself within a
+control step when either goes stale for ``supervision_timeout``.
+
+With ``publish_clock`` it steps the world at ``real_time_factor`` times real time and
+publishes /clock for every other node; one tick never advances the world by more than
+``max_step`` simulated seconds, so a slow tick slows the clock rather than letting the arm
+run on while nothing is heard.
 """
 
 import pathlib
 import time
 
 from baxter_dressing.core.records import (
-    encode, HatRecord, SafetyRecord, TrajectoryStatusRecord)
+    encode, HatRecord, SafetyRecord, trajectory_id as format_trajectory_id,
+    TrajectoryStatusRecord)
+from baxter_dressing.core.supervision import Supervisor
+from baxter_dressing.core.trajectory import check_trajectory, Follower, TrajectoryError
 from baxter_dressing.nodes.common import (
-    declare, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
+    declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR, SENSOR_IN,
+    StartupError, STREAM_IN)
 from baxter_dressing.nodes.conversions import pose_array_to_joints
 from baxter_dressing.resources import urdf_path
 from baxter_dressing.sim.arm_world import ArmWorld
@@ -27,37 +39,28 @@ from rclpy.clock import Clock, ClockType
 
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 
 def trajectory_id(message):
     """Return the id of a trajectory: its header stamp as "sec.nanosec"."""
-    return f'{message.header.stamp.sec}.{message.header.stamp.nanosec:09d}'
+    return format_trajectory_id(message.header.stamp.sec, message.header.stamp.nanosec)
+
+
+def duration_seconds(duration):
+    """Return a builtin_interfaces/Duration in seconds (negative ones stay negative)."""
+    return duration.sec + duration.nanosec * 1e-9
 
 
 class Execution:
-    """One trajectory being followed: times and positions, started at ``begin``."""
+    """One trajectory being followed: its id and its speed-capped follower."""
 
-    def __init__(self, identifier, times, positions, begin, current):
-        """Prepend the current position so the arm moves smoothly to the first point."""
+    def __init__(self, identifier, follower):
+        """Follow with ``follower`` (core.trajectory.Follower)."""
         self.id = identifier
-        self.times = np.concatenate([[0.0], np.asarray(times, dtype=float)])
-        if self.times[1] <= 0.0:
-            self.times[1:] += 1e-3
-        self.positions = np.vstack([current, positions])
-        self.begin = begin
-
-    def target(self, now):
-        """Return the commanded joint positions at ``now``."""
-        elapsed = now - self.begin
-        return np.array([np.interp(elapsed, self.times, self.positions[:, j])
-                         for j in range(self.positions.shape[1])])
-
-    def finished(self, now):
-        """Return True once the last point's time has passed."""
-        return now - self.begin >= self.times[-1]
+        self.follower = follower
 
 
 class ArmSim(GuardedNode):
@@ -80,15 +83,27 @@ class ArmSim(GuardedNode):
         self.safety_period = 1.0 / declare(self, 'safety_rate', 10.0,
                                            'Hz (simulated) of the arm-person distance check')
         self.halt_on_motion = declare(self, 'halt_on_motion', True,
-                                      'Halt when vision reports the person moving or lost, and '
-                                      'refuse trajectories until they are stopped')
+                                      'Move only while vision says the person is stopped '
+                                      '(false: ignore the person, for arm-only tests)')
+        require_heartbeat = declare(self, 'require_heartbeat', True,
+                                    'Move only while the heartbeat of the executive is fresh')
+        supervision_timeout = declare(
+            self, 'supervision_timeout', 0.2,
+            'Seconds after the last /user/motion or heartbeat before the arm halts by itself')
+        self.max_tip_speed = declare(self, 'max_tip_speed', 0.25,
+                                     'Gripper speed cap (m/s), ISO 10218-1 reduced speed')
+        self.max_step = declare(self, 'max_step', 0.05,
+                                'Most simulated seconds one tick may advance the world')
         with_hat = declare(self, 'hat', True, 'Start with a hat in the right gripper')
         snapshot = declare(self, 'snapshot_path', '',
                            'PNG written by ~/snapshot; empty: $ROS_HOME/baxter_dressing/')
         self.goal_tolerance = declare(self, 'goal_tolerance', 0.01,
                                       'Largest joint error (rad) at the end of a success')
-        if self.real_time_factor <= 0.0 or physics_rate <= 0.0 or tick_rate <= 0.0:
-            raise StartupError('real_time_factor, physics_rate and tick_rate must be positive')
+        if min(self.real_time_factor, physics_rate, tick_rate, supervision_timeout,
+               self.max_tip_speed, self.max_step) <= 0.0:
+            raise StartupError('real_time_factor, physics_rate, tick_rate, '
+                               'supervision_timeout, max_tip_speed and max_step must be '
+                               'positive')
         self.snapshot_path = (pathlib.Path(snapshot) if snapshot else
                               default_database_path().parent / 'arm_sim_snapshot.png')
         path = pathlib.Path(urdf) if urdf else urdf_path()
@@ -100,7 +115,7 @@ class ArmSim(GuardedNode):
         self.next_joint_state = 0.0
         self.next_safety = 0.0
         self.execution = None
-        self.motion_state = None
+        self.supervisor = Supervisor(supervision_timeout, require_heartbeat)
         self.min_distance = None
         self.contacts = set()
         self.hat_state = None
@@ -117,8 +132,9 @@ class ArmSim(GuardedNode):
         self.safety_publisher = self.create_publisher(String, 'sim/safety', RELIABLE)
         self.create_subscription(JointTrajectory, 'robot/limb/right/joint_trajectory',
                                  self.on_trajectory, RELIABLE)
-        self.create_subscription(String, 'user/motion', self.on_motion, LATCHED)
-        self.create_subscription(PoseArray, 'sim/user/skeleton', self.on_person, SENSOR)
+        self.create_subscription(String, 'user/motion', self.on_motion, STREAM_IN)
+        self.create_subscription(Header, 'executive/heartbeat', self.on_heartbeat, STREAM_IN)
+        self.create_subscription(PoseArray, 'sim/user/skeleton', self.on_person, SENSOR_IN)
         self.create_service(Trigger, 'robot/limb/right/halt', self.on_halt)
         self.create_service(Trigger, 'robot/right_gripper/release', self.on_release)
         self.create_service(Trigger, '~/reset_hat', self.on_reset_hat)
@@ -129,6 +145,14 @@ class ArmSim(GuardedNode):
             f'arm_sim: {path}, '
             + (f'publishing /clock at {self.real_time_factor:g}x real time'
                if self.publish_clock else 'real time, no /clock'))
+
+    def on_callback_error(self, what, error):
+        """Stop the arm: one of its callbacks failed."""
+        self.halt(f'internal error in {what}')
+
+    def on_shutdown(self):
+        """Stop the arm and say so: the node is shutting down."""
+        self.halt('arm_sim is shutting down')
 
     def destroy_node(self):
         """Disconnect pybullet with the node."""
@@ -149,9 +173,10 @@ class ArmSim(GuardedNode):
     def on_tick(self):
         """Advance the world by the wall time since the last tick (times the factor)."""
         now = time.monotonic()
-        elapsed = min(0.1, now - self.last_tick)
+        elapsed = now - self.last_tick
         self.last_tick = now
-        advance = elapsed * (self.real_time_factor if self.publish_clock else 1.0)
+        advance = min(self.max_step,
+                      elapsed * (self.real_time_factor if self.publish_clock else 1.0))
         steps = max(1, int(round(advance * self.physics_steps_per_second)))
         dt = self.world.time_step
         for _ in range(steps):
@@ -174,14 +199,26 @@ class ArmSim(GuardedNode):
         execution = self.execution
         if execution is None:
             return
-        target = execution.target(self.sim_time)
-        limit = self.world.velocity_limits * dt
-        step = np.clip(target - self.world.positions, -limit, limit)
-        self.world.set_arm(self.world.positions + step)
-        if execution.finished(self.sim_time):
-            error = float(np.max(np.abs(execution.positions[-1] - self.world.positions)))
+        refusal = self._refusal()
+        if refusal:
+            self.halt(refusal)
+            return
+        follower = execution.follower
+        self.world.set_arm(follower.step(dt))
+        if follower.finished:
+            error = float(np.max(np.abs(follower.positions[-1] - self.world.positions)))
             if error <= self.goal_tolerance:
                 self._end('succeeded', '', error)
+
+    def _refusal(self):
+        """Return why the arm may not move now ('' when it may)."""
+        if not self.halt_on_motion:
+            return ''
+        return self.supervisor.why_not(self.sim_time)
+
+    def _tip_position(self, positions):
+        self.world.set_arm(positions)
+        return self.world.tip_pose()[0]
 
     def _status(self, identifier, status, reason='', error=0.0):
         self.status_publisher.publish(String(data=encode(TrajectoryStatusRecord(
@@ -202,50 +239,56 @@ class ArmSim(GuardedNode):
         if self.execution is not None:
             self._end('halted', reason)
 
-    def _still(self):
-        return not self.halt_on_motion or self.motion_state == 'stopped'
-
     def on_trajectory(self, message):
-        """Follow a new trajectory; an empty one halts."""
+        """Follow a new trajectory; an empty one halts; a bad one is rejected with why."""
         identifier = trajectory_id(message)
         if not message.points:
             self.halt('empty trajectory')
             return
-        names = self.world.joint_names
         try:
-            order = [list(message.joint_names).index(name) for name in names]
-        except ValueError:
-            self._status(identifier, 'rejected', f'joint_names must include {names}')
+            times, positions = check_trajectory(
+                message.joint_names,
+                [(point.positions, duration_seconds(point.time_from_start))
+                 for point in message.points],
+                self.world.joint_names, self.world.lower, self.world.upper)
+        except TrajectoryError as error:
+            self.halt(f'a rejected trajectory replaced it ({error})')
+            self._status(identifier, 'rejected', str(error))
+            self._complaints.warn('trajectory', f'rejected trajectory {identifier}: {error}')
             return
-        positions = np.array([[point.positions[i] for i in order] for point in message.points])
-        times = [point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
-                 for point in message.points]
-        if not np.all(np.isfinite(positions)) or np.any(np.diff(times) < 0.0):
-            self._status(identifier, 'rejected', 'positions must be finite, times increasing')
-            return
-        if not self._still():
-            self._status(identifier, 'rejected',
-                         f'the person is {self.motion_state or "not seen yet"}')
+        refusal = self._refusal()
+        if refusal:
+            self.halt('a refused trajectory replaced it')
+            self._status(identifier, 'rejected', refusal)
             return
         if self.execution is not None:
             self.halt('replaced by a new trajectory')
-        self.execution = Execution(identifier, times, positions, self.sim_time,
-                                   self.world.positions.copy())
+        start = self.world.positions.copy()
+        follower = Follower(times, positions, start, self.world.velocity_limits,
+                            self._tip_position, self.max_tip_speed)
+        self.world.set_arm(start)
+        self.execution = Execution(identifier, follower)
         self.min_distance = None
         self.contacts = set()
         self._status(identifier, 'executing')
 
     def on_motion(self, message):
-        """Halt when the person moves or is lost (defence in depth)."""
-        self.motion_state = message.data
+        """Note vision's word on the person; anything but stopped halts at once."""
+        self.supervisor.on_motion(self.sim_time, message.data)
         if self.halt_on_motion and message.data != 'stopped':
-            self.halt(f'the person is {message.data}')
+            self.halt(f'the person is {str(message.data)[:20]}')
+
+    def on_heartbeat(self, message):
+        """Note the executive's heartbeat (its arrival, not its stamp, is what counts)."""
+        self.supervisor.on_heartbeat(self.sim_time)
 
     def on_person(self, message):
         """Place the person's true body."""
         joints = pose_array_to_joints(message)
-        if joints.shape != (15, 3) or not np.all(np.isfinite(joints)):
-            self._complaints.warn('person', 'rejected /sim/user/skeleton: need 15 finite joints')
+        if (joints.shape != (15, 3) or not np.all(np.isfinite(joints))
+                or np.max(np.abs(joints)) > 10.0):
+            self._complaints.warn('person', 'rejected /sim/user/skeleton: need 15 finite '
+                                            'joints within 10 m of the base')
             return
         self.world.set_person(joints)
 

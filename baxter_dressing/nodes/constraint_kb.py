@@ -5,22 +5,25 @@ constraint_kb: each person's learned limitations, kept in SQLite across episodes
 Evidence from the executive arrives on /constraints/evidence; each record is applied in one
 transaction (the paper's rules, from baxter_dressing.core.constraints) and acknowledged on
 /constraints/evidence/ack with its id once committed. The current user's constraints are
-published latched on /constraints and as RViz markers.
+published latched on /constraints and as RViz markers. Episode reports are logged in each
+user's history and acknowledged on the same topic with their episode id; the report topic
+is subscribed transient local, so a knowledge base that starts late still gets the last one.
 """
 
 from dataclasses import asdict
 import json
 import math
-import os
 import pathlib
 import time
 
 from baxter_dressing.core.records import (
-    ConstraintSetRecord, decode, encode, EpisodeReportRecord, EvidenceRecord, RecordError)
+    check_user_id, ConstraintSetRecord, decode, encode, EpisodeReportRecord, EvidenceRecord,
+    RecordError)
 from baxter_dressing.nodes.common import (
-    declare, LATCHED, RateLimitedLog, RELIABLE, run, StartupError)
+    declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, StartupError)
 from baxter_dressing.storage.constraint_store import (
     ConstraintStore, default_database_path, StoreError)
+from baxter_dressing.storage.private_files import write_private_file
 from geometry_msgs.msg import Point
 from rcl_interfaces.msg import SetParametersResult
 
@@ -94,6 +97,10 @@ class ConstraintKnowledgeBase(GuardedNode):
             'Where ~/export writes user JSON files; empty: beside the database')
         self.database_path = pathlib.Path(path) if path else default_database_path()
         try:
+            check_user_id(self.user_id)
+        except RecordError as error:
+            raise StartupError(f'constraint knowledge base not started: {error}') from None
+        try:
             self.store = ConstraintStore(self.database_path)
         except StoreError as error:
             raise StartupError(f'constraint knowledge base not started: {error}') from None
@@ -107,7 +114,7 @@ class ConstraintKnowledgeBase(GuardedNode):
                                                        LATCHED)
         self.ack_publisher = self.create_publisher(String, 'constraints/evidence/ack', RELIABLE)
         self.create_subscription(String, 'constraints/evidence', self.on_evidence, RELIABLE)
-        self.create_subscription(String, 'dressing/episode', self.on_episode, RELIABLE)
+        self.create_subscription(String, 'dressing/episode', self.on_episode, LATCHED)
         self.create_service(Trigger, '~/reset', self.on_reset)
         self.create_service(Trigger, '~/export', self.on_export)
         self.add_on_set_parameters_callback(self.on_parameters)
@@ -143,12 +150,12 @@ class ConstraintKnowledgeBase(GuardedNode):
         except RecordError as error:
             self._reject('evidence', str(error))
             return
-        if not record.user_id or not record.id:
-            self._reject('evidence', 'empty user_id or id')
-            return
         try:
             _, new = self.store.apply(record.user_id, record.id, record.evidence,
                                       self.initial_confidence)
+        except ValueError as error:
+            self._reject('evidence', str(error))
+            return
         except StoreError as error:
             # Not acknowledged: the sender keeps it and may resend.
             self.get_logger().error(f'evidence {record.id} not stored: {error}')
@@ -161,16 +168,22 @@ class ConstraintKnowledgeBase(GuardedNode):
             self.publish_constraints()
 
     def on_episode(self, message):
-        """Log a finished episode in the user's history."""
+        """Log a finished episode in the user's history, then acknowledge it."""
         try:
             record = decode(message.data, EpisodeReportRecord)
         except RecordError as error:
             self._reject('episode report', str(error))
             return
         try:
-            self.store.add_episode(record.user_id or self.user_id, asdict(record))
-        except (StoreError, ValueError) as error:
+            self.store.add_episode(record.user_id, asdict(record))
+        except ValueError as error:
+            self._reject('episode report', str(error))
+            return
+        except StoreError as error:
+            # Not acknowledged: the executive keeps the report and resends it.
             self.get_logger().error(f'episode {record.episode_id} not logged: {error}')
+            return
+        self.ack_publisher.publish(String(data=record.episode_id))
 
     def on_reset(self, request, response):
         """Delete every constraint of the current user."""
@@ -186,17 +199,14 @@ class ConstraintKnowledgeBase(GuardedNode):
         return response
 
     def on_export(self, request, response):
-        """Write the current user's constraints and history to a JSON file (mode 0600)."""
+        """Write the current user's constraints and history to a new 0600 JSON file."""
         folder = (pathlib.Path(self.export_directory) if self.export_directory
                   else self.database_path.parent)
         stamp = time.strftime('%Y%m%d-%H%M%S')
-        target = folder / f'{self.user_id}-{stamp}.json'
         try:
-            folder.mkdir(parents=True, exist_ok=True)
             data = json.dumps(self.store.export_user(self.user_id), indent=2)
-            with open(target, 'w', encoding='utf-8', opener=_private_opener) as stream:
-                stream.write(data)
-        except (OSError, StoreError) as error:
+            target = write_private_file(folder, f'{self.user_id}-{stamp}.json', data)
+        except (OSError, StoreError, ValueError) as error:
             response.success, response.message = False, f'export failed: {error}'
             return response
         response.success, response.message = True, str(target)
@@ -206,9 +216,10 @@ class ConstraintKnowledgeBase(GuardedNode):
         """Switch user when ``user_id`` changes; refuse changes that cannot apply live."""
         for parameter in parameters:
             if parameter.name == 'user_id':
-                if not isinstance(parameter.value, str) or not parameter.value:
-                    return SetParametersResult(successful=False,
-                                               reason='user_id must be a non-empty string')
+                try:
+                    check_user_id(parameter.value)
+                except RecordError as error:
+                    return SetParametersResult(successful=False, reason=str(error))
             elif parameter.name == 'database_path':
                 return SetParametersResult(successful=False,
                                            reason='database_path is read at start-up only')
@@ -225,10 +236,6 @@ class ConstraintKnowledgeBase(GuardedNode):
             elif parameter.name == 'initial_confidence':
                 self.initial_confidence = parameter.value
         return SetParametersResult(successful=True)
-
-
-def _private_opener(path, flags):
-    return os.open(path, flags, 0o600)
 
 
 def main(args=None):

@@ -2,11 +2,20 @@
 """Conversions between the core's types and ROS messages, in one place."""
 
 from baxter_dressing.core.body import BODY_PARTS
+from baxter_dressing.core.constraints import MAX_COORDINATE
 from baxter_dressing.core.poses import Pose
 from geometry_msgs.msg import Pose as PoseMsg
 from geometry_msgs.msg import PoseArray
 import numpy as np
 from sensor_msgs.msg import PointCloud2, PointField
+
+
+def stamp_seconds(stamp):
+    """Return a builtin_interfaces/Time as seconds; ValueError if it is not a valid stamp."""
+    if stamp.sec < 0 or not 0 <= stamp.nanosec < 1_000_000_000:
+        raise ValueError(f'invalid stamp {stamp.sec}.{stamp.nanosec:09d}: sec must be >= 0 and '
+                         f'nanosec below 1e9')
+    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def pose_to_msg(pose):
@@ -19,10 +28,22 @@ def pose_to_msg(pose):
 
 
 def msg_to_pose(message):
-    """Return the core Pose of a geometry_msgs/Pose (raises ValueError if not finite)."""
-    return Pose((message.position.x, message.position.y, message.position.z),
-                (message.orientation.x, message.orientation.y, message.orientation.z,
-                 message.orientation.w))
+    """
+    Return the core Pose of a geometry_msgs/Pose.
+
+    Raises ValueError unless the position is finite and within MAX_COORDINATE of the origin
+    and the orientation is a (nearly) unit quaternion.
+    """
+    position = (message.position.x, message.position.y, message.position.z)
+    orientation = (message.orientation.x, message.orientation.y, message.orientation.z,
+                   message.orientation.w)
+    if not all(abs(value) <= MAX_COORDINATE for value in position):
+        raise ValueError(f'position {position} is not finite or is more than '
+                         f'{MAX_COORDINATE:g} m from the origin')
+    norm = sum(value * value for value in orientation)
+    if not 0.25 <= norm <= 2.25:
+        raise ValueError(f'orientation {orientation} is not a unit quaternion')
+    return Pose(position, orientation)
 
 
 def parts_to_pose_array(parts, header):

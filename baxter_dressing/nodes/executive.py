@@ -4,26 +4,38 @@ executive: the turn-taking dressing episode (Algorithms 1 and 2) over ROS topics
 
 The algorithm is baxter_dressing.core.executive.Executive; this node turns topics into its
 events and its commands into messages, service calls and the screen image.
+
+It is also the commander of the arm: it publishes /executive/heartbeat at a fixed rate, and
+the arm driver halts by itself when the heartbeat goes stale (a dead or hung executive).
+What the knowledge base has not acknowledged (evidence, episode reports) waits in a durable
+outbox and is resent until it is, also after a restart of either node.
 """
 
+import collections
 import itertools
+import time
 
 from baxter_dressing.core.executive import (
-    Abort, AskUser, BodyParts, Constraints, ExecutePlan, ExecutionFinished, Executive,
-    ExecutiveConfig, Finished, HaltArm, Motion, OpenGripper, PlanGoal, PlanResult, Say,
-    SendEvidence, Start, Tick, Verdict)
+    Abort, AskUser, BodyParts, Constraints, ExecutePlan, ExecutionAccepted, ExecutionFinished,
+    Executive, ExecutiveConfig, Fault, Finished, GripperReleased, HaltArm, Motion,
+    OpenGripper, PlanGoal, PlanResult, Say, SendEvidence, Start, Tick, Verdict)
 from baxter_dressing.core.motion import MOTION_STATES
 from baxter_dressing.core.records import (
-    ConstraintSetRecord, decode, encode, EpisodeReportRecord, EvidenceRecord, HatRecord,
-    PlanRequestRecord, PlanResultRecord, ReachabilityRecord, ReachabilityRequestRecord,
-    RecordError, SafetyRecord, TrajectoryStatusRecord, VerdictRecord)
+    check_user_id, ConstraintSetRecord, decode, encode, EpisodeReportRecord, EvidenceRecord,
+    HatRecord, PlanRequestRecord, PlanResultRecord, ReachabilityRecord,
+    ReachabilityRequestRecord, RecordError, SafetyRecord, trajectory_id, trajectory_id_matches,
+    TrajectoryStatusRecord, VerdictRecord)
 from baxter_dressing.core.repositioning import FeasibleSet
 from baxter_dressing.core.templates import load_template, TemplateError
 from baxter_dressing.display import render_screen
 from baxter_dressing.nodes.common import (
-    declare, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
+    declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR_IN, StartupError,
+    STREAM, STREAM_IN)
 from baxter_dressing.nodes.conversions import pose_array_to_parts
 from baxter_dressing.resources import named_config
+from baxter_dressing.sim.baxter_urdf import ARM_JOINTS
+from baxter_dressing.storage.constraint_store import default_database_path
+from baxter_dressing.storage.outbox import Outbox, OutboxError
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, PoseArray
 import numpy as np
@@ -34,10 +46,14 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
-EVIDENCE_RESEND_SECONDS = 2.0
+RESEND_SECONDS = 2.0        # unacknowledged outbox records: resent this often at first,
+RESEND_BACKOFF_SECONDS = 10.0  # then this often after RESEND_WARN_AFTER tries
+RESEND_WARN_AFTER = 3
 HAT_SETTLE_SECONDS = 6.0
 MAP_RESEND_SECONDS = 3.0
 MAP_DEADLINE_SECONDS = 120.0
+HEARTBEAT_RATE = 20.0       # Hz of /executive/heartbeat and of the state machine's clock
+RIGHT_ARM_JOINTS = [f'right_{name}' for name in ARM_JOINTS]
 
 
 def goal_markers(goal, frame_id, stamp, target=None, text=''):
@@ -107,25 +123,46 @@ class ExecutiveNode(GuardedNode):
             'max_unanswered': 'Unanswered requests before the episode gives up',
             'max_replans': 'Replans before the episode gives up',
             'max_selection_attempts': 'Draws of the active constraints per new pose',
-            'watchdog_timeout': 'Seconds without body parts before the arm halts',
+            'watchdog_timeout': 'Seconds without body parts or motion state before the arm halts',
             'respond_within': 'Seconds the person has to start moving after a request',
             'request_timeout': 'Seconds the person has to finish a request',
+            'still_timeout': 'Seconds to wait for the person to hold still before giving up',
+            'plan_timeout': 'Seconds to wait for the planner to answer a plan request',
+            'plan_attempts': 'Unanswered plan requests in a row before the episode ends',
+            'accept_timeout': 'Seconds for the arm driver to report a trajectory executing',
+            'execution_margin': 'Seconds past a trajectory duration to wait for its end',
+            'driver_attempts': 'Trajectories the driver fails to accept or finish in a row '
+                               'before the episode ends',
+            'release_timeout': 'Seconds for the gripper to confirm a release',
+            'verdict_margin': 'Seconds past request_timeout to wait for the verdict of vision',
+            'clock_jump': 'Seconds the clock may go back before the episode ends',
             'seed': 'Seed of the constraint activation draws',
         }
         for name, description in descriptions.items():
             config[name] = declare(self, name, getattr(defaults, name), description)
+        outbox_path = declare(self, 'outbox_path', '',
+                              'File of records the knowledge base has not acknowledged; '
+                              'empty: $ROS_HOME/baxter_dressing/executive_outbox.json',
+                              read_only=True)
         try:
+            check_user_id(self.user_id)
             self.template = load_template(named_config(self.template_name, 'templates'))
             self.config = ExecutiveConfig(**config)
-        except (TemplateError, FileNotFoundError, TypeError, ValueError) as error:
+        except (RecordError, TemplateError, FileNotFoundError, TypeError, ValueError) as error:
             raise StartupError(f'executive not started: {error}') from None
+        self.outbox = Outbox(outbox_path or default_database_path().parent
+                             / 'executive_outbox.json')
         self.executive = Executive(self.config)
         self.episode_counter = itertools.count(1)
         self.episode_id = ''
+        self.map_detail = ''
         self.plans = {}          # plan request id -> token
         self.plan_results = {}   # token -> PlanResultRecord
-        self.trajectories = {}   # trajectory id -> token
-        self.pending_evidence = {}  # evidence id -> (message, sent at, tries)
+        self.trajectories = {}   # trajectory stamp (ns) -> token
+        self.resends = {}        # outbox id -> (next resend time, tries)
+        self.evidence_counter = itertools.count(1)
+        self.events = collections.deque()
+        self.dispatching = False
         self.map_request = None
         self.map_requested_at = 0.0
         self.map_started_at = 0.0
@@ -147,6 +184,7 @@ class ExecutiveNode(GuardedNode):
             String, 'arm_planner/reachability_request', RELIABLE)
         self.trajectory_publisher = self.create_publisher(
             JointTrajectory, 'robot/limb/right/joint_trajectory', RELIABLE)
+        self.heartbeat_publisher = self.create_publisher(Header, 'executive/heartbeat', STREAM)
         self.evidence_publisher = self.create_publisher(String, 'constraints/evidence',
                                                         RELIABLE)
         self.episode_publisher = self.create_publisher(String, 'dressing/episode', LATCHED)
@@ -155,8 +193,8 @@ class ExecutiveNode(GuardedNode):
                                                           RELIABLE)
         self.screen_publisher = self.create_publisher(Image, 'robot/xdisplay', LATCHED)
         self.markers_publisher = self.create_publisher(MarkerArray, 'dressing/markers', LATCHED)
-        self.create_subscription(PoseArray, 'user/body_parts', self.on_body_parts, SENSOR)
-        self.create_subscription(String, 'user/motion', self.on_motion, LATCHED)
+        self.create_subscription(PoseArray, 'user/body_parts', self.on_body_parts, SENSOR_IN)
+        self.create_subscription(String, 'user/motion', self.on_motion, STREAM_IN)
         self.create_subscription(String, 'arm_planner/result', self.on_plan_result, RELIABLE)
         self.create_subscription(String, 'arm_planner/reachability', self.on_map, LATCHED)
         self.create_subscription(String, 'robot/limb/right/trajectory_status',
@@ -170,10 +208,21 @@ class ExecutiveNode(GuardedNode):
         self.halt_client = self.create_client(Trigger, 'robot/limb/right/halt')
         self.create_service(Trigger, '~/start', self.on_start)
         self.create_service(Trigger, '~/abort', self.on_abort)
-        self.create_timer(0.1, self.on_tick)
+        self.create_timer(1.0 / HEARTBEAT_RATE, self.on_tick)
         self._publish_state('idle')
         self.screen_publisher.publish(image_message(
             render_screen('Hello. I am ready to help you dress.'), self._stamp()))
+        # A restarted executive: the arm stops, the interrupted episode ends with a reason,
+        # and everything the knowledge base has not acknowledged is sent again.
+        self._halt_arm('the executive started')
+        if self.outbox.problem:
+            self.get_logger().error(self.outbox.problem)
+        self._end_interrupted_episode()
+        for identifier in self.outbox.pending:
+            self.resends[identifier] = (self.now(), 0)
+        if self.outbox.pending:
+            self.get_logger().info(f'{len(self.outbox.pending)} unacknowledged records in the '
+                                   f'outbox {self.outbox.path}: resending')
 
     # ------------------------------------------------------------------ helpers
 
@@ -195,12 +244,67 @@ class ExecutiveNode(GuardedNode):
             return None
 
     def dispatch(self, event):
-        """Feed one event to the state machine and carry out its commands."""
-        before = self.executive.state
-        for command in self.executive.handle(event):
-            self.carry_out(command)
-        if self.executive.state != before:
-            self._publish_state(self.executive.state)
+        """Feed one event to the state machine and carry out its commands, in order."""
+        self.events.append(event)
+        if self.dispatching:
+            return  # a command's own event (e.g. a refused release) waits its turn
+        self.dispatching = True
+        try:
+            while self.events:
+                before = self.executive.state
+                for command in self.executive.handle(self.events.popleft()):
+                    self.carry_out(command)
+                if self.executive.state != before:
+                    self._publish_state(self.executive.state)
+        finally:
+            self.dispatching = False
+            self.events.clear()
+
+    def on_callback_error(self, what, error):
+        """Stop whatever moves and plan again: one of the callbacks failed."""
+        self.dispatch(Fault(self.now(), f'internal error in {what}'))
+
+    def on_shutdown(self):
+        """Halt the arm and end a running episode while messages still go out (shutdown)."""
+        self._halt_arm('the executive is shutting down')
+        if self.executive.state not in ('idle', 'succeeded', 'failed'):
+            self.dispatch(Abort(self.now(), 'the executive was shut down'))
+        if self.report is not None:
+            self._publish_report()
+
+    def _halt_arm(self, reason):
+        self.trajectory_publisher.publish(JointTrajectory(joint_names=list(RIGHT_ARM_JOINTS)))
+        if self.halt_client.service_is_ready():
+            self.halt_client.call_async(Trigger.Request())
+        self.trajectories.clear()
+        self.get_logger().info(f'halt: {reason}')
+
+    def _end_interrupted_episode(self):
+        episode = self.outbox.episode
+        if not episode:
+            return
+        try:
+            report = EpisodeReportRecord(
+                str(episode['episode_id']), str(episode['user_id']), str(episode['template']),
+                False, 'interrupted: the executive stopped during the episode', 0.0, 0, 0, 0,
+                0, 0, 0, int(episode.get('goals_total', 0)), 0.0)
+            text = encode(report)
+            decode(text, EpisodeReportRecord)
+        except (KeyError, TypeError, ValueError) as error:
+            self.get_logger().error(f'the interrupted episode in the outbox is unreadable '
+                                    f'({error}); it is dropped')
+        else:
+            self.get_logger().warning(f'episode {report.episode_id} was interrupted by a '
+                                      f'restart of the executive: reported as failed')
+            self._send_report(text, report.episode_id)
+        self._outbox_call(self.outbox.end_episode)
+
+    def _outbox_call(self, function, *args):
+        try:
+            function(*args)
+        except OutboxError as error:
+            self._complaints.error('outbox', f'{error}: unacknowledged records will be lost '
+                                             f'if the executive stops')
 
     # ------------------------------------------------------------------ starting
 
@@ -212,9 +316,12 @@ class ExecutiveNode(GuardedNode):
         if self.map_request is not None:
             response.success, response.message = False, 'already starting'
             return response
-        self.episode_id = f'{self.user_id}-{self.template.name}-{next(self.episode_counter)}'
+        # Unique across restarts: the knowledge base keys its history by episode id.
+        self.episode_id = (f'{self.user_id}-{self.template.name}-'
+                           f'{time.strftime("%Y%m%dT%H%M%S")}-{next(self.episode_counter)}')
         self.map_request = f'{self.episode_id}-map'
         self.map_started_at = self.now()
+        self.map_detail = ''
         self._request_map()
         response.success = True
         response.message = f'episode {self.episode_id} starting'
@@ -226,7 +333,7 @@ class ExecutiveNode(GuardedNode):
         # the episode starts would otherwise never hear it.
         self.map_requested_at = self.now()
         self.map_request_publisher.publish(String(data=encode(ReachabilityRequestRecord(
-            self.map_request, self.template_name))))
+            self.map_request, self.template.name))))
 
     def on_map(self, message):
         """Start the episode once the reachability map arrives."""
@@ -235,7 +342,8 @@ class ExecutiveNode(GuardedNode):
             return
         if not record.positions:
             # Asked again from on_tick (the person may not be seen yet) until the deadline.
-            self._complaints.warn('map', f'no reachability map yet: {record.detail or "empty"}')
+            self.map_detail = record.detail or 'an empty map'
+            self._complaints.warn('map', f'no reachability map yet: {self.map_detail}')
             return
         self.map_request = None
         feasible = FeasibleSet(record.anchor_part, np.array(record.positions),
@@ -248,11 +356,26 @@ class ExecutiveNode(GuardedNode):
         self.plans.clear()
         self.plan_results.clear()
         self.trajectories.clear()
+        self._outbox_call(self.outbox.begin_episode, {
+            'episode_id': self.episode_id, 'user_id': self.user_id,
+            'template': self.template.name, 'goals_total': len(self.template.goals),
+            'started': time.time()})
         self.dispatch(Start(self.now(), self.user_id, self.template, feasible, constraints,
                             self.episode_id))
 
     def on_abort(self, request, response):
-        """Service: abort the episode (the arm halts)."""
+        """Service: abort the episode (the arm halts); with nothing running, say so."""
+        self._halt_arm('abort service')
+        if self.map_request is not None:
+            self.map_request = None
+            self._publish_state('failed')
+            self._fail_before_start('aborted: abort service')
+            response.success, response.message = True, 'aborted the episode while starting'
+            return response
+        if self.executive.state in ('idle', 'succeeded', 'failed'):
+            response.success = False
+            response.message = f'no episode is running (state {self.executive.state})'
+            return response
         self.dispatch(Abort(self.now(), 'abort service'))
         response.success, response.message = True, f'state {self.executive.state}'
         return response
@@ -260,14 +383,13 @@ class ExecutiveNode(GuardedNode):
     # ------------------------------------------------------------------ events
 
     def on_body_parts(self, message):
-        """Take body parts from vision."""
+        """Take body parts from vision; their freshness is when they arrive, not their stamp."""
         try:
             parts = pose_array_to_parts(message)
         except ValueError as error:
             self._complaints.warn('body parts', f'rejected body parts: {error}')
             return
-        stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-        self.dispatch(BodyParts(stamp, parts))
+        self.dispatch(BodyParts(self.now(), parts))
         if self.auto_start and self.executive.state == 'idle' and self.map_request is None:
             self.auto_start = False
             self.on_start(None, Trigger.Response())
@@ -286,18 +408,34 @@ class ExecutiveNode(GuardedNode):
             return
         token = self.plans.pop(record.id)
         self.plan_results[token] = record
-        self.dispatch(PlanResult(token, record.feasible, record.reason, record.planning_time))
+        duration = record.points[-1]['time'] if record.points else 0.0
+        self.dispatch(PlanResult(token, record.feasible, record.reason, record.planning_time,
+                                 duration))
 
     def on_trajectory_status(self, message):
-        """Take the arm's progress on our trajectories."""
+        """Take the arm's progress on our trajectories (ids matched by their stamp's value)."""
         record = self._decode(message, TrajectoryStatusRecord, 'trajectory status')
-        if record is None or record.trajectory_id not in self.trajectories:
+        if record is None:
+            return
+        stamp = next((stamp for stamp in self.trajectories
+                      if trajectory_id_matches(record.trajectory_id, stamp)), None)
+        if stamp is None:
+            if self.executive.state == 'executing':
+                self._complaints.warn('status', f'trajectory status for an unknown trajectory '
+                                                f'{record.trajectory_id[:40]!r} '
+                                                f'({record.status}); expected one of '
+                                                f'{self._trajectory_ids()}')
             return
         if record.status == 'executing':
+            self.dispatch(ExecutionAccepted(self.trajectories[stamp]))
             return
-        token = self.trajectories.pop(record.trajectory_id)
+        token = self.trajectories.pop(stamp)
         self.dispatch(ExecutionFinished(token, record.status == 'succeeded',
                                         record.reason or record.status))
+
+    def _trajectory_ids(self):
+        ids = [trajectory_id(*divmod(stamp, 1_000_000_000)) for stamp in self.trajectories]
+        return ', '.join(ids) or 'none'
 
     def on_verdict(self, message):
         """Take the verdict of vision on a request."""
@@ -314,8 +452,11 @@ class ExecutiveNode(GuardedNode):
         self.dispatch(Constraints(record.constraints))
 
     def on_ack(self, message):
-        """Forget an evidence record once the knowledge base committed it."""
-        self.pending_evidence.pop(message.data, None)
+        """Forget an evidence record or report once the knowledge base committed it."""
+        identifier = message.data
+        if identifier in self.outbox.pending:
+            self.resends.pop(identifier, None)
+            self._outbox_call(self.outbox.acknowledge, identifier)
 
     def on_hat(self, message):
         """Note where the hat is (simulation only)."""
@@ -334,29 +475,22 @@ class ExecutiveNode(GuardedNode):
         self.contacts |= set(record.contacts)
 
     def on_tick(self):
-        """Let time pass: the watchdog, evidence resends, the report waiting for the hat."""
+        """Let time pass: heartbeat, watchdog and bounds, resends, the report waiting."""
         now = self.now()
+        self.heartbeat_publisher.publish(Header(stamp=self._stamp(),
+                                                frame_id=self.executive.state))
         self.dispatch(Tick(now))
         if self.map_request is not None:
             if now - self.map_started_at > MAP_DEADLINE_SECONDS:
-                self.get_logger().error(f'no reachability map within {MAP_DEADLINE_SECONDS:g} s')
                 self.map_request = None
                 self._publish_state('failed')
-                self.episode_publisher.publish(String(data=encode(EpisodeReportRecord(
-                    self.episode_id, self.user_id, self.template.name, False,
-                    'no reachability map: is anybody in view?', 0.0, 0, 0, 0, 0, 0, 0,
-                    len(self.template.goals), 0.0))))
+                self._fail_before_start(
+                    f'no reachability map from arm_planner within {MAP_DEADLINE_SECONDS:g} s '
+                    + (f'(its last answer: {self.map_detail})' if self.map_detail
+                       else '(no answer: is arm_planner running?)'))
             elif now - self.map_requested_at > MAP_RESEND_SECONDS:
                 self._request_map()
-        for identifier, (message, sent, tries) in list(self.pending_evidence.items()):
-            if now - sent > EVIDENCE_RESEND_SECONDS:
-                if tries >= 3:
-                    self.get_logger().error(f'evidence {identifier} not acknowledged by the '
-                                            f'knowledge base after {tries} tries')
-                    del self.pending_evidence[identifier]
-                else:
-                    self.evidence_publisher.publish(message)
-                    self.pending_evidence[identifier] = (message, now, tries + 1)
+        self._resend(now)
         if self.report is not None:
             settled = not self.released or self.hat_state in ('on_head', 'off_head', None)
             if settled or now - self.report_wait_since > HAT_SETTLE_SECONDS:
@@ -378,18 +512,16 @@ class ExecutiveNode(GuardedNode):
         elif isinstance(command, ExecutePlan):
             self._execute(command.token)
         elif isinstance(command, HaltArm):
-            self.trajectory_publisher.publish(JointTrajectory(
-                joint_names=[f'right_{j}' for j in ('s0', 's1', 'e0', 'e1', 'w0', 'w1', 'w2')]))
-            if self.halt_client.service_is_ready():
-                self.halt_client.call_async(Trigger.Request())
-            self.trajectories.clear()
-            self.get_logger().info(f'halt: {command.reason}')
+            self._halt_arm(command.reason)
         elif isinstance(command, OpenGripper):
             self.released = True
             if self.release_client.service_is_ready():
-                self.release_client.call_async(Trigger.Request())
+                future = self.release_client.call_async(Trigger.Request())
+                future.add_done_callback(self._on_released)
             else:
-                self.get_logger().error('the gripper release service is not available')
+                self.dispatch(GripperReleased(False, 'the service '
+                                                     '/robot/right_gripper/release is not '
+                                                     'available'))
         elif isinstance(command, AskUser):
             self.expectation_publisher.publish(String(data=encode(command.expectation)))
             self.request_publisher.publish(String(data=encode(command.request)))
@@ -400,11 +532,11 @@ class ExecutiveNode(GuardedNode):
                     self.last_goal, self.frame_id, self._stamp(), self.last_target,
                     command.request.text))
         elif isinstance(command, SendEvidence):
-            identifier = f'{self.episode_id}-ev{len(self.pending_evidence)}-{self.now():.3f}'
-            message = String(data=encode(EvidenceRecord(identifier, self.user_id,
-                                                        command.evidence)))
-            self.evidence_publisher.publish(message)
-            self.pending_evidence[identifier] = (message, self.now(), 1)
+            identifier = f'{self.episode_id}-ev{next(self.evidence_counter)}'
+            text = encode(EvidenceRecord(identifier, self.user_id, command.evidence))
+            self._outbox_call(self.outbox.put, identifier, 'evidence', text)
+            self.evidence_publisher.publish(String(data=text))
+            self.resends[identifier] = (self.now() + RESEND_SECONDS, 1)
         elif isinstance(command, Say):
             self.last_target = self.executive.target
             self.get_logger().info(command.text)
@@ -412,9 +544,18 @@ class ExecutiveNode(GuardedNode):
         elif isinstance(command, Finished):
             self.report = command.report
             self.report_wait_since = self.now()
+            self._halt_arm('the episode ended')
             text = ('All done. Thank you!' if command.report.success
                     else 'Sorry, I could not finish. Please ask for help.')
             self.screen_publisher.publish(image_message(render_screen(text), self._stamp()))
+
+    def _on_released(self, future):
+        try:
+            response = future.result()
+        except Exception as error:  # noqa: B902 (rclpy passes the service's failure on)
+            self.dispatch(GripperReleased(False, f'the release call failed: {error}'))
+            return
+        self.dispatch(GripperReleased(bool(response.success), response.message[:200]))
 
     def _execute(self, token):
         result = self.plan_results.get(token)
@@ -424,13 +565,47 @@ class ExecutiveNode(GuardedNode):
         message = JointTrajectory(joint_names=list(result.joint_names))
         message.header.stamp = self._stamp()
         for point in result.points:
-            seconds = point['time']
+            nanoseconds = int(round(point['time'] * 1e9))
             message.points.append(JointTrajectoryPoint(
                 positions=point['positions'], time_from_start=Duration(
-                    sec=int(seconds), nanosec=int(round((seconds % 1.0) * 1e9)) % 1000000000)))
-        identifier = f'{message.header.stamp.sec}.{message.header.stamp.nanosec:09d}'
-        self.trajectories[identifier] = token
+                    sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)))
+        stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+        self.trajectories[stamp] = token
         self.trajectory_publisher.publish(message)
+
+    def _resend(self, now):
+        """Resend what the knowledge base has not acknowledged: soon at first, then slower."""
+        for identifier, (due, tries) in list(self.resends.items()):
+            entry = self.outbox.pending.get(identifier)
+            if entry is None:
+                del self.resends[identifier]
+                continue
+            if now < due:
+                continue
+            publisher = (self.evidence_publisher if entry['kind'] == 'evidence'
+                         else self.episode_publisher)
+            publisher.publish(String(data=entry['data']))
+            tries += 1
+            if tries == RESEND_WARN_AFTER:
+                self.get_logger().warning(
+                    f'{entry["kind"]} {identifier} not acknowledged after {tries} tries: kept '
+                    f'in the outbox and resent every {RESEND_BACKOFF_SECONDS:g} s '
+                    f'(is constraint_kb running?)')
+            delay = RESEND_SECONDS if tries < RESEND_WARN_AFTER else RESEND_BACKOFF_SECONDS
+            self.resends[identifier] = (now + delay, tries)
+
+    def _send_report(self, text, episode_id):
+        """Publish an episode report and keep it until the knowledge base acknowledges it."""
+        self._outbox_call(self.outbox.put, episode_id, 'episode', text)
+        self.episode_publisher.publish(String(data=text))
+        self.resends[episode_id] = (self.now() + RESEND_SECONDS, 1)
+
+    def _fail_before_start(self, reason):
+        self.get_logger().error(f'episode {self.episode_id} failed before it started: {reason}')
+        report = EpisodeReportRecord(self.episode_id, self.user_id, self.template.name, False,
+                                     reason, 0.0, 0, 0, 0, 0, 0, 0, len(self.template.goals),
+                                     0.0)
+        self._send_report(encode(report), self.episode_id)
 
     def _publish_report(self):
         report, self.report = self.report, None
@@ -442,7 +617,8 @@ class ExecutiveNode(GuardedNode):
                 report.reason = 'the hat did not end up on the head'
         if self.contacts:
             report.reason += f' (the arm touched the person: {", ".join(sorted(self.contacts))})'
-        self.episode_publisher.publish(String(data=encode(report)))
+        self._send_report(encode(report), report.episode_id)
+        self._outbox_call(self.outbox.end_episode)
         self.get_logger().info(
             f'episode {report.episode_id}: {"success" if report.success else "failure"} '
             f'({report.reason}), {report.duration:.1f} s, {report.interactions} requests')

@@ -10,7 +10,7 @@ joints on /sim/user/skeleton for the simulated arm. A real tracker replaces this
 from baxter_dressing.core.constraints import parse_constraint
 from baxter_dressing.core.records import decode, RecordError, RequestRecord
 from baxter_dressing.nodes.common import (
-    declare, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
+    declare, GuardedNode, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
 from baxter_dressing.nodes.conversions import joints_to_pose_array
 from baxter_dressing.nodes.vision import rotation_from_rpy
 from baxter_dressing.resources import named_config

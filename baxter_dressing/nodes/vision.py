@@ -6,6 +6,12 @@ A real Kinect tracker can replace the simulated one by publishing /skeleton as t
 describes (15 OpenNI joints in a fixed order, frame ``kinect``, empty when nobody is
 tracked). Everything the tracker publishes is validated; a bad frame is rejected with a
 rate-limited log line and counts as a frame without a person.
+
+/user/motion is a stream: the person's state is published at ``watchdog_rate`` and at once
+on every change, so an arm driver that stops hearing it knows vision is gone. Stamps are
+checked against the ROS clock (none negative, none from the future or too old, each after
+the last); when the clock or the stamps jump back (a restarted simulator), the history is
+cleared and the person must be seen still for gamma again.
 """
 
 import math
@@ -19,12 +25,14 @@ from baxter_dressing.core.records import (
     decode, encode, ExpectationRecord, RecordError)
 from baxter_dressing.core.verification import ExpectationWatcher
 from baxter_dressing.nodes.common import (
-    declare, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
-from baxter_dressing.nodes.conversions import parts_to_pose_array, points_to_cloud
+    declare, GuardedNode, RateLimitedLog, RELIABLE, run, SENSOR, SENSOR_IN, StartupError,
+    STREAM)
+from baxter_dressing.nodes.conversions import (
+    parts_to_pose_array, points_to_cloud, stamp_seconds)
 from geometry_msgs.msg import PoseArray
 import numpy as np
-
-from rclpy.time import Time
+from rclpy.clock import JumpThreshold
+from rclpy.duration import Duration
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
@@ -38,6 +46,8 @@ def rotation_from_rpy(roll, pitch, yaw):
                      [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
                      [-sp, cp * sr, cp * cr]])
 
+
+MAX_WATCHERS = 16  # expectations watched at once; the executive has one open at a time
 
 PART_COLOURS = {'head': (1.0, 0.8, 0.2), 'torso': (0.2, 0.6, 1.0), 'left_arm': (0.3, 0.9, 0.3),
                 'right_arm': (0.9, 0.3, 0.9)}
@@ -96,11 +106,23 @@ class Vision(GuardedNode):
         self.kinect_frame = declare(self, 'kinect_frame', 'kinect',
                                     'The frame skeletons must be in')
         watch_rate = declare(self, 'watchdog_rate', 20.0,
-                             'Hz of the lost-tracking and expectation timeout checks')
+                             'Hz of the /user/motion stream, the lost-tracking and the '
+                             'expectation timeout checks')
+        self.future_tolerance = declare(
+            self, 'future_tolerance', 0.5,
+            'Frames stamped further than this (s) ahead of the ROS clock are rejected')
+        self.max_age = declare(self, 'max_age', 1.0,
+                               'Frames stamped further than this (s) behind the clock are '
+                               'rejected as stale')
+        self.clock_jump = declare(self, 'clock_jump', 1.0,
+                                  'A step back of the clock or the stamps by more than this '
+                                  '(s) is a restart: the history is cleared')
         if len(translation) != 3 or len(rpy) != 3:
             raise StartupError('kinect_translation and kinect_rpy need three numbers each')
-        if gamma <= 0 or epsilon <= 0 or self.voxel_size <= 0:
-            raise StartupError('gamma, epsilon and voxel_size must be positive')
+        if min(gamma, epsilon, self.voxel_size, watch_rate, self.future_tolerance,
+               self.max_age, self.clock_jump) <= 0:
+            raise StartupError('gamma, epsilon, voxel_size, watchdog_rate, future_tolerance, '
+                               'max_age and clock_jump must be positive')
         self.kinect_translation = np.array(translation, dtype=float)
         self.kinect_quaternion = quaternion_from_matrix(rotation_from_rpy(*rpy))
         self.monitor = MotionMonitor(gamma, epsilon, angular_epsilon, lost_frames,
@@ -112,13 +134,17 @@ class Vision(GuardedNode):
         self.watchers = {}
         self._complaints = RateLimitedLog(self.get_logger())
         self.parts_publisher = self.create_publisher(PoseArray, 'user/body_parts', SENSOR)
-        self.motion_publisher = self.create_publisher(String, 'user/motion', LATCHED)
+        self.motion_publisher = self.create_publisher(String, 'user/motion', STREAM)
         self.occupancy_publisher = self.create_publisher(PointCloud2, 'user/occupancy', SENSOR)
         self.markers_publisher = self.create_publisher(MarkerArray, 'user/markers', SENSOR)
         self.verdict_publisher = self.create_publisher(String, 'vision/verdict', RELIABLE)
-        self.create_subscription(PoseArray, 'skeleton', self.on_skeleton, SENSOR)
+        self.create_subscription(PoseArray, 'skeleton', self.on_skeleton, SENSOR_IN)
         self.create_subscription(String, 'vision/expectation', self.on_expectation, RELIABLE)
         self.create_timer(1.0 / watch_rate, self.on_watchdog)
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(min_forward=None, min_backward=Duration(seconds=-self.clock_jump),
+                          on_clock_change=False),
+            post_callback=self.on_clock_jump)
         self.publish_motion(LOST)
 
     def now(self):
@@ -129,11 +155,28 @@ class Vision(GuardedNode):
         """Publish the person's motion state (latched)."""
         self.motion_publisher.publish(String(data=state))
 
-    def _reject(self, reason):
+    def _reject(self, kind, reason):
         self.rejected += 1
-        self._complaints.warn(':'.join(reason.split(':')[:2]),
-                              f'rejected skeleton ({self.rejected} so far): {reason}')
+        self._complaints.warn(kind, f'rejected skeleton ({self.rejected} so far): {reason}')
         self._apply(self.monitor.missing())
+
+    def on_callback_error(self, what, error):
+        """Declare the person lost (a callback failed): frames must prove them still again."""
+        self._apply(self.monitor.lose())
+
+    def on_clock_jump(self, jump):
+        """Forget the history: the ROS clock went back (a restarted simulator)."""
+        self._restart_history(f'the ROS clock jumped back by '
+                              f'{-jump.delta.nanoseconds * 1e-9:.1f} s')
+
+    def _restart_history(self, why):
+        self.get_logger().warning(f'{why}: clearing the motion history (the person must be '
+                                  f'still for gamma again)')
+        self.last_stamp = None
+        self._apply(self.monitor.lose())
+        now = self.now()
+        for watcher in self.watchers.values():
+            watcher.started = now
 
     def _apply(self, update):
         if update.changed:
@@ -149,16 +192,37 @@ class Vision(GuardedNode):
             self._apply(self.monitor.missing())
             return
         if message.header.frame_id != self.kinect_frame:
-            self._reject(f'frame: expected {self.kinect_frame!r}, got '
-                         f'{message.header.frame_id!r}')
+            self._reject('frame', f'frame: expected {self.kinect_frame!r}, got '
+                                  f'{message.header.frame_id[:40]!r}')
             return
         if len(message.poses) != len(SKELETON_JOINTS):
-            self._reject(f'length: expected {len(SKELETON_JOINTS)} joints, got '
-                         f'{len(message.poses)}')
+            self._reject('length', f'length: expected {len(SKELETON_JOINTS)} joints, got '
+                                   f'{len(message.poses)}')
             return
-        stamp = Time.from_msg(message.header.stamp).nanoseconds * 1e-9
+        try:
+            stamp = stamp_seconds(message.header.stamp)
+        except ValueError as error:
+            self._reject('stamp', f'stamp: {error}')
+            return
+        now = self.now()
+        if now > 0.0 and stamp > now + self.future_tolerance:
+            self._reject('future', f'stamp {stamp:.3f} is {stamp - now:.3f} s ahead of the '
+                                   f'ROS clock (limit {self.future_tolerance:g} s): is the '
+                                   f'tracker on the same clock (use_sim_time)?')
+            return
+        stale = now > 0.0 and stamp < now - self.max_age
         if self.last_stamp is not None and stamp <= self.last_stamp:
-            self._reject(f'time: stamp {stamp:.3f} is not after the last {self.last_stamp:.3f}')
+            if self.last_stamp - stamp > self.clock_jump and not stale:
+                # Stamps went back but agree with the clock: the source restarted.
+                self._restart_history(f'skeleton stamps jumped back from '
+                                      f'{self.last_stamp:.3f} to {stamp:.3f}')
+            else:
+                self._reject('order', f'stamp {stamp:.3f} is not after the last '
+                                      f'{self.last_stamp:.3f}')
+                return
+        if stale:
+            self._reject('stale', f'stamp {stamp:.3f} is {now - stamp:.3f} s behind the ROS '
+                                  f'clock (limit {self.max_age:g} s)')
             return
         joints = [(p.position.x, p.position.y, p.position.z) for p in message.poses]
         try:
@@ -166,7 +230,7 @@ class Vision(GuardedNode):
                                            np.asarray(joints, dtype=float))
             parts = body_parts_from_skeleton(joints_base)
         except (SkeletonError, ValueError) as error:
-            self._reject(f'joints: {error}')
+            self._reject(f'joints {str(error)[:30]}', f'joints: {error}')
             return
         self.last_stamp = stamp
         self.parts = parts
@@ -191,6 +255,11 @@ class Vision(GuardedNode):
             self._complaints.warn(f'expectation {str(error)[:40]}',
                                   f'rejected expectation: {error}')
             return
+        if record.id not in self.watchers and len(self.watchers) >= MAX_WATCHERS:
+            oldest = next(iter(self.watchers))
+            del self.watchers[oldest]
+            self._complaints.warn('watchers', f'{MAX_WATCHERS} expectations open: dropped the '
+                                              f'oldest, {oldest}')
         self.watchers[record.id] = ExpectationWatcher(record, self.now())
         self.get_logger().info(f'watching expectation {record.id} '
                                f'({len(record.expected)} body parts)')
@@ -203,10 +272,11 @@ class Vision(GuardedNode):
         self.get_logger().info(f'verdict {verdict.id}: {verdict.outcome} {verdict.detail}')
 
     def on_watchdog(self):
-        """Declare the person lost when frames stop; time out expectations."""
+        """Publish the motion stream; declare the person lost when frames stop; time out."""
         now = self.now()
         if self.monitor.state != LOST:
             self._apply(self.monitor.check_timeout(now))
+        self.publish_motion(self.monitor.state)
         for watcher in list(self.watchers.values()):
             self._publish_verdict(watcher.check_time(now, self.parts))
 
