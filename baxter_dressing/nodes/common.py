@@ -7,6 +7,7 @@ import signal
 import sys
 import time
 
+from baxter_dressing.storage.private_files import PRIVATE_UMASK
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -42,9 +43,6 @@ STREAM = LATCHED
 STREAM_IN = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                        durability=DurabilityPolicy.VOLATILE,
                        reliability=ReliabilityPolicy.BEST_EFFORT)
-
-# Files the nodes write hold data about a person (logs, databases, caches, pictures).
-PRIVATE_UMASK = 0o077
 
 
 def declare(node, name, default, description, read_only=False):

@@ -21,6 +21,7 @@ import time
 
 from baxter_dressing.core.repositioning import FeasibleSet
 from baxter_dressing.core.templates import instantiate
+from baxter_dressing.storage.private_files import write_private_file
 import numpy as np
 
 CACHE_VERSION = 5
@@ -115,14 +116,8 @@ def load_cached(cache_dir, key):
 
 def save_cached(cache_dir, key, feasible, statistics, about=None):
     """Write a map to the cache (atomically); ``about`` says what it is of, for people."""
-    folder = pathlib.Path(cache_dir)
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f'reachability-{key}.json'
-    temporary = path.with_suffix('.tmp')
-    temporary.write_text(json.dumps({
+    # A map is keyed by the shape of a person: private, like everything about them.
+    return write_private_file(cache_dir, f'reachability-{key}.json', json.dumps({
         'version': CACHE_VERSION, 'about': about or {},
         'anchor_part': feasible.anchor_part, 'resolution': feasible.resolution,
-        'positions': feasible.positions.tolist(), 'statistics': statistics}),
-        encoding='utf-8')
-    temporary.replace(path)
-    return path
+        'positions': feasible.positions.tolist(), 'statistics': statistics}), replace=True)

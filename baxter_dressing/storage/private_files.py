@@ -12,6 +12,8 @@ import os
 import pathlib
 
 NOFOLLOW = getattr(os, 'O_NOFOLLOW', 0)
+# The umask of every node and tool: what they create is for this user only.
+PRIVATE_UMASK = 0o077
 
 
 def private_directory(path):
@@ -22,18 +24,24 @@ def private_directory(path):
     return path
 
 
-def write_private_file(folder, name, data, replace=False):
+def write_private_file(folder, name, data, replace=False, own_folder=True):
     """
     Write ``data`` (str or bytes) to ``name`` in ``folder``; return the file's path.
 
     ``name`` must be a plain file name: nothing is written outside ``folder``. Without
     ``replace`` the file must not exist yet (O_EXCL); with it, an existing regular file is
-    replaced atomically (a symbolic link is never followed).
+    replaced atomically (a symbolic link is never followed). With ``own_folder`` the folder
+    is the package's own and is made 0700; otherwise (a path a person chose) only missing
+    folders are created, 0700.
     """
     if (not isinstance(name, str) or pathlib.Path(name).name != name
             or name in ('', '.', '..') or '\x00' in name):
         raise ValueError(f'{name!r} is not a plain file name')
-    folder = private_directory(folder)
+    folder = pathlib.Path(folder)
+    if own_folder:
+        private_directory(folder)
+    else:
+        folder.mkdir(parents=True, exist_ok=True, mode=0o700)
     target = folder / name
     binary = isinstance(data, bytes)
     if replace:
@@ -46,9 +54,9 @@ def write_private_file(folder, name, data, replace=False):
 
 
 def write_private_path(path, data, replace=True):
-    """Write ``data`` to ``path`` (its folder made private); see write_private_file."""
+    """Write ``data`` to a 0600 file at a path a person chose; see write_private_file."""
     path = pathlib.Path(path)
-    return write_private_file(path.parent, path.name, data, replace)
+    return write_private_file(path.parent, path.name, data, replace, own_folder=False)
 
 
 def _write(path, data, binary, extra_flag):

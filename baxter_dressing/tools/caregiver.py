@@ -8,11 +8,13 @@ transaction, and the node publishes what it reads on its next update or user swi
 
 import argparse
 import json
+import os
 import sys
 
 from baxter_dressing.core.constraints import Constraint
 from baxter_dressing.storage.constraint_store import (
     ConstraintStore, default_database_path, StoreError)
+from baxter_dressing.storage.private_files import PRIVATE_UMASK, write_private_path
 
 
 def _parse_target(text):
@@ -101,8 +103,8 @@ def run_command(args, out=sys.stdout):
                 if args.file == '-':
                     print(text, file=out)
                 else:
-                    with open(args.file, 'w', encoding='utf-8') as stream:
-                        stream.write(text + '\n')
+                    # Health data: a new 0600 file, never an existing file or a link.
+                    write_private_path(args.file, text + '\n', replace=False)
             elif args.command == 'import':
                 with open(args.file, encoding='utf-8') as stream:
                     data = json.load(stream)
@@ -116,6 +118,7 @@ def run_command(args, out=sys.stdout):
 
 def main(argv=None):
     """Entry point of ``dressing_kb``."""
+    os.umask(PRIVATE_UMASK)
     return run_command(build_parser().parse_args(argv))
 
 

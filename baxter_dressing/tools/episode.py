@@ -20,7 +20,9 @@ import time
 
 from baxter_dressing.bringup_description import load_description, node_overrides
 from baxter_dressing.core.records import encode
-from baxter_dressing.resources import config_path
+from baxter_dressing.resources import config_path, named_config
+from baxter_dressing.storage.private_files import (
+    private_directory, PRIVATE_UMASK, write_private_file)
 
 EXIT_SUCCESS, EXIT_FAILED, EXIT_ERROR = 0, 1, 2
 
@@ -277,10 +279,10 @@ def build_parser():
 
 def run(args):
     """Run one episode; return (exit code, report dict or None)."""
-    output = pathlib.Path(args.output)
-    (output / 'logs').mkdir(parents=True, exist_ok=True)
+    output = private_directory(args.output)  # logs, pictures, the report: a person's data
+    private_directory(output / 'logs')
     nodes, arguments = load_description(config_path('bringup.yaml'))
-    user_id = args.user_id or args.profile
+    user_id = args.user_id or profile_name(args.profile)
     values = {
         'profile': args.profile, 'start': args.start, 'limits': args.limits,
         'template': args.template, 'user_id': user_id,
@@ -322,8 +324,8 @@ def run(args):
         report = observer.report
         snapshot = observer.call('arm_sim/snapshot', timeout=10.0)
         if snapshot is not None and snapshot.success:
-            target = output / 'final_scene.png'
-            target.write_bytes(pathlib.Path(snapshot.message).read_bytes())
+            write_private_file(output, 'final_scene.png',
+                               pathlib.Path(snapshot.message).read_bytes(), replace=True)
         plot_episode(observer, output / 'episode.png',
                      f'{report.template} for {report.user_id}: '
                      f'{"success" if report.success else "failure"}, '
@@ -331,7 +333,7 @@ def run(args):
         data = json.loads(encode(report))
         data['wall_time'] = time.monotonic() - began
         data['peak_memory_mb'] = memory.peaks()
-        (output / 'report.json').write_text(json.dumps(data, indent=2), encoding='utf-8')
+        write_private_file(output, 'report.json', json.dumps(data, indent=2), replace=True)
         print_report(data)
         code = EXIT_SUCCESS if report.success else EXIT_FAILED
         return code, data
@@ -363,8 +365,20 @@ def _terminate(signum, frame):
     raise SystemExit(EXIT_ERROR)
 
 
+def profile_name(profile):
+    """Return the ``name`` a profile (a name or a YAML path) gives its person."""
+    import yaml
+    try:
+        data = yaml.safe_load(named_config(profile, 'users').read_text(encoding='utf-8'))
+    except (OSError, yaml.YAMLError):
+        return profile  # the node reports the unreadable profile
+    name = data.get('name') if isinstance(data, dict) else None
+    return str(name) if name else pathlib.Path(profile).stem
+
+
 def main(argv=None):
     """Entry point of ``dressing_episode``."""
+    os.umask(PRIVATE_UMASK)
     args = build_parser().parse_args(argv)
     # SIGTERM (e.g. from timeout or CI) still stops every node this command started.
     signal.signal(signal.SIGTERM, _terminate)

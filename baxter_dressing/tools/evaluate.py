@@ -14,6 +14,7 @@ import argparse
 import contextlib
 import csv
 import io
+import os
 import pathlib
 import signal
 import statistics
@@ -22,6 +23,7 @@ import time
 
 from baxter_dressing.core.constraints import parse_constraint
 from baxter_dressing.storage.constraint_store import ConstraintStore
+from baxter_dressing.storage.private_files import PRIVATE_UMASK
 from baxter_dressing.tools.episode import _terminate
 from baxter_dressing.tools.episode import build_parser as episode_parser
 from baxter_dressing.tools.episode import run as run_episode
@@ -221,6 +223,7 @@ def main(argv=None):
                         help='run nothing: print the tables and write results.png into '
                              '--output from the results.csv of an earlier run')
     args = parser.parse_args(argv)
+    os.umask(PRIVATE_UMASK)
     signal.signal(signal.SIGTERM, _terminate)
     output = pathlib.Path(args.output)
     if args.from_csv:

@@ -13,6 +13,7 @@ what is cached and clears the cache. Plain Python: no ROS needed.
 import argparse
 import datetime
 import json
+import os
 import pathlib
 import sys
 
@@ -24,6 +25,7 @@ from baxter_dressing.planning.scene import PlanningScene
 from baxter_dressing.resources import config_path, named_config, urdf_path
 from baxter_dressing.sim.simulated_user import load_profile, ProfileError, SimulatedUser
 from baxter_dressing.storage.constraint_store import default_database_path
+from baxter_dressing.storage.private_files import PRIVATE_UMASK
 import numpy as np
 import yaml
 
@@ -155,6 +157,7 @@ def build_parser():
 def main(argv=None):
     """Run one command; exit 0, or 2 with a message on bad input."""
     args = build_parser().parse_args(argv)
+    os.umask(PRIVATE_UMASK)
     command = {'build': build, 'list': list_maps, 'clear': clear}[args.command]
     try:
         return command(args)
