@@ -8,7 +8,14 @@ arm_sim:
     tick_rate: 100.0         # world updates per wall second
     joint_state_rate: 100.0
     safety_rate: 10.0
+    # Supervision (the driver contract): move only while /user/motion says stopped and
+    # /executive/heartbeat is fresh; halt within a control step when either is older than
+    # supervision_timeout. halt_on_motion false turns all of it off (arm-only tests).
     halt_on_motion: true
+    require_heartbeat: true
+    supervision_timeout: 0.15
+    max_tip_speed: 0.25      # m/s at the gripper, whatever timing a trajectory asks for
+    max_step: 0.05           # s: the most one tick advances the world
     hat: true
     snapshot_path: ''
     goal_tolerance: 0.01     # rad

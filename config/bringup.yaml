@@ -24,6 +24,7 @@ arguments:
   template: [[executive, template], [arm_planner, template]]
   user_id: [[executive, user_id], [constraint_kb, user_id]]
   database: [[constraint_kb, database_path]]
+  outbox: [[executive, outbox_path]]
   real_time_factor: [[arm_sim, real_time_factor]]
   strategy: [[executive, selection_strategy]]
   seed: [[skeleton_publisher, seed], [executive, seed], [arm_planner, seed]]

@@ -16,7 +16,23 @@ executive:
     max_unanswered: 2
     max_replans: 20
     max_selection_attempts: 5
-    watchdog_timeout: 0.5      # s without body parts before the arm halts
+    watchdog_timeout: 0.3      # s without body parts before the arm halts
+    # s without /user/motion or a supervised node's heartbeat before the arm halts
+    supervision_timeout: 0.15
     respond_within: 10.0       # s to start moving after a request
     request_timeout: 60.0      # s to finish it
+    # Every wait has a bound; when it runs out the arm halts and the episode tries again
+    # or ends naming what did not answer.
+    still_timeout: 60.0        # s for the person to hold still (and be seen)
+    plan_timeout: 10.0         # s for the planner to answer a plan request
+    plan_attempts: 3           # unanswered plan requests in a row before giving up
+    accept_timeout: 2.0        # s for the arm driver to report "executing"
+    execution_margin: 5.0      # s past a trajectory's duration for its end
+    driver_attempts: 2         # failed trajectories in a row before giving up
+    release_timeout: 5.0       # s for the gripper to confirm a release
+    verdict_margin: 5.0        # s past request_timeout for vision's verdict
+    clock_jump: 1.0            # s the clock may step back before the episode ends
+    # The arm moves only while these nodes' /dressing/alive heartbeats are fresh.
+    supervised_nodes: [arm_planner, constraint_kb]
+    outbox_path: ''            # empty: $ROS_HOME/baxter_dressing/executive_outbox.json
     seed: 0

@@ -16,8 +16,16 @@ vision:
     # up to 0.3 rad, so 0.5 rad (29 degrees) is the smallest that does not flicker.
     angular_epsilon: 0.5
     # Lost: this many frames without a valid person, or no valid frame for lost_timeout s.
+    # 0.15 s (by arrival): a tracker that dies mid-motion stops the arm within 5 cm at
+    # 0.25 m/s, with the motion stream's own delay.
     lost_after_frames: 5
-    lost_timeout: 0.5
+    lost_timeout: 0.15
     voxel_size: 0.04
     occupancy_every_n_frames: 3
-    watchdog_rate: 20.0
+    # Hz of the /user/motion stream and of the lost-tracking and expectation checks.
+    watchdog_rate: 30.0
+    # Skeleton stamps: at most this far ahead of / behind the ROS clock (s); a step back of
+    # more than clock_jump is a restarted source, and the history is cleared.
+    future_tolerance: 0.5
+    max_age: 1.0
+    clock_jump: 1.0

@@ -5,8 +5,8 @@ import pathlib
 
 from baxter_dressing.core.executive import (
     AskUser, BodyParts, ExecutePlan, ExecutionAccepted, ExecutionFinished, Executive,
-    ExecutiveConfig, Finished, GripperReleased, HaltArm, Motion, OpenGripper, PlanGoal,
-    PlanResult, Start, Tick, Verdict)
+    ExecutiveConfig, Finished, GripperReleased, HaltArm, Motion, NodeAlive, OpenGripper,
+    PlanGoal, PlanResult, Start, Tick, Verdict)
 from baxter_dressing.core.records import VerdictRecord
 from baxter_dressing.core.repositioning import FeasibleSet
 from baxter_dressing.core.templates import load_template
@@ -27,6 +27,7 @@ class Clock:
         self.parts = person_parts(x, 0.0)
         self.motion = motion
         self.vision_alive = True
+        self.nodes = list(executive.config.supervised_nodes)
         self.log = []
 
     def send(self, event):
@@ -44,6 +45,8 @@ class Clock:
             if self.vision_alive:
                 commands += self.send(BodyParts(self.now, self.parts))
                 commands += self.send(Motion(self.now, self.motion))
+            for name in self.nodes:
+                commands += self.send(NodeAlive(self.now, name))
             commands += self.send(Tick(self.now))
         return commands
 
@@ -53,6 +56,8 @@ class Clock:
         feasible = feasible or FeasibleSet('head', [(0.75, 0.0, z), (0.8, 0.0, z)], 0.05)
         self.send(BodyParts(self.now, self.parts))
         self.send(Motion(self.now, self.motion))
+        for name in self.nodes:
+            self.send(NodeAlive(self.now, name))
         return self.send(Start(self.now, 'u', HAT, feasible, [], 'e'))
 
 
@@ -175,7 +180,7 @@ def test_waiting_for_still_is_bounded_with_the_reason():
 
 def test_stale_motion_stream_halts_the_arm():
     """Body parts still arrive but the motion stream stops: the arm halts."""
-    clock = Clock(Executive(ExecutiveConfig(watchdog_timeout=0.3)))
+    clock = Clock(Executive(ExecutiveConfig(supervision_timeout=0.3)))
     token = executing(clock)
     clock.send(ExecutionAccepted(token))
     commands = []
@@ -185,6 +190,35 @@ def test_stale_motion_stream_halts_the_arm():
         commands += clock.send(Tick(clock.now))
     (halt,) = of(commands, HaltArm)
     assert halt.reason == 'no motion state from vision for more than 0.3 s'
+
+
+def test_a_supervised_node_going_silent_halts_the_arm_and_is_named():
+    """The planner dies mid-motion: halt; still silent after still_timeout: named end."""
+    config = ExecutiveConfig(supervised_nodes=('arm_planner', 'constraint_kb'),
+                             still_timeout=3.0)
+    clock = Clock(Executive(config))
+    token = executing(clock)
+    clock.send(ExecutionAccepted(token))
+    clock.advance(0.5)
+    clock.nodes.remove('arm_planner')
+    commands = clock.advance(0.4)
+    (halt,) = of(commands, HaltArm)
+    assert halt.reason == 'arm_planner is not running (no heartbeat for more than 0.15 s)'
+    assert not of(clock.advance(1.0), PlanGoal)  # no planning while it is silent
+    result = report(clock.advance(3.0))
+    assert 'arm_planner not running for 3 s' in result.reason
+
+
+def test_a_supervised_node_back_in_time_resumes_the_episode():
+    """The knowledge base restarts within the bound: the goal is planned again."""
+    config = ExecutiveConfig(supervised_nodes=('constraint_kb',))
+    clock = Clock(Executive(config))
+    executing(clock)
+    clock.nodes.clear()
+    assert of(clock.advance(0.5), HaltArm)
+    clock.nodes.append('constraint_kb')
+    (replan,) = of(clock.advance(0.2), PlanGoal)
+    assert replan.replan
 
 
 def test_clock_jumping_back_ends_the_episode():

@@ -66,6 +66,7 @@ class ExecutiveConfig:
     max_replans: int = 20
     max_selection_attempts: int = 5
     watchdog_timeout: float = 0.3
+    supervision_timeout: float = 0.15
     respond_within: float = 10.0
     request_timeout: float = 60.0
     still_timeout: float = 60.0
@@ -77,12 +78,14 @@ class ExecutiveConfig:
     release_timeout: float = 5.0
     verdict_margin: float = 5.0
     clock_jump: float = 1.0
+    supervised_nodes: tuple = ()
     seed: int = 0
 
     def __post_init__(self):
         """Refuse values that cannot work, saying which and why."""
         positive = ('position_tolerance', 'orientation_tolerance', 'shortfall_threshold',
-                    'watchdog_timeout', 'respond_within', 'request_timeout', 'still_timeout',
+                    'watchdog_timeout', 'supervision_timeout', 'respond_within',
+                    'request_timeout', 'still_timeout',
                     'plan_timeout', 'accept_timeout', 'release_timeout', 'clock_jump')
         for name in positive:
             value = getattr(self, name)
@@ -187,6 +190,14 @@ class Constraints:
 
 
 @dataclass
+class NodeAlive:
+    """A supervised node said it is alive (its heartbeat arrived at ``now``)."""
+
+    now: float
+    name: str
+
+
+@dataclass
 class Tick:
     """Time passes: checks the watchdog and every bounded wait."""
 
@@ -283,6 +294,7 @@ class Executive:
         self.parts_stamp = None
         self.motion = LOST
         self.motion_stamp = None
+        self.alive = {}  # supervised node -> when it was last heard
         self.clock = None
         self.constraints = []
         self._token = 0
@@ -353,6 +365,10 @@ class Executive:
         self._say(commands, f'Episode {event.episode_id}: {event.template.name} for user '
                             f'{event.user_id} ({len(self.constraints)} known constraints).')
         self._try_plan(commands)
+
+    def _on_nodealive(self, event, commands):
+        if event.name in self.config.supervised_nodes:
+            self.alive[event.name] = event.now
 
     def _on_bodyparts(self, event, commands):
         self.parts = event.parts
@@ -511,18 +527,26 @@ class Executive:
             self._deadline_passed(commands, self.deadline[1])
 
     def _stale_vision(self, now):
-        """Return why vision's streams are not fresh, or '' when they are."""
-        timeout = self.config.watchdog_timeout
-        if self.parts_stamp is None or now - self.parts_stamp > timeout:
+        """Return why vision or a supervised node is not fresh, or '' when all are."""
+        if self.parts_stamp is None or now - self.parts_stamp > self.config.watchdog_timeout:
             return 'body parts stopped arriving'
+        timeout = self.config.supervision_timeout
         if self.motion_stamp is None or now - self.motion_stamp > timeout:
             return f'no motion state from vision for more than {timeout:g} s'
+        for name in self.config.supervised_nodes:
+            heard = self.alive.get(name)
+            if heard is None or now - heard > timeout:
+                return f'{name} is not running (no heartbeat for more than {timeout:g} s)'
         return ''
 
     def _not_still_reason(self):
         waited = self.config.still_timeout
         if self.motion_stamp is None or self.clock - self.motion_stamp > 1.0:
             return (f'no motion state from vision for {waited:g} s (is vision running?)')
+        silent = [name for name in self.config.supervised_nodes
+                  if self.alive.get(name) is None or self.clock - self.alive[name] > 1.0]
+        if silent:
+            return f'{", ".join(silent)} not running for {waited:g} s (no heartbeat)'
         if self.motion == LOST:
             return f'the person was not seen for {waited:g} s (lost from tracking)'
         if self.motion == MOVING:

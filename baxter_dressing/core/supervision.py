@@ -22,7 +22,7 @@ MOTION_STATES = ('stopped', 'moving', 'lost')
 class Supervisor:
     """Decides whether the arm may move now, and if not, says why."""
 
-    def __init__(self, timeout=0.2, require_heartbeat=True):
+    def __init__(self, timeout=0.15, require_heartbeat=True):
         """``timeout`` in seconds; without ``require_heartbeat`` only the person counts."""
         if not timeout > 0.0:
             raise ValueError(f'supervision timeout must be positive, got {timeout}')

@@ -88,7 +88,7 @@ class ArmSim(GuardedNode):
         require_heartbeat = declare(self, 'require_heartbeat', True,
                                     'Move only while the heartbeat of the executive is fresh')
         supervision_timeout = declare(
-            self, 'supervision_timeout', 0.2,
+            self, 'supervision_timeout', 0.15,
             'Seconds after the last /user/motion or heartbeat before the arm halts by itself')
         self.max_tip_speed = declare(self, 'max_tip_speed', 0.25,
                                      'Gripper speed cap (m/s), ISO 10218-1 reduced speed')

@@ -14,6 +14,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import Header
 
 # Latched: a late subscriber gets the last message (constraints, episode report, screen).
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
@@ -82,14 +83,22 @@ class StartupError(RuntimeError):
     """A node cannot start; the message says why and what to do. The process exits 2."""
 
 
+ALIVE_TOPIC = '/dressing/alive'
+ALIVE_RATE = 30.0  # Hz (ROS clock) of every node's liveness heartbeat
+
+
 class GuardedNode(Node):
     """
-    A Node whose every subscription, service and timer callback is guarded.
+    A Node whose every callback is guarded, and which says it is alive.
 
     A callback that raises is the last line of defence against an input nobody foresaw: the
     exception is logged (rate-limited, with its type, the topic and a running count), the
     node's ``on_callback_error`` runs (arm nodes halt there), and the node goes on. Without
     this, one bad message would end ``rclpy.spin`` and with it the process.
+
+    Every node publishes std_msgs/Header on /dressing/alive at ALIVE_RATE (frame_id: its
+    name), from its executor like every other callback, so a node that died or hangs goes
+    silent there and the executive, which needs it, halts the arm.
     """
 
     def __init__(self, node_name, **kwargs):
@@ -97,6 +106,12 @@ class GuardedNode(Node):
         super().__init__(node_name, **kwargs)
         self.callback_failures = 0
         self._failure_log = RateLimitedLog(self.get_logger())
+        self._alive_publisher = self.create_publisher(Header, ALIVE_TOPIC, STREAM)
+        self.create_timer(1.0 / ALIVE_RATE, self._say_alive)
+
+    def _say_alive(self):
+        self._alive_publisher.publish(Header(stamp=self.get_clock().now().to_msg(),
+                                             frame_id=self.get_name()))
 
     def on_callback_error(self, what, error):
         """Bring the node to its safe state after a callback failed (override)."""

@@ -17,7 +17,7 @@ import time
 
 from baxter_dressing.core.executive import (
     Abort, AskUser, BodyParts, Constraints, ExecutePlan, ExecutionAccepted, ExecutionFinished,
-    Executive, ExecutiveConfig, Fault, Finished, GripperReleased, HaltArm, Motion,
+    Executive, ExecutiveConfig, Fault, Finished, GripperReleased, HaltArm, Motion, NodeAlive,
     OpenGripper, PlanGoal, PlanResult, Say, SendEvidence, Start, Tick, Verdict)
 from baxter_dressing.core.motion import MOTION_STATES
 from baxter_dressing.core.records import (
@@ -29,8 +29,8 @@ from baxter_dressing.core.repositioning import FeasibleSet
 from baxter_dressing.core.templates import load_template, TemplateError
 from baxter_dressing.display import render_screen
 from baxter_dressing.nodes.common import (
-    declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR_IN, StartupError,
-    STREAM, STREAM_IN)
+    ALIVE_TOPIC, declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR_IN,
+    StartupError, STREAM, STREAM_IN)
 from baxter_dressing.nodes.conversions import pose_array_to_parts
 from baxter_dressing.resources import named_config
 from baxter_dressing.sim.baxter_urdf import ARM_JOINTS
@@ -52,7 +52,7 @@ RESEND_WARN_AFTER = 3
 HAT_SETTLE_SECONDS = 6.0
 MAP_RESEND_SECONDS = 3.0
 MAP_DEADLINE_SECONDS = 120.0
-HEARTBEAT_RATE = 20.0       # Hz of /executive/heartbeat and of the state machine's clock
+HEARTBEAT_RATE = 30.0       # Hz of /executive/heartbeat and of the state machine's clock
 RIGHT_ARM_JOINTS = [f'right_{name}' for name in ARM_JOINTS]
 
 
@@ -123,7 +123,9 @@ class ExecutiveNode(GuardedNode):
             'max_unanswered': 'Unanswered requests before the episode gives up',
             'max_replans': 'Replans before the episode gives up',
             'max_selection_attempts': 'Draws of the active constraints per new pose',
-            'watchdog_timeout': 'Seconds without body parts or motion state before the arm halts',
+            'watchdog_timeout': 'Seconds without body parts before the arm halts',
+            'supervision_timeout': 'Seconds without /user/motion or a supervised node\'s '
+                                   'heartbeat before the arm halts',
             'respond_within': 'Seconds the person has to start moving after a request',
             'request_timeout': 'Seconds the person has to finish a request',
             'still_timeout': 'Seconds to wait for the person to hold still before giving up',
@@ -140,6 +142,10 @@ class ExecutiveNode(GuardedNode):
         }
         for name, description in descriptions.items():
             config[name] = declare(self, name, getattr(defaults, name), description)
+        config['supervised_nodes'] = tuple(declare(
+            self, 'supervised_nodes', ['arm_planner', 'constraint_kb'],
+            'Nodes whose /dressing/alive heartbeat must be fresh for the arm to move '
+            '(vision is supervised through its motion stream)', read_only=True))
         outbox_path = declare(self, 'outbox_path', '',
                               'File of records the knowledge base has not acknowledged; '
                               'empty: $ROS_HOME/baxter_dressing/executive_outbox.json',
@@ -195,6 +201,7 @@ class ExecutiveNode(GuardedNode):
         self.markers_publisher = self.create_publisher(MarkerArray, 'dressing/markers', LATCHED)
         self.create_subscription(PoseArray, 'user/body_parts', self.on_body_parts, SENSOR_IN)
         self.create_subscription(String, 'user/motion', self.on_motion, STREAM_IN)
+        self.create_subscription(Header, ALIVE_TOPIC, self.on_alive, STREAM_IN)
         self.create_subscription(String, 'arm_planner/result', self.on_plan_result, RELIABLE)
         self.create_subscription(String, 'arm_planner/reachability', self.on_map, LATCHED)
         self.create_subscription(String, 'robot/limb/right/trajectory_status',
@@ -400,6 +407,10 @@ class ExecutiveNode(GuardedNode):
             self._complaints.warn('motion', f'rejected motion state {message.data!r}')
             return
         self.dispatch(Motion(self.now(), message.data))
+
+    def on_alive(self, message):
+        """Note that a node said it is alive (when it arrived is what counts)."""
+        self.dispatch(NodeAlive(self.now(), message.frame_id[:64]))
 
     def on_plan_result(self, message):
         """Take the planner's answer to one of our requests."""

@@ -97,15 +97,16 @@ class Vision(GuardedNode):
                                   'Largest turn (rad) over gamma that still counts as still')
         lost_frames = declare(self, 'lost_after_frames', 5,
                               'Consecutive frames without a valid person before lost')
-        self.lost_timeout = declare(self, 'lost_timeout', 0.5,
-                                    'Seconds without a valid frame before lost')
+        self.lost_timeout = declare(self, 'lost_timeout', 0.15,
+                                    'Seconds (ROS clock, by arrival) without a valid frame '
+                                    'before lost')
         self.voxel_size = declare(self, 'voxel_size', 0.04, 'Occupancy voxel edge (m)')
         self.occupancy_every = declare(self, 'occupancy_every_n_frames', 3,
                                        'Publish the occupancy every n valid frames')
         self.base_frame = declare(self, 'base_frame', 'base', 'The robot base frame')
         self.kinect_frame = declare(self, 'kinect_frame', 'kinect',
                                     'The frame skeletons must be in')
-        watch_rate = declare(self, 'watchdog_rate', 20.0,
+        watch_rate = declare(self, 'watchdog_rate', 30.0,
                              'Hz of the /user/motion stream, the lost-tracking and the '
                              'expectation timeout checks')
         self.future_tolerance = declare(
@@ -130,6 +131,7 @@ class Vision(GuardedNode):
         self.rejected = 0
         self.valid_frames = 0
         self.last_stamp = None
+        self.last_valid_arrival = None
         self.parts = None
         self.watchers = {}
         self._complaints = RateLimitedLog(self.get_logger())
@@ -233,6 +235,7 @@ class Vision(GuardedNode):
             self._reject(f'joints {str(error)[:30]}', f'joints: {error}')
             return
         self.last_stamp = stamp
+        self.last_valid_arrival = now
         self.parts = parts
         self.valid_frames += 1
         update = self.monitor.update(stamp, parts)
@@ -274,8 +277,12 @@ class Vision(GuardedNode):
     def on_watchdog(self):
         """Publish the motion stream; declare the person lost when frames stop; time out."""
         now = self.now()
-        if self.monitor.state != LOST:
-            self._apply(self.monitor.check_timeout(now))
+        # Silence is measured by when frames arrive, not by their stamps: a tracker's own
+        # latency must not count, and a dead tracker is silent however it stamped.
+        if self.monitor.state != LOST and (self.last_valid_arrival is None
+                                           or now - self.last_valid_arrival > self.lost_timeout
+                                           or now < self.last_valid_arrival - self.clock_jump):
+            self._apply(self.monitor.lose())
         self.publish_motion(self.monitor.state)
         for watcher in list(self.watchers.values()):
             self._publish_verdict(watcher.check_time(now, self.parts))

@@ -283,10 +283,13 @@ def run(args):
     private_directory(output / 'logs')
     nodes, arguments = load_description(config_path('bringup.yaml'))
     user_id = args.user_id or profile_name(args.profile)
+    database = args.database or str(output / 'constraints.db')
     values = {
         'profile': args.profile, 'start': args.start, 'limits': args.limits,
         'template': args.template, 'user_id': user_id,
-        'database': args.database or str(output / 'constraints.db'),
+        'database': database,
+        # The outbox feeds this knowledge base only: evidence never reaches another one.
+        'outbox': f'{database}.outbox.json',
         'real_time_factor': args.real_time_factor, 'strategy': args.strategy,
         'seed': args.seed, 'reachability_cache': args.reachability_cache,
         'tracking_loss_after_motion': (args.tracking_loss_after_motion

@@ -1,0 +1,72 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+Fault injection: each node killed with SIGKILL while the arm moves (issue 11).
+
+The gripper's travel after the kill is measured on /robot/right_gripper/pose. Every node
+the arm's motion depends on going silent halts the arm within the supervision bound
+(0.2 s; at most 0.25 m/s at the gripper: 50 mm). The killed node is then restarted and the
+episode either resumes and dresses the person or ends with a reason naming what happened.
+"""
+
+import numpy as np
+import pytest
+from system_harness import System
+
+pytestmark = pytest.mark.ros
+MAX_TRAVEL_AFTER_KILL = 0.050  # m
+
+
+@pytest.fixture(scope='module')
+def maps(tmp_path_factory):
+    """One reachability cache for the module."""
+    return tmp_path_factory.mktemp('reachability')
+
+
+def start_moving(system):
+    """Start a case-A episode and return once the gripper has moved 3 cm."""
+    client = system.client
+    response = client.call('executive/start', timeout=60)
+    assert response is not None and response.success, system.logs()
+    assert client.spin_until(lambda: 'executing' in client.states, 120), system.logs()
+    assert client.spin_until(lambda: len(client.tips) > 1, 10)
+    start = client.tips[-1][1]
+    assert client.spin_until(
+        lambda: np.linalg.norm(client.tips[-1][1] - start) > 0.03, 20), system.logs()
+
+
+# node killed -> what the episode must do once it is back: resume and succeed, or end with
+# a reason containing this text
+OUTCOMES = {
+    'vision': None,
+    'skeleton_publisher': None,
+    'arm_planner': None,
+    'constraint_kb': None,
+    'executive': 'interrupted: the executive stopped during the episode',
+    'arm_sim': 'the clock jumped back',
+}
+
+
+@pytest.mark.parametrize('victim', list(OUTCOMES))
+def test_kill_while_the_arm_moves(tmp_path, maps, victim):
+    """SIGKILL of one node mid-motion: the arm stops within 50 mm; the episode ends named."""
+    system = System(tmp_path, maps, start='0.9,0.0', limits='none')
+    try:
+        client = system.client
+        start_moving(system)
+        killed_at = client.now()
+        system.kill(victim)
+        client.spin_for(3.0)
+        travel = client.travel_since(killed_at)
+        assert travel <= MAX_TRAVEL_AFTER_KILL, (travel, system.logs())
+        system.start(victim)
+        assert client.spin_until(lambda: client.reports, 150), system.logs()
+        report = client.reports[-1]
+        expected = OUTCOMES[victim]
+        if expected is None:
+            assert report.success, (report.reason, report.transcript)
+            assert report.hat_on_head is True
+        else:
+            assert not report.success and expected in report.reason, report
+        print(f'{victim}: {travel * 1000:.1f} mm after the kill; {report.reason}')
+    finally:
+        system.close()
