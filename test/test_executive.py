@@ -226,7 +226,9 @@ def test_watchdog_halts_when_body_parts_stop_arriving():
     (plan,) = [c for c in executive.handle(Start(0.0, 'u', HAT, feasible_set(0.58)))
                if isinstance(c, PlanGoal)]
     assert any(isinstance(c, ExecutePlan) for c in executive.handle(PlanResult(plan.token, True)))
+    executive.handle(Motion(0.4, 'stopped'))  # vision's motion stream goes on
     assert executive.handle(Tick(0.4)) == []
+    executive.handle(Motion(0.6, 'stopped'))
     commands = executive.handle(Tick(0.6))
     assert [c.reason for c in commands if isinstance(c, HaltArm)] == [
         'body parts stopped arriving']

@@ -12,9 +12,11 @@ stopped) and from the executive (``/executive/heartbeat``), halting by itself wi
 control step when either goes stale for ``supervision_timeout``.
 
 With ``publish_clock`` it steps the world at ``real_time_factor`` times real time and
-publishes /clock for every other node; one tick never advances the world by more than
-``max_step`` simulated seconds, so a slow tick slows the clock rather than letting the arm
-run on while nothing is heard.
+publishes /clock for every other node. Simulated time must not run ahead of the nodes it
+drives: one tick never advances the world by more than ``max_step``, and while a live node's
+/dressing/alive stamp lags the clock by more than ``sync_allowance`` the world waits for it
+(at most ``sync_wait`` wall seconds; a node silent that long is dead, not slow). On a busy
+machine the achieved real-time factor drops instead of supervision seeing false silences.
 """
 
 import pathlib
@@ -26,9 +28,9 @@ from baxter_dressing.core.records import (
 from baxter_dressing.core.supervision import Supervisor
 from baxter_dressing.core.trajectory import check_trajectory, Follower, TrajectoryError
 from baxter_dressing.nodes.common import (
-    declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR, SENSOR_IN,
-    StartupError, STREAM_IN)
-from baxter_dressing.nodes.conversions import pose_array_to_joints
+    ALIVE_TOPIC, declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR,
+    SENSOR_IN, StartupError, STREAM_IN)
+from baxter_dressing.nodes.conversions import pose_array_to_joints, stamp_seconds
 from baxter_dressing.resources import urdf_path
 from baxter_dressing.sim.arm_world import ArmWorld
 from baxter_dressing.storage.constraint_store import default_database_path
@@ -94,6 +96,11 @@ class ArmSim(GuardedNode):
                                      'Gripper speed cap (m/s), ISO 10218-1 reduced speed')
         self.max_step = declare(self, 'max_step', 0.05,
                                 'Most simulated seconds one tick may advance the world')
+        self.sync_allowance = declare(
+            self, 'sync_allowance', 0.08,
+            'With /clock: the world waits while a live node lags this far (sim s) behind')
+        self.sync_wait = declare(self, 'sync_wait', 0.5,
+                                 'Most wall seconds the world waits for a lagging node')
         with_hat = declare(self, 'hat', True, 'Start with a hat in the right gripper')
         snapshot = declare(self, 'snapshot_path', '',
                            'PNG written by ~/snapshot; empty: $ROS_HOME/baxter_dressing/')
@@ -122,6 +129,9 @@ class ArmSim(GuardedNode):
         self._complaints = RateLimitedLog(self.get_logger())
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.last_tick = time.monotonic()
+        self.peers = {}  # node name -> (its clock when it said alive, wall time heard)
+        self.waiting_since = None
+        self.waited = 0.0  # wall seconds spent waiting for lagging nodes
         self.clock_publisher = self.create_publisher(ClockMsg, '/clock', 10)
         self.joint_publisher = self.create_publisher(JointState, 'robot/joint_states', SENSOR)
         self.status_publisher = self.create_publisher(
@@ -134,6 +144,7 @@ class ArmSim(GuardedNode):
                                  self.on_trajectory, RELIABLE)
         self.create_subscription(String, 'user/motion', self.on_motion, STREAM_IN)
         self.create_subscription(Header, 'executive/heartbeat', self.on_heartbeat, STREAM_IN)
+        self.create_subscription(Header, ALIVE_TOPIC, self.on_alive, STREAM_IN)
         self.create_subscription(PoseArray, 'sim/user/skeleton', self.on_person, SENSOR_IN)
         self.create_service(Trigger, 'robot/limb/right/halt', self.on_halt)
         self.create_service(Trigger, 'robot/right_gripper/release', self.on_release)
@@ -170,11 +181,30 @@ class ArmSim(GuardedNode):
         seconds = int(self.sim_time)
         return TimeMsg(sec=seconds, nanosec=int((self.sim_time - seconds) * 1e9))
 
+    def on_alive(self, message):
+        """Note how far a node's clock has come (the world waits for laggards)."""
+        if message.frame_id != self.get_name():
+            self.peers[message.frame_id[:64]] = (stamp_seconds(message.stamp),
+                                                 time.monotonic())
+
+    def _lagging(self, wall):
+        """Return the live nodes whose clocks lag the world by more than the allowance."""
+        return [name for name, (clock, heard) in self.peers.items()
+                if wall - heard < self.sync_wait
+                and clock < self.sim_time - self.sync_allowance]
+
     def on_tick(self):
         """Advance the world by the wall time since the last tick (times the factor)."""
         now = time.monotonic()
         elapsed = now - self.last_tick
         self.last_tick = now
+        if self.publish_clock and self._lagging(now):
+            if self.waiting_since is None:
+                self.waiting_since = now
+            if now - self.waiting_since < self.sync_wait:
+                self.waited += elapsed
+                return
+        self.waiting_since = None
         advance = min(self.max_step,
                       elapsed * (self.real_time_factor if self.publish_clock else 1.0))
         steps = max(1, int(round(advance * self.physics_steps_per_second)))

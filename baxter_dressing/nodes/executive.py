@@ -124,8 +124,8 @@ class ExecutiveNode(GuardedNode):
             'max_replans': 'Replans before the episode gives up',
             'max_selection_attempts': 'Draws of the active constraints per new pose',
             'watchdog_timeout': 'Seconds without body parts before the arm halts',
-            'supervision_timeout': 'Seconds without /user/motion or a supervised node\'s '
-                                   'heartbeat before the arm halts',
+            'supervision_timeout': 'Seconds without /user/motion or the heartbeat of a '
+                                   'supervised node before the arm halts',
             'respond_within': 'Seconds the person has to start moving after a request',
             'request_timeout': 'Seconds the person has to finish a request',
             'still_timeout': 'Seconds to wait for the person to hold still before giving up',
