@@ -316,6 +316,10 @@ class RequestRecord:
         if self.amount > limit:
             raise RecordError(f'request.amount: {self.amount:g} is more than {limit:g} '
                               f'for {self.action}')
+        try:
+            self.motion_request()
+        except ValueError as error:
+            raise RecordError(f'request: {error}') from None
 
     def motion_request(self):
         """Return the core MotionRequest this record carries (ValueError if it is none)."""
@@ -489,6 +493,15 @@ class ReachabilityRecord:
 
 
 TRAJECTORY_STATES = ('executing', 'succeeded', 'halted', 'rejected')
+_STAMP_TEXT = re.compile(r'[0-9]{1,12}(\.[0-9]{1,18})?')
+
+
+def _trajectory_id_text(value, where):
+    """Check a trajectory id: its header stamp as seconds, ``sec.nanosec``."""
+    if not isinstance(value, str) or not _STAMP_TEXT.fullmatch(value):
+        raise RecordError(f'{where}: {_shown(value)} is not a trajectory id (the header stamp '
+                          f'as "sec.nanosec")')
+    return value
 
 
 def trajectory_id(sec, nanosec):
@@ -542,7 +555,7 @@ class TrajectoryStatusRecord:
     """
 
     KIND = 'trajectory_status'
-    FIELDS = {'trajectory_id': _text(64), 'status': _choice(*TRAJECTORY_STATES),
+    FIELDS = {'trajectory_id': _trajectory_id_text, 'status': _choice(*TRAJECTORY_STATES),
               'reason': _string, 'stamp': _stamp, 'error': _bounded(0.0, 100.0)}
     trajectory_id: str
     status: str
@@ -556,7 +569,7 @@ class SafetyRecord:
     """Arm-person distance and contacts over one motion (topic /sim/safety)."""
 
     KIND = 'safety'
-    FIELDS = {'trajectory_id': _text(64), 'min_distance': _distance,
+    FIELDS = {'trajectory_id': _trajectory_id_text, 'min_distance': _distance,
               'contacts': _list_of(_identifier, 64), 'stamp': _stamp}
     trajectory_id: str
     min_distance: float
