@@ -8,7 +8,7 @@ import subprocess
 import time
 
 from baxter_dressing.bringup_description import load_description, node_overrides
-from baxter_dressing.core.records import decode
+from baxter_dressing.core.records import decode, EpisodeReportRecord, RecordError
 from baxter_dressing.nodes.common import LATCHED, RELIABLE, SENSOR_IN
 from baxter_dressing.resources import config_path
 from baxter_dressing.tools.episode import start_nodes
@@ -101,14 +101,19 @@ class SystemClient:
         node = self.node
         node.create_subscription(String, 'dressing/state',
                                  lambda m: self.states.append(m.data), LATCHED)
-        node.create_subscription(String, 'dressing/episode',
-                                 lambda m: self.reports.append(decode(m.data)), LATCHED)
+        node.create_subscription(String, 'dressing/episode', self._on_report, LATCHED)
         node.create_subscription(String, 'dressing/transcript',
                                  lambda m: self.transcript.append(m.data), RELIABLE)
         node.create_subscription(PoseStamped, 'robot/right_gripper/pose', self._on_tip,
                                  SENSOR_IN)
         node.create_subscription(JointState, 'robot/joint_states', self.joint_states.append,
                                  SENSOR_IN)
+
+    def _on_report(self, message):
+        try:
+            self.reports.append(decode(message.data, EpisodeReportRecord))
+        except RecordError:
+            pass  # a test's own bad input on the topic
 
     def _on_tip(self, message):
         stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9

@@ -274,3 +274,29 @@ def test_plan_request_errors(arm):
     goal = PoseGoal(Pose((3.0, 0.0, 0.5), (0, 0, 0, 1)))
     assert not arm.plan(goal, 'nowhere').feasible
     assert 'rejected plan request' in arm.processes[1].log()
+
+
+def test_a_move_timed_too_fast_is_capped_at_the_gripper_speed(arm):
+    """0.8 rad of s0 asked in 1 ms: followed on its path, the gripper never above 0.25 m/s."""
+    arm.place(1.5)
+    start = arm_positions(arm)
+    target = list(start)
+    target[0] += 0.8
+    message = JointTrajectory(joint_names=ARM)
+    message.header.stamp.sec = 8
+    message.points.append(JointTrajectoryPoint(positions=target,
+                                               time_from_start=Duration(nanosec=1000000)))
+    arm.client.spin_for(0.1)
+    first = len(arm.tips)
+    arm.trajectory.publish(message)
+    assert arm.status_of('8.000000000', 'succeeded') is not None, arm.statuses
+    samples = [(t.header.stamp.sec + t.header.stamp.nanosec * 1e-9,
+                np.array([t.pose.position.x, t.pose.position.y, t.pose.position.z]))
+               for t in arm.tips[first:]]
+    speeds = [np.linalg.norm(b - a) / (tb - ta) for (ta, a), (tb, b) in
+              zip(samples, samples[1:]) if tb > ta]
+    assert max(speeds) <= 0.25 * 1.05, max(speeds)
+    travelled = sum(np.linalg.norm(b - a) for (_, a), (_, b) in zip(samples, samples[1:]))
+    assert travelled > 0.5  # it did go all the way
+    arm.client.spin_for(0.2)
+    assert np.allclose(arm_positions(arm), target, atol=0.01)

@@ -8,6 +8,7 @@ the arm's motion depends on going silent halts the arm within the supervision bo
 episode either resumes and dresses the person or ends with a reason naming what happened.
 """
 
+from baxter_dressing.storage.constraint_store import ConstraintStore
 import numpy as np
 import pytest
 from system_harness import System
@@ -68,5 +69,55 @@ def test_kill_while_the_arm_moves(tmp_path, maps, victim):
         else:
             assert not report.success and expected in report.reason, report
         print(f'{victim}: {travel * 1000:.1f} mm after the kill; {report.reason}')
+    finally:
+        system.close()
+
+
+def test_clock_source_restart_then_a_new_episode_succeeds(tmp_path, maps):
+    """After arm_sim restarts (the clock starts again at 0), vision and the rest recover."""
+    system = System(tmp_path, maps, start='0.9,0.0', limits='none')
+    try:
+        client = system.client
+        start_moving(system)
+        system.kill('arm_sim')
+        client.spin_for(1.0)
+        system.start('arm_sim')
+        assert client.spin_until(lambda: client.reports, 120), system.logs()
+        assert 'clock jumped back' in client.reports[-1].reason
+        client.reports.clear()
+        response = client.call('executive/start', timeout=60)
+        assert response is not None and response.success, response
+        assert client.spin_until(lambda: client.reports, 150), system.logs()
+        assert client.reports[-1].success, client.reports[-1]
+    finally:
+        system.close()
+
+
+def test_knowledge_base_down_for_30_s_loses_nothing_learned(tmp_path, maps):
+    """constraint_kb killed during a request for 30 s: what the episode learned is stored."""
+    system = System(tmp_path, maps, limits='head.x > 1.25', user_id='blocked')
+    try:
+        client = system.client
+        response = client.call('executive/start', timeout=60)
+        assert response is not None and response.success, system.logs()
+        assert client.spin_until(lambda: 'requesting' in client.states, 120), system.logs()
+        system.kill('constraint_kb')
+        client.spin_for(30.0)
+        system.start('constraint_kb')
+        assert client.spin_until(lambda: client.reports, 150), system.logs()
+        report = client.reports[-1]
+        assert report.constraints_learned, report.transcript
+        outbox = tmp_path / 'constraints.db.outbox.json'
+        assert client.spin_until(lambda: '"pending": {}' in outbox.read_text(), 60), (
+            outbox.read_text(), system.log('constraint_kb'))
+        with ConstraintStore(tmp_path / 'constraints.db', read_only=True) as store:
+            stored = {c.describe() for c in store.constraints('blocked')}
+            history = [e['episode_id'] for e in store.episodes('blocked')]
+
+        def keys(texts):  # 'head.x > 1.250 m' -> 'head.x >'
+            return {' '.join(text.split()[:2]) for text in texts}
+        assert keys(report.constraints_learned) <= keys(stored), (report, stored)
+        assert 'head.x >' in keys(stored), stored
+        assert report.episode_id in history
     finally:
         system.close()

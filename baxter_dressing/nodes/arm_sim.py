@@ -183,9 +183,13 @@ class ArmSim(GuardedNode):
 
     def on_alive(self, message):
         """Note how far a node's clock has come (the world waits for laggards)."""
+        try:
+            clock = stamp_seconds(message.stamp)
+        except ValueError as error:
+            self._complaints.warn('alive', f'rejected /dressing/alive: {error}')
+            return
         if message.frame_id != self.get_name():
-            self.peers[message.frame_id[:64]] = (stamp_seconds(message.stamp),
-                                                 time.monotonic())
+            self.peers[message.frame_id[:64]] = (clock, time.monotonic())
 
     def _lagging(self, wall):
         """Return the live nodes whose clocks lag the world by more than the allowance."""

@@ -15,6 +15,7 @@ import collections
 import itertools
 import time
 
+from baxter_dressing.core.constraints import apply_evidence
 from baxter_dressing.core.executive import (
     Abort, AskUser, BodyParts, Constraints, ExecutePlan, ExecutionAccepted, ExecutionFinished,
     Executive, ExecutiveConfig, Fault, Finished, GripperReleased, HaltArm, Motion, NodeAlive,
@@ -173,6 +174,7 @@ class ExecutiveNode(GuardedNode):
         self.map_requested_at = 0.0
         self.map_started_at = 0.0
         self.constraints_record = None
+        self.constraints_behind = False
         self.min_distance = None
         self.contacts = set()
         self.hat_state = None
@@ -358,6 +360,7 @@ class ExecutiveNode(GuardedNode):
         constraints = (self.constraints_record.constraints
                        if self.constraints_record is not None
                        and self.constraints_record.user_id == self.user_id else [])
+        constraints = self._with_pending_evidence(constraints)
         self.min_distance, self.contacts, self.report = None, set(), None
         self.released = False
         self.plans.clear()
@@ -369,6 +372,19 @@ class ExecutiveNode(GuardedNode):
             'started': time.time()})
         self.dispatch(Start(self.now(), self.user_id, self.template, feasible, constraints,
                             self.episode_id))
+
+    def _with_pending_evidence(self, constraints):
+        """Return ``constraints`` with this user's unacknowledged evidence applied, in order."""
+        for entry in self._pending_evidence():
+            try:
+                record = decode(entry['data'], EvidenceRecord)
+            except RecordError:
+                continue
+            if record.user_id == self.user_id:
+                for item in record.evidence:
+                    constraints = apply_evidence(constraints, item,
+                                                 self.config.initial_confidence)
+        return constraints
 
     def on_abort(self, request, response):
         """Service: abort the episode (the arm halts); with nothing running, say so."""
@@ -404,7 +420,7 @@ class ExecutiveNode(GuardedNode):
     def on_motion(self, message):
         """Take the motion state from vision."""
         if message.data not in MOTION_STATES:
-            self._complaints.warn('motion', f'rejected motion state {message.data!r}')
+            self._complaints.warn('motion', f'rejected motion state {message.data[:40]!r}')
             return
         self.dispatch(Motion(self.now(), message.data))
 
@@ -455,12 +471,25 @@ class ExecutiveNode(GuardedNode):
             self.dispatch(Verdict(self.now(), record))
 
     def on_constraints(self, message):
-        """Take the knowledge base's constraints of the current user."""
+        """
+        Take the knowledge base's constraints of the current user.
+
+        While evidence the knowledge base has not acknowledged is pending, its constraints
+        are behind what this executive already knows (it is down, or has not caught up):
+        they are kept and taken once the last pending evidence is acknowledged.
+        """
         record = self._decode(message, ConstraintSetRecord, 'constraints')
         if record is None or record.user_id != self.user_id:
             return
         self.constraints_record = record
+        if self._pending_evidence():
+            self.constraints_behind = True
+            return
+        self.constraints_behind = False
         self.dispatch(Constraints(record.constraints))
+
+    def _pending_evidence(self):
+        return [entry for entry in self.outbox.pending.values() if entry['kind'] == 'evidence']
 
     def on_ack(self, message):
         """Forget an evidence record or report once the knowledge base committed it."""
@@ -468,6 +497,9 @@ class ExecutiveNode(GuardedNode):
         if identifier in self.outbox.pending:
             self.resends.pop(identifier, None)
             self._outbox_call(self.outbox.acknowledge, identifier)
+            if self.constraints_behind and not self._pending_evidence():
+                self.constraints_behind = False
+                self.dispatch(Constraints(self.constraints_record.constraints))
 
     def on_hat(self, message):
         """Note where the hat is (simulation only)."""
