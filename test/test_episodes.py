@@ -171,3 +171,17 @@ def test_person_who_never_responds(tmp_path, maps):
     assert code == 1 and not report['success']
     assert 'did not respond' in report['reason']
     assert report['unanswered_requests'] == 2
+
+
+def test_everything_written_about_the_person_is_private(tmp_path, maps):
+    """Report, pictures, logs, database and outbox are 0600; their folders 0700."""
+    import os
+    import stat
+    code, report, output = episode(tmp_path, maps, '--profile', 'standing_162',
+                                   '--start', '0.9,0.0', '--limits', 'none')
+    assert code == 0, report
+    for path in [output, *output.rglob('*')]:
+        expected = 0o700 if path.is_dir() else 0o600
+        assert stat.S_IMODE(os.stat(path).st_mode) == expected, path
+    cached = list(maps.glob('*.json'))
+    assert cached and all(stat.S_IMODE(os.stat(p).st_mode) == 0o600 for p in cached)

@@ -8,6 +8,9 @@ the arm's motion depends on going silent halts the arm within the supervision bo
 episode either resumes and dresses the person or ends with a reason naming what happened.
 """
 
+import os
+import signal
+
 from baxter_dressing.storage.constraint_store import ConstraintStore
 import numpy as np
 import pytest
@@ -119,5 +122,25 @@ def test_knowledge_base_down_for_30_s_loses_nothing_learned(tmp_path, maps):
         assert keys(report.constraints_learned) <= keys(stored), (report, stored)
         assert 'head.x >' in keys(stored), stored
         assert report.episode_id in history
+    finally:
+        system.close()
+
+
+def test_ctrl_c_of_the_executive_halts_the_arm_and_exits_cleanly(tmp_path, maps):
+    """SIGINT mid-motion: the executive halts the arm itself, reports, and exits 0."""
+    system = System(tmp_path, maps, start='0.9,0.0', limits='none')
+    try:
+        client = system.client
+        start_moving(system)
+        stopped_at = client.now()
+        process, _ = system.processes['executive']
+        os.killpg(process.pid, signal.SIGINT)
+        assert process.wait(timeout=10) == 0
+        client.spin_for(2.0)
+        assert client.travel_since(stopped_at) <= MAX_TRAVEL_AFTER_KILL
+        log = system.log('executive')
+        assert 'Traceback' not in log and 'halt: the executive is shutting down' in log
+        assert client.spin_until(lambda: client.reports, 10)
+        assert client.reports[-1].reason == 'aborted: the executive was shut down'
     finally:
         system.close()
