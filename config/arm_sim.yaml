@@ -16,6 +16,10 @@ arm_sim:
     supervision_timeout: 0.15
     max_tip_speed: 0.25      # m/s at the gripper, whatever timing a trajectory asks for
     max_step: 0.05           # s: the most one tick advances the world
+    # With /clock: wait (at most sync_wait wall s) while a live node's clock lags the
+    # world's by more than sync_allowance (s), so supervision never sees false silences.
+    sync_allowance: 0.05
+    sync_wait: 0.5
     hat: true
     snapshot_path: ''
     goal_tolerance: 0.01     # rad

@@ -18,7 +18,7 @@ executive:
     max_selection_attempts: 5
     watchdog_timeout: 0.3      # s without body parts before the arm halts
     # s without /user/motion or a supervised node's heartbeat before the arm halts
-    supervision_timeout: 0.15
+    supervision_timeout: 0.12
     respond_within: 10.0       # s to start moving after a request
     request_timeout: 60.0      # s to finish it
     # Every wait has a bound; when it runs out the arm halts and the episode tries again

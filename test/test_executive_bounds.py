@@ -203,7 +203,7 @@ def test_a_supervised_node_going_silent_halts_the_arm_and_is_named():
     clock.nodes.remove('arm_planner')
     commands = clock.advance(0.4)
     (halt,) = of(commands, HaltArm)
-    assert halt.reason == 'arm_planner is not running (no heartbeat for more than 0.15 s)'
+    assert halt.reason == 'arm_planner is not running (no heartbeat for more than 0.12 s)'
     assert not of(clock.advance(1.0), PlanGoal)  # no planning while it is silent
     result = report(clock.advance(3.0))
     assert 'arm_planner not running for 3 s' in result.reason

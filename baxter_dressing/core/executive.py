@@ -66,7 +66,7 @@ class ExecutiveConfig:
     max_replans: int = 20
     max_selection_attempts: int = 5
     watchdog_timeout: float = 0.3
-    supervision_timeout: float = 0.15
+    supervision_timeout: float = 0.12
     respond_within: float = 10.0
     request_timeout: float = 60.0
     still_timeout: float = 60.0

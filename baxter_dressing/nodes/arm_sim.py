@@ -97,7 +97,7 @@ class ArmSim(GuardedNode):
         self.max_step = declare(self, 'max_step', 0.05,
                                 'Most simulated seconds one tick may advance the world')
         self.sync_allowance = declare(
-            self, 'sync_allowance', 0.08,
+            self, 'sync_allowance', 0.05,
             'With /clock: the world waits while a live node lags this far (sim s) behind')
         self.sync_wait = declare(self, 'sync_wait', 0.5,
                                  'Most wall seconds the world waits for a lagging node')

@@ -53,7 +53,8 @@ RESEND_WARN_AFTER = 3
 HAT_SETTLE_SECONDS = 6.0
 MAP_RESEND_SECONDS = 3.0
 MAP_DEADLINE_SECONDS = 120.0
-HEARTBEAT_RATE = 30.0       # Hz of /executive/heartbeat and of the state machine's clock
+TICK_RATE = 60.0            # Hz of the state machine's clock (how soon a bound is seen)
+HEARTBEAT_EVERY = 2         # ticks: /executive/heartbeat at 30 Hz
 RIGHT_ARM_JOINTS = [f'right_{name}' for name in ARM_JOINTS]
 
 
@@ -217,7 +218,8 @@ class ExecutiveNode(GuardedNode):
         self.halt_client = self.create_client(Trigger, 'robot/limb/right/halt')
         self.create_service(Trigger, '~/start', self.on_start)
         self.create_service(Trigger, '~/abort', self.on_abort)
-        self.create_timer(1.0 / HEARTBEAT_RATE, self.on_tick)
+        self.ticks = itertools.count()
+        self.create_timer(1.0 / TICK_RATE, self.on_tick)
         self._publish_state('idle')
         self.screen_publisher.publish(image_message(
             render_screen('Hello. I am ready to help you dress.'), self._stamp()))
@@ -520,8 +522,9 @@ class ExecutiveNode(GuardedNode):
     def on_tick(self):
         """Let time pass: heartbeat, watchdog and bounds, resends, the report waiting."""
         now = self.now()
-        self.heartbeat_publisher.publish(Header(stamp=self._stamp(),
-                                                frame_id=self.executive.state))
+        if next(self.ticks) % HEARTBEAT_EVERY == 0:
+            self.heartbeat_publisher.publish(Header(stamp=self._stamp(),
+                                                    frame_id=self.executive.state))
         self.dispatch(Tick(now))
         if self.map_request is not None:
             if now - self.map_started_at > MAP_DEADLINE_SECONDS:
