@@ -16,6 +16,7 @@ NODES = {
     'arm_planner': 'baxter_dressing.nodes.arm_planner:main',
     'arm_sim': 'baxter_dressing.nodes.arm_sim:main',
     'executive': 'baxter_dressing.nodes.executive:main',
+    'ros2_control_bridge': 'baxter_dressing.nodes.ros2_control_bridge:main',
 }
 TOOLS = {
     'dressing_kb': 'baxter_dressing.tools.caregiver:main',
@@ -24,6 +25,7 @@ TOOLS = {
     'dressing_evaluate': 'baxter_dressing.tools.evaluate:main',
     'dressing_benchmark_safety': 'baxter_dressing.tools.benchmark_safety:main',
     'dressing_reachability': 'baxter_dressing.tools.maps:main',
+    'dressing_check_driver': 'baxter_dressing.tools.check_driver:main',
 }
 
 

@@ -130,3 +130,19 @@ def test_collision_model_covers_the_links(robot):
         shapes = robot.link_map[f'{side}_{link}'].collisions
         radii = [shape.geometry.cylinder.radius for shape in shapes if shape.geometry.cylinder]
         assert radii and min(radii) >= 0.06
+
+
+def test_numpy_tip_kinematics_match_pybullet():
+    """robot_model.tip_position agrees with pybullet on the URDF to 0.1 mm everywhere."""
+    from baxter_dressing.planning.scene import PlanningScene
+    from baxter_dressing.resources import urdf_path
+    from baxter_dressing.robot_model import LOWER_LIMITS, tip_position, UPPER_LIMITS
+    rng = np.random.default_rng(0)
+    scene = PlanningScene(urdf_path())
+    try:
+        for _ in range(200):
+            q = rng.uniform(LOWER_LIMITS, UPPER_LIMITS)
+            expected = np.asarray(scene.tip_pose(q).position)
+            assert np.linalg.norm(tip_position(q) - expected) < 1e-4
+    finally:
+        scene.close()

@@ -9,9 +9,12 @@ the world as a 3D occupancy grid from vision). Radii are generous adult values i
 from baxter_dressing.core.body import JOINT_INDEX
 import numpy as np
 
+# m: the head as a sphere about vision's head joint (half-width 7.5-10 cm); the planner and
+# the simulated world both use it.
+HEAD_RADIUS = 0.095
 # (from joint, to joint, radius); a joint named twice is a sphere.
 BODY_CAPSULES = (
-    ('head', 'head', 0.095),
+    ('head', 'head', HEAD_RADIUS),
     ('neck', 'head', 0.06),
     ('neck', 'torso', 0.16),
     ('torso', 'hips', 0.16),

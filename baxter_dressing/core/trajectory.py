@@ -69,6 +69,33 @@ def check_trajectory(joint_names, points, arm_joints, lower, upper):
     return times, positions
 
 
+def retime(times, positions, start, velocity_limits, tip_position, max_tip_speed=0.25,
+           samples=8, margin=1.05):
+    """
+    Return new times_from_start so that following the trajectory keeps every limit.
+
+    For a controller that follows timing exactly (a ros2_control joint_trajectory_controller
+    interpolates between points in time): each segment, from ``start`` through the points,
+    lasts at least as long as it asked for, as its slowest joint needs at its velocity
+    limit, and as the gripper tip needs at ``max_tip_speed`` over the segment's fastest
+    part (the tip's path is sampled ``samples`` times a segment), times ``margin``.
+    """
+    points = np.vstack([np.asarray(start, dtype=float), np.asarray(positions, dtype=float)])
+    asked = np.diff(np.concatenate([[0.0], np.asarray(times, dtype=float)]))
+    limits = np.asarray(velocity_limits, dtype=float)
+    result, clock = [], 0.0
+    for index in range(1, len(points)):
+        before, after = points[index - 1], points[index]
+        joint_time = float(np.max(np.abs(after - before) / limits))
+        tips = np.array([tip_position(before + (after - before) * fraction)
+                         for fraction in np.linspace(0.0, 1.0, samples + 1)])
+        longest = float(np.max(np.linalg.norm(np.diff(tips, axis=0), axis=1)))
+        tip_time = samples * longest / max_tip_speed
+        clock += max(float(asked[index - 1]), margin * joint_time, margin * tip_time, 1e-3)
+        result.append(clock)
+    return np.array(result)
+
+
 class Follower:
     """
     Follows one checked trajectory from ``start`` within velocity and gripper-speed limits.

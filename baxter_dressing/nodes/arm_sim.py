@@ -129,10 +129,15 @@ class ArmSim(GuardedNode):
         self._complaints = RateLimitedLog(self.get_logger())
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.last_tick = time.monotonic()
+        self.world_due = 0.0  # where the world's time should be after this tick
+        # Without /clock the world's time runs with the wall (world_due keeps it within a
+        # physics step), from here: stamps then say exactly when positions were reached.
+        self.clock_origin = self.get_clock().now().nanoseconds * 1e-9
         self.peers = {}  # node name -> (its clock when it said alive, wall time heard)
         self.waiting_since = None
         self.waited = 0.0  # wall seconds spent waiting for lagging nodes
-        self.clock_publisher = self.create_publisher(ClockMsg, '/clock', 10)
+        self.clock_publisher = (self.create_publisher(ClockMsg, '/clock', 10)
+                                if self.publish_clock else None)
         self.joint_publisher = self.create_publisher(JointState, 'robot/joint_states', SENSOR)
         self.status_publisher = self.create_publisher(
             String, 'robot/limb/right/trajectory_status', RELIABLE)
@@ -174,12 +179,15 @@ class ArmSim(GuardedNode):
 
     # ------------------------------------------------------------------ time
 
+    def world_seconds(self):
+        """Return the world's time on the ROS clock: simulated, or anchored to the wall."""
+        return self.sim_time + (0.0 if self.publish_clock else self.clock_origin)
+
     def stamp(self):
-        """Return the current time as a builtin_interfaces/Time."""
-        if not self.publish_clock:
-            return self.get_clock().now().to_msg()
-        seconds = int(self.sim_time)
-        return TimeMsg(sec=seconds, nanosec=int((self.sim_time - seconds) * 1e9))
+        """Return the world's time as a builtin_interfaces/Time (what positions are at)."""
+        seconds = self.world_seconds()
+        whole = int(seconds)
+        return TimeMsg(sec=whole, nanosec=int((seconds - whole) * 1e9))
 
     def on_alive(self, message):
         """Note how far a node's clock has come (the world waits for laggards)."""
@@ -211,8 +219,11 @@ class ArmSim(GuardedNode):
         self.waiting_since = None
         advance = min(self.max_step,
                       elapsed * (self.real_time_factor if self.publish_clock else 1.0))
-        steps = max(1, int(round(advance * self.physics_steps_per_second)))
+        # Whole physics steps toward where time should be; the remainder carries over, so
+        # the world's time keeps pace with the wall (times the factor) and never drifts.
         dt = self.world.time_step
+        self.world_due = max(self.world_due, self.sim_time) + advance
+        steps = int((self.world_due - self.sim_time) / dt + 1e-9)
         for _ in range(steps):
             self._control(dt)
             self.world.step()
@@ -220,7 +231,9 @@ class ArmSim(GuardedNode):
         if self.publish_clock:
             self.clock_publisher.publish(ClockMsg(clock=self.stamp()))
         if self.sim_time >= self.next_joint_state:
-            self.next_joint_state = self.sim_time + self.joint_state_period
+            # On a fixed schedule (not "period after the last"), so the rate is the rate.
+            self.next_joint_state = max(self.next_joint_state + self.joint_state_period,
+                                        self.sim_time - self.joint_state_period)
             self._publish_state()
         if self.sim_time >= self.next_safety:
             self.next_safety = self.sim_time + self.safety_period
@@ -256,7 +269,7 @@ class ArmSim(GuardedNode):
 
     def _status(self, identifier, status, reason='', error=0.0):
         self.status_publisher.publish(String(data=encode(TrajectoryStatusRecord(
-            identifier, status, reason, self.sim_time, error))))
+            identifier, status, reason[:900], self.world_seconds(), error))))
 
     def _end(self, status, reason, error=0.0):
         execution, self.execution = self.execution, None
@@ -264,7 +277,7 @@ class ArmSim(GuardedNode):
         self._check_safety()
         self.safety_publisher.publish(String(data=encode(SafetyRecord(
             execution.id, self.min_distance if self.min_distance is not None else -1.0,
-            sorted(self.contacts), self.sim_time))))
+            sorted(self.contacts), self.world_seconds()))))
         if status != 'succeeded':
             self.get_logger().info(f'trajectory {execution.id} {status}: {reason}')
 
@@ -396,7 +409,7 @@ class ArmSim(GuardedNode):
         if state != self.hat_state:
             self.hat_state = state
             self.hat_publisher.publish(String(data=encode(
-                HatRecord(state, [float(v) for v in position], self.sim_time))))
+                HatRecord(state, [float(v) for v in position], self.world_seconds()))))
             self.get_logger().info(f'hat: {state}')
 
 

@@ -2,6 +2,7 @@
 """What every node shares: parameters, QoS profiles, guarded callbacks, the main() pattern."""
 
 import functools
+import inspect
 import os
 import signal
 import sys
@@ -120,20 +121,33 @@ class GuardedNode(Node):
         """Run while the node can still publish, before it is destroyed (override)."""
 
     def _guard(self, callback, what, on_failure=None):
+        def failed(error, args):
+            self.callback_failures += 1
+            self._failure_log.error(
+                what, f'{what}: {type(error).__name__}: {str(error)[:200]} (dropped; '
+                      f'{self.callback_failures} callback failures so far)')
+            try:
+                self.on_callback_error(what, error)
+            except Exception as second:  # noqa: B902
+                self.get_logger().error(f'safe-state hook failed too: {second!r}')
+            return on_failure(*args) if on_failure is not None else None
+
+        if inspect.iscoroutinefunction(callback):
+            # A coroutine callback (a service awaiting another service) stays one.
+            @functools.wraps(callback)
+            async def guarded_coroutine(*args):
+                try:
+                    return await callback(*args)
+                except Exception as error:  # noqa: B902 (the last line of defence)
+                    return failed(error, args)
+            return guarded_coroutine
+
         @functools.wraps(callback)
         def guarded(*args):
             try:
                 return callback(*args)
             except Exception as error:  # noqa: B902 (the last line of defence)
-                self.callback_failures += 1
-                self._failure_log.error(
-                    what, f'{what}: {type(error).__name__}: {str(error)[:200]} (dropped; '
-                          f'{self.callback_failures} callback failures so far)')
-                try:
-                    self.on_callback_error(what, error)
-                except Exception as second:  # noqa: B902
-                    self.get_logger().error(f'safe-state hook failed too: {second!r}')
-                return on_failure(*args) if on_failure is not None else None
+                return failed(error, args)
         return guarded
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
@@ -160,9 +174,6 @@ class GuardedNode(Node):
                                     **kwargs)
 
 
-SPIN_PERIOD = 0.1  # s: how soon a Ctrl-C or SIGTERM is noticed when nothing happens
-
-
 def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
@@ -187,8 +198,9 @@ def run(node_class, args=None, executor_class=None):
         node = node_class()
         executor = (executor_class or SingleThreadedExecutor)()
         executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=SPIN_PERIOD)
+        # Every GuardedNode has a 30 Hz timer, so the wait returns often enough for a
+        # Ctrl-C to be seen within tens of milliseconds.
+        executor.spin()
     except StartupError as error:
         rclpy.logging.get_logger(getattr(node_class, 'NODE_NAME', 'baxter_dressing')).fatal(
             str(error))

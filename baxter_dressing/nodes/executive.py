@@ -34,7 +34,7 @@ from baxter_dressing.nodes.common import (
     StartupError, STREAM, STREAM_IN)
 from baxter_dressing.nodes.conversions import pose_array_to_parts
 from baxter_dressing.resources import named_config
-from baxter_dressing.sim.baxter_urdf import ARM_JOINTS
+from baxter_dressing.robot_model import RIGHT_ARM_JOINTS
 from baxter_dressing.storage.constraint_store import default_database_path
 from baxter_dressing.storage.outbox import Outbox, OutboxError
 from builtin_interfaces.msg import Duration
@@ -55,7 +55,6 @@ MAP_RESEND_SECONDS = 3.0
 MAP_DEADLINE_SECONDS = 120.0
 TICK_RATE = 60.0            # Hz of the state machine's clock (how soon a bound is seen)
 HEARTBEAT_EVERY = 2         # ticks: /executive/heartbeat at 30 Hz
-RIGHT_ARM_JOINTS = [f'right_{name}' for name in ARM_JOINTS]
 
 
 def goal_markers(goal, frame_id, stamp, target=None, text=''):

@@ -20,10 +20,10 @@ import tempfile
 
 from baxter_dressing.core.body import JOINT_INDEX
 from baxter_dressing.core.geometry import normalize, quaternion_multiply
-from baxter_dressing.core.occupancy import occupancy_voxels
+from baxter_dressing.core.occupancy import HEAD_RADIUS, occupancy_voxels
 from baxter_dressing.core.poses import Pose
 from baxter_dressing.planning.capsules import fuse_capsules
-from baxter_dressing.sim.baxter_urdf import ARM_JOINTS, NEUTRAL_POSITIONS
+from baxter_dressing.robot_model import ARM_JOINTS, NEUTRAL_POSITIONS
 from baxter_dressing.sim.collision_pairs import link_names, self_collision_pairs
 import numpy as np
 import pybullet
@@ -31,7 +31,6 @@ import pybullet
 GRIPPER_LINKS = ('hand', 'gripper_base')
 COMPOUND_LIMIT = 16  # pybullet's most shapes in one compound collision shape
 ARM_GROUP, STATIC_GROUP, PERSON_GROUP = 1, 2, 4
-HEAD_RADIUS = 0.095  # m: the head as a sphere about vision's head joint (half-width 7.5-10 cm)
 REMEMBERED_SOLUTIONS = 64  # recent IK solutions kept as seeds for the next goals
 REMEMBERED_SEEDS = 3  # of them tried first, the nearest to the new goal
 

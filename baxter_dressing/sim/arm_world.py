@@ -10,9 +10,8 @@ fixed constraint in the right gripper, and once released physics decides where i
 
 import math
 
-from baxter_dressing.core.occupancy import BODY_CAPSULES, body_capsules
-from baxter_dressing.planning.scene import HEAD_RADIUS
-from baxter_dressing.sim.baxter_urdf import ARM_JOINTS, NEUTRAL_POSITIONS
+from baxter_dressing.core.occupancy import BODY_CAPSULES, body_capsules, HEAD_RADIUS
+from baxter_dressing.robot_model import ARM_JOINTS, NEUTRAL_POSITIONS
 from baxter_dressing.sim.human_model import BASE_HEIGHT
 import numpy as np
 import pybullet

@@ -16,53 +16,12 @@ import math
 import pathlib
 import sys
 
+from baxter_dressing.robot_model import (  # noqa: F401 (re-exported for the writer's users)
+    ADJACENT_HOPS, ARM_CHAIN, ARM_JOINTS, CAPSULE_RADIUS, GRIPPER_TIP_OFFSET, HAND_MASS,
+    HAND_OFFSET, HEAD_MASS, HEAD_RADIUS, HEAD_SPHERES, LINKS_INSIDE_TORSO, MOUNT_XYZ,
+    MOUNT_YAW, NEUTRAL_POSITIONS, PEDESTAL_BOX, PEDESTAL_MASS, SCREEN_SIZE, SCREEN_XYZ,
+    TORSO_BOX, TORSO_MASS)
 import numpy as np
-
-HALF_PI = math.pi / 2.0
-ARM_JOINTS = ('s0', 's1', 'e0', 'e1', 'w0', 'w1', 'w2')
-NEUTRAL_POSITIONS = (0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0)
-GRIPPER_TIP_OFFSET = 0.120  # right_gripper beyond right_hand along z
-
-# name, child link, xyz, rpy, lower, upper, velocity, effort, child mass
-ARM_CHAIN = (
-    ('s0', 'upper_shoulder', (0.055695, 0.0, 0.011038), (0.0, 0.0, 0.0),
-     -1.70167993878, 1.70167993878, 1.5, 50.0, 5.70044),
-    ('s1', 'lower_shoulder', (0.069, 0.0, 0.27035), (-HALF_PI, 0.0, 0.0),
-     -2.147, 1.047, 1.5, 50.0, 3.22698),
-    ('e0', 'upper_elbow', (0.102, 0.0, 0.0), (HALF_PI, 0.0, HALF_PI),
-     -3.05417993878, 3.05417993878, 1.5, 50.0, 4.31272),
-    ('e1', 'lower_elbow', (0.069, 0.0, 0.26242), (-HALF_PI, -HALF_PI, 0.0),
-     -0.05, 2.618, 1.5, 50.0, 2.07206),
-    ('w0', 'upper_forearm', (0.10359, 0.0, 0.0), (HALF_PI, 0.0, HALF_PI),
-     -3.059, 3.059, 4.0, 15.0, 2.24665),
-    ('w1', 'lower_forearm', (0.01, 0.0, 0.2707), (-HALF_PI, -HALF_PI, 0.0),
-     -HALF_PI, 2.094, 4.0, 15.0, 1.60979),
-    ('w2', 'wrist', (0.115975, 0.0, 0.0), (HALF_PI, 0.0, HALF_PI),
-     -3.059, 3.059, 4.0, 15.0, 0.35093),
-)
-HAND_OFFSET = (0.0, 0.0, 0.11355)
-HAND_MASS = 0.19125
-# Capsule radius of each link, from its joint to the next joint's origin.
-CAPSULE_RADIUS = {
-    'upper_shoulder': 0.08, 'lower_shoulder': 0.08, 'upper_elbow': 0.08,
-    'lower_elbow': 0.075, 'upper_forearm': 0.075, 'lower_forearm': 0.075, 'wrist': 0.06,
-}
-MOUNT_XYZ = (0.024645, 0.219645, 0.118588)
-MOUNT_YAW = 0.7854
-
-# The torso box is the envelope of the whole torso, shoulders included, so the links that
-# sit inside it are never checked against it (as an SRDF's disabled collision pairs).
-LINKS_INSIDE_TORSO = ('upper_shoulder', 'lower_shoulder', 'upper_elbow')
-# Links this many joints apart or fewer touch by construction and are not checked.
-ADJACENT_HOPS = 2
-
-TORSO_BOX = ((-0.218, 0.200), (-0.336, 0.336), (-0.062, 0.875))
-PEDESTAL_BOX = ((-0.502, 0.417), (-0.416, 0.416), (-0.924, -0.062))
-HEAD_SPHERES = ((0.04, 0.04, 0.75), (0.04, -0.04, 0.75))
-HEAD_RADIUS = 0.22
-TORSO_MASS, PEDESTAL_MASS, HEAD_MASS = 35.336, 60.864, 0.548
-SCREEN_SIZE = (0.02, 0.24, 0.16)  # the head's display, facing +x
-SCREEN_XYZ = (0.26, 0.0, 0.74)
 
 
 def _fmt(values):

@@ -3,7 +3,7 @@
 
 import itertools
 
-from baxter_dressing.sim.baxter_urdf import ADJACENT_HOPS, LINKS_INSIDE_TORSO
+from baxter_dressing.robot_model import ADJACENT_HOPS, LINKS_INSIDE_TORSO
 import pybullet
 
 

@@ -23,7 +23,7 @@ from baxter_dressing.planning.planner import plan, PlannerConfig, seed_ompl
 from baxter_dressing.planning.reachability import build_map, Grid
 from baxter_dressing.planning.scene import PlanningScene
 from baxter_dressing.resources import config_path, urdf_path
-from baxter_dressing.sim.baxter_urdf import NEUTRAL_POSITIONS
+from baxter_dressing.robot_model import NEUTRAL_POSITIONS
 from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
 import numpy as np
 

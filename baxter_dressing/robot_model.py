@@ -1,0 +1,107 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+The Baxter robot model in one place: joints, limits, kinematics, collision geometry.
+
+Numbers are those of the public baxter_description URDF (release 1.2.0) as listed in the
+project's facts. The URDF writer (``sim/baxter_urdf.py``), the planner, the simulated arm,
+the ros2_control bridge and the driver checker all read them from here, so no layer
+reaches into another for the robot. ``tip_position`` is the right gripper tip's forward
+kinematics in plain numpy (the same chain the URDF describes; a test compares the two).
+"""
+
+import math
+
+import numpy as np
+
+HALF_PI = math.pi / 2.0
+ARM_JOINTS = ('s0', 's1', 'e0', 'e1', 'w0', 'w1', 'w2')
+NEUTRAL_POSITIONS = (0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0)
+GRIPPER_TIP_OFFSET = 0.120  # right_gripper beyond right_hand along z
+
+# name, child link, xyz, rpy, lower, upper, velocity, effort, child mass
+ARM_CHAIN = (
+    ('s0', 'upper_shoulder', (0.055695, 0.0, 0.011038), (0.0, 0.0, 0.0),
+     -1.70167993878, 1.70167993878, 1.5, 50.0, 5.70044),
+    ('s1', 'lower_shoulder', (0.069, 0.0, 0.27035), (-HALF_PI, 0.0, 0.0),
+     -2.147, 1.047, 1.5, 50.0, 3.22698),
+    ('e0', 'upper_elbow', (0.102, 0.0, 0.0), (HALF_PI, 0.0, HALF_PI),
+     -3.05417993878, 3.05417993878, 1.5, 50.0, 4.31272),
+    ('e1', 'lower_elbow', (0.069, 0.0, 0.26242), (-HALF_PI, -HALF_PI, 0.0),
+     -0.05, 2.618, 1.5, 50.0, 2.07206),
+    ('w0', 'upper_forearm', (0.10359, 0.0, 0.0), (HALF_PI, 0.0, HALF_PI),
+     -3.059, 3.059, 4.0, 15.0, 2.24665),
+    ('w1', 'lower_forearm', (0.01, 0.0, 0.2707), (-HALF_PI, -HALF_PI, 0.0),
+     -HALF_PI, 2.094, 4.0, 15.0, 1.60979),
+    ('w2', 'wrist', (0.115975, 0.0, 0.0), (HALF_PI, 0.0, HALF_PI),
+     -3.059, 3.059, 4.0, 15.0, 0.35093),
+)
+HAND_OFFSET = (0.0, 0.0, 0.11355)
+HAND_MASS = 0.19125
+# Capsule radius of each link, from its joint to the next joint's origin.
+CAPSULE_RADIUS = {
+    'upper_shoulder': 0.08, 'lower_shoulder': 0.08, 'upper_elbow': 0.08,
+    'lower_elbow': 0.075, 'upper_forearm': 0.075, 'lower_forearm': 0.075, 'wrist': 0.06,
+}
+MOUNT_XYZ = (0.024645, 0.219645, 0.118588)
+MOUNT_YAW = 0.7854
+
+# The torso box is the envelope of the whole torso, shoulders included, so the links that
+# sit inside it are never checked against it (as an SRDF's disabled collision pairs).
+LINKS_INSIDE_TORSO = ('upper_shoulder', 'lower_shoulder', 'upper_elbow')
+# Links this many joints apart or fewer touch by construction and are not checked.
+ADJACENT_HOPS = 2
+
+TORSO_BOX = ((-0.218, 0.200), (-0.336, 0.336), (-0.062, 0.875))
+PEDESTAL_BOX = ((-0.502, 0.417), (-0.416, 0.416), (-0.924, -0.062))
+HEAD_SPHERES = ((0.04, 0.04, 0.75), (0.04, -0.04, 0.75))
+HEAD_RADIUS = 0.22
+TORSO_MASS, PEDESTAL_MASS, HEAD_MASS = 35.336, 60.864, 0.548
+SCREEN_SIZE = (0.02, 0.24, 0.16)  # the head's display, facing +x
+SCREEN_XYZ = (0.26, 0.0, 0.74)
+
+# The dressing arm's joints as ROS names them, and their limits, in ARM_JOINTS order.
+RIGHT_ARM_JOINTS = tuple(f'right_{name}' for name in ARM_JOINTS)
+ALL_JOINTS = tuple(f'{side}_{name}' for side in ('left', 'right') for name in ARM_JOINTS)
+LOWER_LIMITS = tuple(entry[4] for entry in ARM_CHAIN)
+UPPER_LIMITS = tuple(entry[5] for entry in ARM_CHAIN)
+VELOCITY_LIMITS = tuple(entry[6] for entry in ARM_CHAIN)
+MAX_TIP_SPEED = 0.25  # m/s at the gripper: ISO 10218-1 reduced speed
+
+
+def _transform(xyz, rpy):
+    """Return the 4x4 transform of a URDF origin (fixed-axis roll, pitch, yaw)."""
+    roll, pitch, yaw = rpy
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch),
+                              math.sin(pitch), math.cos(yaw), math.sin(yaw))
+    matrix = np.eye(4)
+    matrix[:3, :3] = [[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                      [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                      [-sp, cp * sr, cp * cr]]
+    matrix[:3, 3] = xyz
+    return matrix
+
+
+_MOUNT = _transform((MOUNT_XYZ[0], -MOUNT_XYZ[1], MOUNT_XYZ[2]), (0.0, 0.0, -MOUNT_YAW))
+_ORIGINS = [_transform(entry[2], entry[3]) for entry in ARM_CHAIN]
+_TIP = _transform((HAND_OFFSET[0], HAND_OFFSET[1], HAND_OFFSET[2] + GRIPPER_TIP_OFFSET),
+                  (0.0, 0.0, 0.0))
+
+
+def right_arm_frames(positions):
+    """Return the 4x4 transforms in ``base`` of each right-arm joint and of the tip."""
+    frame = _MOUNT.copy()
+    frames = []
+    for origin, angle in zip(_ORIGINS, positions):
+        frame = frame @ origin
+        turn = np.eye(4)
+        cosine, sine = math.cos(angle), math.sin(angle)
+        turn[:2, :2] = [[cosine, -sine], [sine, cosine]]
+        frame = frame @ turn
+        frames.append(frame)
+    frames.append(frame @ _TIP)
+    return frames
+
+
+def tip_position(positions):
+    """Return the right gripper tip (``right_gripper``) in ``base`` for 7 joint positions."""
+    return right_arm_frames(positions)[-1][:3, 3].copy()
