@@ -31,7 +31,7 @@ class StandIn(Node):
     def __init__(self):
         """Start at Baxter's neutral pose."""
         super().__init__('joint_trajectory_controller')
-        self.positions = {name: value for name, value in zip(NAMES, NEUTRAL * 2)}
+        self.positions = dict(zip(NAMES, NEUTRAL * 2))
         self.plan = None  # (start wall time, names, times, positions)
         self.publisher = self.create_publisher(JointState, '/joint_states', 10)
         self.create_subscription(JointTrajectory, '~/joint_trajectory', self.on_trajectory,

@@ -60,7 +60,7 @@ class Ros2ControlBridge(GuardedNode):
         super().__init__(self.NODE_NAME)
         controller_topic = declare(
             self, 'controller_topic', '/joint_trajectory_controller/joint_trajectory',
-            'The controller\'s trajectory topic', read_only=True)
+            'The trajectory topic of the controller', read_only=True)
         joint_states_topic = declare(self, 'joint_states_topic', '/joint_states',
                                      'Where the controller side publishes joint states',
                                      read_only=True)
@@ -76,7 +76,7 @@ class Ros2ControlBridge(GuardedNode):
         self.goal_tolerance = declare(self, 'goal_tolerance', 0.02,
                                       'Largest joint error (rad) at the end of a success')
         self.goal_time = declare(self, 'goal_time', 2.0,
-                                 'Seconds past a trajectory\'s end for the controller to '
+                                 'Seconds past the end of a trajectory for the controller to '
                                  'reach it before it counts as halted')
         rate = declare(self, 'control_rate', 100.0, 'Hz of the supervision and progress check')
         if min(timeout, self.max_tip_speed, self.goal_tolerance, self.goal_time, rate) <= 0:

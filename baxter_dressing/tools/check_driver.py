@@ -126,7 +126,7 @@ class Checker:
         self.spin_until(lambda: False, seconds)
 
     def positions(self):
-        """Return the arm's latest right-arm positions (or None)."""
+        """Return the latest positions of the right arm's joints (or None)."""
         for _, positions, _ in reversed(self.joint_states):
             if positions is not None:
                 return list(positions)
@@ -140,8 +140,8 @@ class Checker:
         stamp = self.node.get_clock().now()
         self.stamp_counter += 1
         nanoseconds = stamp.nanoseconds + self.stamp_counter  # unique even on a still clock
-        message.header.stamp.sec, message.header.stamp.nanosec = divmod(nanoseconds,
-                                                                         1_000_000_000)
+        sec, nanosec = divmod(nanoseconds, 1_000_000_000)
+        message.header.stamp.sec, message.header.stamp.nanosec = sec, nanosec
         for positions, seconds in positions_and_times:
             whole = int(math.floor(seconds))
             message.points.append(JointTrajectoryPoint(
@@ -196,7 +196,7 @@ def offset(positions, joint, amount):
 # ---------------------------------------------------------------------- the checks
 
 def check_joint_states(checker):
-    """The driver publishes /robot/joint_states with the seven joints, at 50 Hz or more."""
+    """Check: the driver publishes /robot/joint_states with the seven joints, at 50 Hz or more."""
     checker.spin_for(2.0)
     samples = checker.joint_states
     if not samples:
@@ -209,7 +209,7 @@ def check_joint_states(checker):
 
 
 def check_skeleton(checker):
-    """The source publishes /skeleton: 15 joints, the frame, increasing fresh stamps, 30 Hz."""
+    """Check: /skeleton has 15 joints, the frame, increasing fresh stamps, 30 Hz."""
     if checker.args.no_skeleton:
         return None, 'skipped (--no-skeleton)'
     checker.spin_until(lambda: len(checker.skeletons) > 30, 5.0)
@@ -242,7 +242,7 @@ def check_skeleton(checker):
 
 
 def check_follows(checker):
-    """A short trajectory: executing within 0.5 s, then succeeded at the target."""
+    """Check: a short trajectory: executing within 0.5 s, then succeeded at the target."""
     start = checker.positions()
     target = offset(start, 0, 0.1)
     sent_at = checker.now()
@@ -263,7 +263,7 @@ def check_follows(checker):
 
 
 def check_refusals(checker):
-    """Beyond the limits, too few positions, times going back: rejected, the arm still."""
+    """Check: beyond the limits, too few positions, times going back: rejected, the arm still."""
     start = checker.positions()
     beyond = list(start)
     beyond[0] = UPPER_LIMITS[0] + 0.3
@@ -306,7 +306,7 @@ def _halt_measure(checker, stamp, action, bound):
 
 
 def check_halt_service(checker):
-    """The halt service stops the arm within one control step (0.1 s here)."""
+    """Check: the halt service stops the arm within one control step (0.1 s here)."""
     stamp, _ = _moving(checker)
     answers = []
 
@@ -321,7 +321,7 @@ def check_halt_service(checker):
 
 
 def check_empty_trajectory(checker):
-    """An empty trajectory stops the arm; the running one ends halted."""
+    """Check: an empty trajectory stops the arm; the running one ends halted."""
     stamp, _ = _moving(checker, amount=-0.3)
     return _halt_measure(checker, stamp, lambda: checker.send([]), 0.1)
 
@@ -344,7 +344,7 @@ def check_person_moving(checker):
 
 
 def check_stale(checker, which):
-    """A supervision stream going silent halts the arm within 0.15 s (+0.1 s)."""
+    """Check: a supervision stream going silent halts the arm within 0.15 s (+0.1 s)."""
     stamp, _ = _moving(checker, amount=-0.3)
 
     def silence():
@@ -360,16 +360,15 @@ def check_stale(checker, which):
 
 
 def check_tip_speed(checker):
-    """A move timed far too fast is followed at 0.25 m/s at the gripper at most."""
+    """Check: a move timed far too fast is followed at 0.25 m/s at the gripper at most."""
     start = checker.positions()
     target = offset(start, 0, 0.4)
     first = len(checker.joint_states)
     stamp = checker.send([(target, 0.05)])
     done = checker.status(stamp, ('succeeded', 'halted', 'rejected'), 10.0)
     checker.spin_for(0.2)
-    samples = [(when, entry[1]) for when, entry in zip(checker.joint_stamps[first:],
-                                                        checker.joint_states[first:])
-               if entry[1] is not None]
+    pairs = zip(checker.joint_stamps[first:], checker.joint_states[first:])
+    samples = [(when, entry[1]) for when, entry in pairs if entry[1] is not None]
     speeds = []
     for (t0, q0), (t1, q1) in zip(samples, samples[1:]):
         if t1 > t0:
@@ -386,7 +385,7 @@ def check_tip_speed(checker):
 
 
 def check_release(checker):
-    """The release service answers (within the executive's 5 s)."""
+    """Check: the release service answers (within the executive's 5 s)."""
     response, seconds = checker.call(checker.release)
     if response is None:
         return False, f'no answer within {seconds:.1f} s'
@@ -394,7 +393,7 @@ def check_release(checker):
 
 
 def check_status_records(checker):
-    """Every status on the topic was a valid trajectory_status record."""
+    """Check: every status on the topic was a valid trajectory_status record."""
     return not checker.bad_statuses, (f'{len(checker.statuses)} valid statuses' if not
                                       checker.bad_statuses else checker.bad_statuses[0][:80])
 
@@ -434,7 +433,7 @@ def main(argv=None):
     try:
         checker.spin_until(lambda: checker.positions() is not None, 10.0)
         if checker.positions() is None:
-            print('dressing_check_driver: no /robot/joint_states with the right arm\'s joints '
+            print('dressing_check_driver: no /robot/joint_states with the joints of the right arm '
                   'within 10 s: is the driver running (on this ROS_DOMAIN_ID)?',
                   file=sys.stderr)
             return EXIT_ERROR
