@@ -43,6 +43,14 @@ def check_body_part(name):
     return name
 
 
+# Joints joined by a bone; two of them closer than MIN_BONE is no person.
+BONES = (('head', 'neck'), ('neck', 'torso'), ('left_shoulder', 'left_elbow'),
+         ('left_elbow', 'left_hand'), ('right_shoulder', 'right_elbow'),
+         ('right_elbow', 'right_hand'), ('left_hip', 'left_knee'), ('left_knee', 'left_foot'),
+         ('right_hip', 'right_knee'), ('right_knee', 'right_foot'))
+MIN_BONE = 0.001  # m
+
+
 def validate_skeleton(joints):
     """Return the joints as a (15, 3) float array, or raise SkeletonError saying what is wrong."""
     try:
@@ -55,6 +63,10 @@ def validate_skeleton(joints):
     bad = [SKELETON_JOINTS[i] for i in range(len(array)) if not np.all(np.isfinite(array[i]))]
     if bad:
         raise SkeletonError(f'NaN or infinite coordinates in joints: {", ".join(bad)}')
+    for start, end in BONES:
+        if np.linalg.norm(array[JOINT_INDEX[start]] - array[JOINT_INDEX[end]]) < MIN_BONE:
+            raise SkeletonError(f'degenerate skeleton: {start} and {end} coincide (closer than '
+                                f'{MIN_BONE * 1000:g} mm)')
     distances = np.linalg.norm(array - array[JOINT_INDEX['torso']], axis=1)
     far = [SKELETON_JOINTS[i] for i in np.flatnonzero(distances > MAX_JOINT_DISTANCE_FROM_TORSO)]
     if far:

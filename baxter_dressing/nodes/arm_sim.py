@@ -30,7 +30,8 @@ from baxter_dressing.core.trajectory import check_trajectory, Follower, Trajecto
 from baxter_dressing.nodes.common import (
     ALIVE_TOPIC, declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR,
     SENSOR_IN, StartupError, STREAM_IN)
-from baxter_dressing.nodes.conversions import pose_array_to_joints, stamp_seconds
+from baxter_dressing.nodes.conversions import (
+    duration_seconds, pose_array_to_joints, stamp_seconds)
 from baxter_dressing.resources import urdf_path
 from baxter_dressing.sim.arm_world import ArmWorld
 from baxter_dressing.storage.constraint_store import default_database_path
@@ -49,11 +50,6 @@ from trajectory_msgs.msg import JointTrajectory
 def trajectory_id(message):
     """Return the id of a trajectory: its header stamp as "sec.nanosec"."""
     return format_trajectory_id(message.header.stamp.sec, message.header.stamp.nanosec)
-
-
-def duration_seconds(duration):
-    """Return a builtin_interfaces/Duration in seconds (negative ones stay negative)."""
-    return duration.sec + duration.nanosec * 1e-9
 
 
 class Execution:

@@ -18,6 +18,13 @@ def stamp_seconds(stamp):
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+def duration_seconds(duration):
+    """Return a builtin_interfaces/Duration in seconds; NaN when nanosec is not below 1e9."""
+    if not 0 <= duration.nanosec < 1_000_000_000:
+        return float('nan')
+    return duration.sec + duration.nanosec * 1e-9
+
+
 def pose_to_msg(pose):
     """Return a geometry_msgs/Pose of a core Pose."""
     message = PoseMsg()

@@ -28,6 +28,7 @@ from baxter_dressing.core.trajectory import check_trajectory, retime, Trajectory
 from baxter_dressing.nodes.common import (
     declare, GuardedNode, RateLimitedLog, RELIABLE, run, SENSOR, SENSOR_IN, StartupError,
     STREAM_IN)
+from baxter_dressing.nodes.conversions import duration_seconds
 from baxter_dressing.robot_model import (
     LOWER_LIMITS, MAX_TIP_SPEED, RIGHT_ARM_JOINTS, tip_position, UPPER_LIMITS,
     VELOCITY_LIMITS)
@@ -162,8 +163,7 @@ class Ros2ControlBridge(GuardedNode):
         try:
             times, positions = check_trajectory(
                 message.joint_names,
-                [(point.positions,
-                  point.time_from_start.sec + point.time_from_start.nanosec * 1e-9)
+                [(point.positions, duration_seconds(point.time_from_start))
                  for point in message.points],
                 RIGHT_ARM_JOINTS, LOWER_LIMITS, UPPER_LIMITS)
         except TrajectoryError as error:
