@@ -3,7 +3,8 @@
 The one description of a dressing episode's nodes: config/bringup.yaml.
 
 Both the pip-route bringup (baxter_dressing.tools.episode) and the ROS launch file read
-it through this module, so they start the same nodes with the same parameter files.
+it through this module, so they start the same nodes with the same parameter files, and
+give every argument the same type, default and meaning.
 """
 
 from dataclasses import dataclass
@@ -18,11 +19,46 @@ class DescriptionError(ValueError):
 
 @dataclass(frozen=True)
 class NodeSpec:
-    """One node: its name (= executable and module), parameter files, clock role."""
+    """One node: its name (= executable and module), parameter files, roles."""
 
     name: str
     parameter_files: tuple
     clock_source: bool = False
+    simulation: bool = False  # stands in for hardware: left out on a real robot
+
+
+@dataclass(frozen=True)
+class ArgumentSpec:
+    """One argument: its type, what it is for, and its default (the parameter file's)."""
+
+    kind: str
+    description: str
+    default: object
+
+
+ARGUMENT_KINDS = ('string', 'integer', 'double', 'bool')
+
+
+def _read(path):
+    path = pathlib.Path(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding='utf-8'))
+    except (OSError, yaml.YAMLError) as error:
+        raise DescriptionError(f'cannot read {path}: {error}') from None
+    if not isinstance(data, dict) or not isinstance(data.get('nodes'), list):
+        raise DescriptionError(f'{path}: expected a "nodes" list')
+    return path, data
+
+
+def _node(entry, folder, path):
+    if not isinstance(entry, dict) or 'name' not in entry:
+        raise DescriptionError(f'{path}: every node needs a name')
+    files = tuple(folder / name for name in entry.get('parameters', []))
+    missing = [str(f) for f in files if not f.is_file()]
+    if missing:
+        raise DescriptionError(f'{path}: parameter files not found: {missing}')
+    return NodeSpec(str(entry['name']), files, bool(entry.get('clock_source')),
+                    bool(entry.get('simulation')))
 
 
 def load_description(path):
@@ -31,22 +67,8 @@ def load_description(path):
 
     ``arguments`` maps an argument name to [(node, parameter), ...].
     """
-    path = pathlib.Path(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding='utf-8'))
-    except (OSError, yaml.YAMLError) as error:
-        raise DescriptionError(f'cannot read {path}: {error}') from None
-    if not isinstance(data, dict) or not isinstance(data.get('nodes'), list):
-        raise DescriptionError(f'{path}: expected a "nodes" list')
-    nodes = []
-    for entry in data['nodes']:
-        if not isinstance(entry, dict) or 'name' not in entry:
-            raise DescriptionError(f'{path}: every node needs a name')
-        files = tuple(path.parent / name for name in entry.get('parameters', []))
-        missing = [str(f) for f in files if not f.is_file()]
-        if missing:
-            raise DescriptionError(f'{path}: parameter files not found: {missing}')
-        nodes.append(NodeSpec(str(entry['name']), files, bool(entry.get('clock_source'))))
+    path, data = _read(path)
+    nodes = [_node(entry, path.parent, path) for entry in data['nodes']]
     names = {node.name for node in nodes}
     arguments = {}
     for argument, targets in (data.get('arguments') or {}).items():
@@ -56,6 +78,77 @@ def load_description(path):
             raise DescriptionError(f'{path}: argument {argument} names unknown nodes {unknown}')
         arguments[str(argument)] = pairs
     return nodes, arguments
+
+
+def load_bridge(path):
+    """Return the NodeSpec of the ros2_control bridge (started on hardware when asked)."""
+    path, data = _read(path)
+    if 'bridge' not in data:
+        raise DescriptionError(f'{path}: no "bridge" entry')
+    return _node(data['bridge'], path.parent, path)
+
+
+def argument_specs(path):
+    """
+    Return {argument: ArgumentSpec} from a bringup YAML file.
+
+    Each argument's default is the value its first (node, parameter) has in that node's
+    parameter file, so a launch argument shows what a run without it uses.
+    """
+    nodes, arguments = load_description(path)
+    _, data = _read(path)
+    declared = data.get('argument_types') or {}
+    files = {node.name: node.parameter_files for node in nodes}
+    specs = {}
+    for name, targets in arguments.items():
+        entry = declared.get(name)
+        if (not isinstance(entry, list) or len(entry) != 2
+                or entry[0] not in ARGUMENT_KINDS):
+            raise DescriptionError(f'{path}: argument {name} needs [type, description] with a '
+                                   f'type of {", ".join(ARGUMENT_KINDS)}')
+        node, parameter = targets[0]
+        default = _parameter_default(files[node], node, parameter)
+        specs[name] = ArgumentSpec(entry[0], str(entry[1]), default)
+    return specs
+
+
+def default_text(spec):
+    """Return an argument's default as launch text (booleans as true or false)."""
+    if spec.default is None:
+        return ''
+    if isinstance(spec.default, bool):
+        return 'true' if spec.default else 'false'
+    return str(spec.default)
+
+
+def _parameter_default(parameter_files, node, parameter):
+    for path in parameter_files:
+        data = yaml.safe_load(path.read_text(encoding='utf-8')) or {}
+        values = (data.get(node) or {}).get('ros__parameters') or {}
+        if parameter in values:
+            return values[parameter]
+    return ''
+
+
+def typed_value(spec, text):
+    """
+    Return launch-argument ``text`` as the argument's type, or raise DescriptionError.
+
+    Strings stay strings (``42`` is "42", ``yes`` is "yes"); ``true``/``false`` are the
+    only booleans; an empty text means "not given".
+    """
+    if text == '' or spec.kind == 'string':
+        return text
+    try:
+        if spec.kind == 'integer':
+            return int(text)
+        if spec.kind == 'double':
+            return float(text)
+    except ValueError:
+        raise DescriptionError(f'{text!r} is not a {spec.kind}') from None
+    if text.lower() in ('true', 'false'):
+        return text.lower() == 'true'
+    raise DescriptionError(f'{text!r} is not a bool (true or false)')
 
 
 def node_overrides(arguments, values):

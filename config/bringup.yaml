@@ -1,12 +1,14 @@
-# Which nodes a dressing episode runs, with which parameter files, and which arguments set
-# which parameters. Read by the pip-route bringup (dressing_episode, scripts/run_episode.sh)
-# and by launch/dressing.launch.py, so the two cannot drift apart.
+# Which nodes an episode runs, with which parameter files, and which arguments set which
+# parameters. Read by the pip-route bringup (dressing_episode, scripts/run_episode.sh) and
+# by launch/dressing.launch.py, so the two cannot drift apart.
 nodes:
   - name: arm_sim            # the world and, with publish_clock, the episode's clock
     parameters: [arm_sim.yaml]
     clock_source: true
+    simulation: true         # left out on real hardware (sim:=false, --hardware)
   - name: skeleton_publisher
     parameters: [skeleton_publisher.yaml]
+    simulation: true
   - name: vision
     parameters: [vision.yaml]
   - name: constraint_kb
@@ -15,6 +17,12 @@ nodes:
     parameters: [arm_planner.yaml]
   - name: executive
     parameters: [executive.yaml]
+
+# Started on real hardware when asked (bridge:=true, --bridge): the driver contract in front
+# of a ros2_control joint_trajectory_controller.
+bridge:
+  name: ros2_control_bridge
+  parameters: [ros2_control_bridge.yaml]
 
 # argument: [[node, parameter], ...]; an empty value leaves the parameter file's value.
 arguments:
@@ -31,3 +39,22 @@ arguments:
   reachability_cache: [[arm_planner, reachability_cache]]
   tracking_loss_after_motion: [[skeleton_publisher, tracking_loss_after_motion]]
   auto_start: [[executive, auto_start]]   # ros2 launch: start once the person is seen
+
+# The type of each argument (string, integer, double, bool) and what it is for. Launch
+# arguments are text; they are converted to these types, never guessed from the text, so
+# user_id:=42 stays the string "42". Each argument's default is the value in the parameter
+# file of its first node.
+argument_types:
+  profile: [string, 'simulated person: a name in config/users or a YAML path']
+  start: [string, 'hips of the simulated person at "x,y" in base; empty: the profile start']
+  limits: [string, 'hidden limits instead of the profile ones, or "none"']
+  template: [string, 'dressing template: a name in config/templates or a YAML path']
+  user_id: [string, 'the person being dressed (the knowledge base key)']
+  database: [string, 'SQLite file of the knowledge base']
+  outbox: [string, 'file of records the knowledge base has not acknowledged']
+  real_time_factor: [double, 'simulated seconds per wall second']
+  strategy: [string, 'pose selection: nearest or uniform']
+  seed: [integer, 'seed of the person, the executive and the planner']
+  reachability_cache: [string, 'folder of cached reachability maps']
+  tracking_loss_after_motion: [double, 'lose tracking this long after the arm first moves']
+  auto_start: [bool, 'start an episode as soon as the person is seen']

@@ -5,7 +5,8 @@ import ast
 import pathlib
 
 from baxter_dressing.bringup_description import (
-    DescriptionError, load_description, node_overrides)
+    argument_specs, default_text, DescriptionError, load_bridge, load_description,
+    node_overrides, typed_value)
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -53,3 +54,56 @@ def test_launch_file_reads_the_same_description():
     names = {node.name for node in ast.walk(tree) if isinstance(node, ast.FunctionDef)}
     assert 'generate_launch_description' in names
     assert 'load_description' in source and "'bringup.yaml'" in source
+
+
+def test_arguments_have_types_descriptions_and_the_parameter_files_defaults():
+    """Each argument is typed and described; its default is its parameter file's value."""
+    specs = argument_specs(ROOT / 'config' / 'bringup.yaml')
+    _, arguments = load_description(ROOT / 'config' / 'bringup.yaml')
+    assert set(specs) == set(arguments)
+    assert all(spec.description for spec in specs.values())
+    assert specs['user_id'].kind == 'string' and specs['user_id'].default == 'default'
+    assert specs['real_time_factor'].kind == 'double'
+    assert specs['real_time_factor'].default == 1.0
+    assert specs['seed'].kind == 'integer' and specs['seed'].default == 0
+    assert specs['auto_start'].kind == 'bool' and specs['auto_start'].default is False
+    assert default_text(specs['auto_start']) == 'false'
+    assert specs['profile'].default == 'standing_162'
+
+
+@pytest.mark.parametrize('name, text, value', [
+    ('user_id', '42', '42'), ('user_id', 'yes', 'yes'), ('user_id', 'on', 'on'),
+    ('real_time_factor', '3', 3.0), ('seed', '7', 7), ('auto_start', 'True', True),
+    ('auto_start', 'false', False), ('profile', '', '')])
+def test_launch_text_keeps_its_declared_type(name, text, value):
+    """Strings stay strings (user_id:=42 is "42"); numbers and booleans are parsed."""
+    spec = argument_specs(ROOT / 'config' / 'bringup.yaml')[name]
+    result = typed_value(spec, text)
+    assert result == value and type(result) is type(value)
+
+
+@pytest.mark.parametrize('name, text', [('seed', '1.5'), ('auto_start', 'yes'),
+                                        ('real_time_factor', 'fast')])
+def test_launch_text_of_the_wrong_type_is_refused(name, text):
+    """A value that is not of the argument's type is refused with the reason."""
+    with pytest.raises(DescriptionError, match='is not a'):
+        typed_value(argument_specs(ROOT / 'config' / 'bringup.yaml')[name], text)
+
+
+def test_hardware_leaves_out_the_simulators_and_the_bridge_is_described():
+    """arm_sim and skeleton_publisher are the simulation; the bridge has its own entry."""
+    nodes, _ = load_description(ROOT / 'config' / 'bringup.yaml')
+    assert [node.name for node in nodes if node.simulation] == ['arm_sim',
+                                                                'skeleton_publisher']
+    bridge = load_bridge(ROOT / 'config' / 'bringup.yaml')
+    assert bridge.name == 'ros2_control_bridge' and bridge.parameter_files[0].is_file()
+    setup = (ROOT / 'setup.py').read_text()
+    assert "'ros2_control_bridge': 'baxter_dressing.nodes.ros2_control_bridge:main'" in setup
+
+
+def test_launch_file_has_the_switches_and_ends_on_a_failed_node():
+    """The sim and bridge switches, typed arguments, a shutdown when a node exits badly."""
+    source = (ROOT / 'launch' / 'dressing.launch.py').read_text()
+    for text in ("'sim'", "'bridge'", 'argument_specs', 'typed_value', 'OnProcessExit',
+                 'Shutdown', 'use_sim_time', 'load_bridge'):
+        assert text in source, text

@@ -55,6 +55,7 @@ MAP_RESEND_SECONDS = 3.0
 MAP_DEADLINE_SECONDS = 120.0
 TICK_RATE = 60.0            # Hz of the state machine's clock (how soon a bound is seen)
 HEARTBEAT_EVERY = 2         # ticks: /executive/heartbeat at 30 Hz
+MATCH_WAIT = 3.0            # s a request waits for its listeners to be discovered
 
 
 def goal_markers(goal, frame_id, stamp, target=None, text=''):
@@ -169,6 +170,7 @@ class ExecutiveNode(GuardedNode):
         self.resends = {}        # outbox id -> (next resend time, tries)
         self.evidence_counter = itertools.count(1)
         self.events = collections.deque()
+        self.unsent = []  # (held since, AskUser) waiting for vision and the person to match
         self.dispatching = False
         self.map_request = None
         self.map_requested_at = 0.0
@@ -536,6 +538,8 @@ class ExecutiveNode(GuardedNode):
             elif now - self.map_requested_at > MAP_RESEND_SECONDS:
                 self._request_map()
         self._resend(now)
+        if self.unsent:
+            self._send_requests(now)
         if self.report is not None:
             settled = not self.released or self.hat_state in ('on_head', 'off_head', None)
             if settled or now - self.report_wait_since > HAT_SETTLE_SECONDS:
@@ -568,8 +572,8 @@ class ExecutiveNode(GuardedNode):
                                                      '/robot/right_gripper/release is not '
                                                      'available'))
         elif isinstance(command, AskUser):
-            self.expectation_publisher.publish(String(data=encode(command.expectation)))
-            self.request_publisher.publish(String(data=encode(command.request)))
+            self.unsent.append((self.now(), command))
+            self._send_requests(self.now())
             self.screen_publisher.publish(image_message(render_screen(command.request.text),
                                                         self._stamp()))
             if self.last_goal is not None:
@@ -587,12 +591,34 @@ class ExecutiveNode(GuardedNode):
             self.get_logger().info(command.text)
             self.transcript_publisher.publish(String(data=command.text))
         elif isinstance(command, Finished):
+            self.unsent.clear()
             self.report = command.report
             self.report_wait_since = self.now()
             self._halt_arm('the episode ended')
             text = ('All done. Thank you!' if command.report.success
                     else 'Sorry, I could not finish. Please ask for help.')
             self.screen_publisher.publish(image_message(render_screen(text), self._stamp()))
+
+    def _send_requests(self, now):
+        """
+        Send held requests once vision and the person listen (at most MATCH_WAIT later).
+
+        A request published before its subscribers are discovered is lost (volatile QoS;
+        latching it would replay an old request to a restarted listener), so it waits for
+        them a little; after that it goes out anyway, to whoever listens, and says so.
+        """
+        listening = (self.expectation_publisher.get_subscription_count() > 0
+                     and self.request_publisher.get_subscription_count() > 0)
+        for held, command in list(self.unsent):
+            if not listening and now - held < MATCH_WAIT:
+                continue
+            if not listening:
+                self.get_logger().warning(
+                    f'request {command.request.id}: nobody subscribes to /user/request or '
+                    f'/vision/expectation after {MATCH_WAIT:g} s; sending it anyway')
+            self.unsent.remove((held, command))
+            self.expectation_publisher.publish(String(data=encode(command.expectation)))
+            self.request_publisher.publish(String(data=encode(command.request)))
 
     def _on_released(self, future):
         try:

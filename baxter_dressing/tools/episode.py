@@ -18,7 +18,7 @@ import subprocess
 import sys
 import time
 
-from baxter_dressing.bringup_description import load_description, node_overrides
+from baxter_dressing.bringup_description import load_bridge, load_description, node_overrides
 from baxter_dressing.core.records import encode
 from baxter_dressing.resources import config_path, named_config
 from baxter_dressing.storage.private_files import (
@@ -34,11 +34,15 @@ def parameter_text(value):
     return str(value)
 
 
+RESTARTS = 3  # a node that crashes during an episode is started again this many times
+
+
 def start_nodes(nodes, overrides, log_dir, env, sim_time=True):
     """
     Start every node as ``python -m baxter_dressing.nodes.<name>``; return the processes.
 
-    With ``sim_time`` every node but the clock source runs with use_sim_time.
+    With ``sim_time`` every node but the clock source runs with use_sim_time. A node's
+    output goes to ``<log_dir>/<name>.log``, appended to when it is started again.
     """
     processes = {}
     for node in nodes:
@@ -49,7 +53,7 @@ def start_nodes(nodes, overrides, log_dir, env, sim_time=True):
             args += ['-p', 'use_sim_time:=true']
         for name, value in overrides.get(node.name, {}).items():
             args += ['-p', f'{name}:={parameter_text(value)}']
-        log = open(log_dir / f'{node.name}.log', 'w')
+        log = open(log_dir / f'{node.name}.log', 'a')
         processes[node.name] = (subprocess.Popen(
             args, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
             env=dict(env, PYTHONUNBUFFERED='1')), log)
@@ -106,11 +110,43 @@ class MemorySampler:
         return result
 
 
+class Supervisor:
+    """Keeps the episode's nodes running: restarts a crashed node, ends on a start-up error."""
+
+    def __init__(self, nodes, overrides, log_dir, env, sim_time, processes):
+        """Watch ``processes`` (of start_nodes) of the NodeSpecs ``nodes``."""
+        self.nodes = {node.name: node for node in nodes}
+        self.overrides, self.log_dir, self.env = overrides, log_dir, env
+        self.sim_time = sim_time
+        self.processes = processes
+        self.restarts = dict.fromkeys(self.nodes, 0)
+        self.fatal = ''
+
+    def check(self, say=print):
+        """Restart nodes that crashed; set ``fatal`` when one cannot run (exit code 2)."""
+        for name, (process, log) in list(self.processes.items()):
+            code = process.poll()
+            if code is None:
+                continue
+            log.close()
+            if code == 2 or self.restarts[name] >= RESTARTS:
+                self.fatal = (f'{name} exited with code {code}'
+                              + ('' if code == 2 else f' after {RESTARTS} restarts')
+                              + f'; see {self.log_dir / (name + ".log")}')
+                del self.processes[name]
+                return
+            self.restarts[name] += 1
+            say(f'dressing_episode: {name} exited with code {code}; starting it again '
+                f'({self.restarts[name]}/{RESTARTS})')
+            self.processes.update(start_nodes([self.nodes[name]], self.overrides,
+                                              self.log_dir, self.env, self.sim_time))
+
+
 class Observer:
     """An rclpy client that starts the episode and records what happens."""
 
-    def __init__(self, verbose=True):
-        """Create the node (on simulated time) and its subscriptions."""
+    def __init__(self, verbose=True, sim_time=True):
+        """Create the node (on simulated time unless told otherwise) and its subscriptions."""
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
@@ -124,7 +160,7 @@ class Observer:
         rclpy.init(context=self.context)
         self.node = rclpy.create_node(
             'episode_observer', context=self.context,
-            parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+            parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, sim_time)])
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.transcript, self.requests, self.heads, self.verdicts = [], [], [], []
@@ -274,6 +310,13 @@ def build_parser():
     parser.add_argument('--timeout', type=float, default=300.0, help='wall seconds at most')
     parser.add_argument('--output', default='output', help='folder for logs, PNGs, report')
     parser.add_argument('--quiet', action='store_true', help='print only the report')
+    parser.add_argument('--hardware', action='store_true',
+                        help='a real robot: leave out arm_sim and skeleton_publisher and run '
+                             'every node on the wall clock (a driver and a skeleton source '
+                             'keeping docs/driver_contract.md must be running)')
+    parser.add_argument('--bridge', action='store_true',
+                        help='with --hardware: start ros2_control_bridge in front of a '
+                             'ros2_control joint_trajectory_controller')
     return parser
 
 
@@ -281,7 +324,16 @@ def run(args):
     """Run one episode; return (exit code, report dict or None)."""
     output = private_directory(args.output)  # logs, pictures, the report: a person's data
     private_directory(output / 'logs')
-    nodes, arguments = load_description(config_path('bringup.yaml'))
+    description = config_path('bringup.yaml')
+    nodes, arguments = load_description(description)
+    sim_time = not args.hardware
+    if args.hardware:
+        nodes = [node for node in nodes if not node.simulation]
+        if args.bridge:
+            nodes.append(load_bridge(description))
+    elif args.bridge:
+        print('dressing_episode: --bridge needs --hardware', file=sys.stderr)
+        return EXIT_ERROR, None
     user_id = args.user_id or profile_name(args.profile)
     database = args.database or str(output / 'constraints.db')
     values = {
@@ -300,32 +352,47 @@ def run(args):
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.update({'ROS_DOMAIN_ID': env['ROS_DOMAIN_ID'],
                        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
-    processes = start_nodes(nodes, node_overrides(arguments, values), output / 'logs', env)
+    overrides = node_overrides(arguments, values)
+    if args.hardware:
+        overrides = {name: parameters for name, parameters in overrides.items()
+                     if name in {node.name for node in nodes}}
+    processes = start_nodes(nodes, overrides, output / 'logs', env, sim_time)
+    supervisor = Supervisor(nodes, overrides, output / 'logs', env, sim_time, processes)
     observer = None
     report = None
     code = EXIT_ERROR
     began = time.monotonic()
     try:
-        observer = Observer(verbose=not args.quiet)
+        observer = Observer(verbose=not args.quiet, sim_time=sim_time)
         response = observer.call(
             'executive/start', timeout=60.0,
             alive=lambda: all(process.poll() is None for process, _ in processes.values()))
         if response is None or not response.success:
-            dead = [name for name, (process, _) in processes.items() if process.poll() is not None]
+            dead = [f'{name} (exit code {process.poll()})'
+                    for name, (process, _) in processes.items() if process.poll() is not None]
             print(f'dressing_episode: could not start the episode '
                   f'({response.message if response else "no executive"}); '
-                  f'stopped nodes: {dead}; logs in {output / "logs"}', file=sys.stderr)
+                  f'stopped nodes: {", ".join(dead) or "none"}; logs in {output / "logs"}',
+                  file=sys.stderr)
             return EXIT_ERROR, None
         remaining = args.timeout - (time.monotonic() - began)
         memory = MemorySampler(processes)
-        if not observer.spin_until(lambda: observer.report is not None, remaining,
-                                   every=memory.sample):
+
+        def watch():
+            memory.sample()
+            supervisor.check()
+        ended = observer.spin_until(lambda: observer.report is not None or supervisor.fatal,
+                                    remaining, every=watch)
+        if supervisor.fatal:
+            print(f'dressing_episode: {supervisor.fatal}', file=sys.stderr)
+            return EXIT_ERROR, None
+        if not ended:
             print(f'dressing_episode: no report within {args.timeout:.0f} s; '
                   f'logs in {output / "logs"}', file=sys.stderr)
             return EXIT_ERROR, None
         observer.spin_until(lambda: False, 0.5)
         report = observer.report
-        snapshot = observer.call('arm_sim/snapshot', timeout=10.0)
+        snapshot = observer.call('arm_sim/snapshot', timeout=10.0) if sim_time else None
         if snapshot is not None and snapshot.success:
             write_private_file(output, 'final_scene.png',
                                pathlib.Path(snapshot.message).read_bytes(), replace=True)
