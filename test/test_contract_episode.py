@@ -9,17 +9,13 @@ arm_sim, and every other node on the wall clock as on real hardware, the person 
 (issue 12). Both also pass dressing_check_driver.
 """
 
+import json
 import os
 import pathlib
 import subprocess
 import sys
 
-from baxter_dressing.core.records import decode, EpisodeReportRecord
-from baxter_dressing.nodes.common import LATCHED
 import pytest
-from ros_harness import Client, NodeProcess
-from std_msgs.msg import String
-from std_srvs.srv import Trigger
 
 pytestmark = pytest.mark.ros
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -63,35 +59,24 @@ def test_an_outsiders_driver_and_skeleton_source_pass_the_checker(tmp_path):
 
 
 def test_an_outsiders_driver_and_skeleton_source_dress_the_person(tmp_path):
-    """The episode ends with every goal reached, on the wall clock, without the simulators."""
+    """dressing_episode --hardware with them: every goal reached, on the wall clock."""
     programs = [outsider('contract_driver.py', tmp_path / 'driver.log'),
                 outsider('contract_skeleton.py', tmp_path / 'skeleton.log', **CAMERA)]
-    nodes = [
-        NodeProcess('vision', CAMERA, tmp_path),
-        NodeProcess('constraint_kb', {'database_path': str(tmp_path / 'kb.db'),
-                                      'user_id': 'outsider'}, tmp_path),
-        NodeProcess('arm_planner', {'reachability_cache': str(tmp_path / 'maps')}, tmp_path),
-        NodeProcess('executive', {'user_id': 'outsider',
-                                  'outbox_path': str(tmp_path / 'outbox.json')}, tmp_path)]
-    client = Client()
     try:
-        reports = []
-        client.node.create_subscription(
-            String, 'dressing/episode',
-            lambda message: reports.append(decode(message.data, EpisodeReportRecord)), LATCHED)
-        start = client.node.create_client(Trigger, 'executive/start')
-        response = client.call(start, Trigger.Request(), timeout=60)
-        assert response is not None and response.success, response
-        logs = lambda: '\n'.join(  # noqa: E731
-            node.log()[-2500:] for node in nodes) + (tmp_path / 'driver.log').read_text()
-        assert client.spin_until(lambda: reports, 150), logs()
-        report = reports[-1]
-        assert report.success, (report.reason, report.transcript, logs())
-        assert report.goals_done == report.goals_total == 1
-        assert report.hat_on_head is None  # no simulator: no ground truth about the hat
+        output = tmp_path / 'episode'
+        completed = subprocess.run(
+            [sys.executable, '-m', 'baxter_dressing.tools.episode', '--hardware',
+             '--output', str(output), '--user-id', 'outsider', '--quiet', '--timeout', '150',
+             '--reachability-cache', str(tmp_path / 'maps')],
+            cwd=ROOT, capture_output=True, text=True, timeout=200)
+        logs = completed.stdout + completed.stderr + ''.join(
+            path.read_text()[-2000:] for path in sorted((output / 'logs').glob('*.log')))
+        assert completed.returncode == 0, logs
+        report = json.loads((output / 'report.json').read_text())
+        assert report['success'], (report['reason'], report['transcript'])
+        assert report['goals_done'] == report['goals_total'] == 1
+        assert report['hat_on_head'] is None  # no simulator: no ground truth about the hat
+        assert not (output / 'logs' / 'arm_sim.log').exists()
     finally:
-        client.close()
-        for node in nodes:
-            node.stop()
         for program in programs:
             stop(program)

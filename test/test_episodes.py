@@ -185,3 +185,15 @@ def test_everything_written_about_the_person_is_private(tmp_path, maps):
         assert stat.S_IMODE(os.stat(path).st_mode) == expected, path
     cached = list(maps.glob('*.json'))
     assert cached and all(stat.S_IMODE(os.stat(p).st_mode) == 0o600 for p in cached)
+
+
+def test_a_node_that_cannot_start_ends_the_bringup_with_the_reason(tmp_path, maps):
+    """A profile that does not exist: skeleton_publisher exits 2, and so does the bringup."""
+    output = tmp_path / 'episode'
+    completed = subprocess.run(
+        [sys.executable, '-m', 'baxter_dressing.tools.episode', '--output', str(output),
+         '--reachability-cache', str(maps), '--quiet', '--profile', 'nobody_at_all'],
+        cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert completed.returncode == 2, completed.stdout + completed.stderr
+    assert 'skeleton_publisher (exit code 2)' in completed.stderr, completed.stderr
+    assert 'nobody_at_all' in (output / 'logs' / 'skeleton_publisher.log').read_text()
