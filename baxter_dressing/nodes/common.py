@@ -11,6 +11,7 @@ import time
 from baxter_dressing.storage.private_files import PRIVATE_UMASK
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -85,6 +86,7 @@ class StartupError(RuntimeError):
 
 
 ALIVE_TOPIC = '/dressing/alive'
+WAKE_PERIOD = 0.1  # s of wall time: how soon a signal is noticed, whatever the clock does
 ALIVE_RATE = 30.0  # Hz (ROS clock) of every node's liveness heartbeat
 
 
@@ -109,6 +111,10 @@ class GuardedNode(Node):
         self._failure_log = RateLimitedLog(self.get_logger())
         self._alive_publisher = self.create_publisher(Header, ALIVE_TOPIC, STREAM)
         self.create_timer(1.0 / ALIVE_RATE, self._say_alive)
+        # On the wall clock, whatever the node's clock: under use_sim_time a stopped /clock
+        # stops every ROS-time timer, and the executor's wait would then never return to
+        # let a Ctrl-C or SIGTERM through.
+        self.create_timer(WAKE_PERIOD, _wake, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _say_alive(self):
         self._alive_publisher.publish(Header(stamp=self.get_clock().now().to_msg(),
@@ -178,6 +184,10 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+def _wake():
+    """Do nothing: the executor's wait returned, so pending signals are handled."""
+
+
 def run(node_class, args=None, executor_class=None):
     """
     Spin ``node_class()`` until Ctrl-C or SIGTERM, as ros2/examples' minimal_publisher does.
@@ -198,8 +208,8 @@ def run(node_class, args=None, executor_class=None):
         node = node_class()
         executor = (executor_class or SingleThreadedExecutor)()
         executor.add_node(node)
-        # Every GuardedNode has a 30 Hz timer, so the wait returns often enough for a
-        # Ctrl-C to be seen within tens of milliseconds.
+        # Every GuardedNode has a wall-clock timer, so the wait returns often enough for a
+        # Ctrl-C or SIGTERM to be seen within WAKE_PERIOD.
         executor.spin()
     except StartupError as error:
         rclpy.logging.get_logger(getattr(node_class, 'NODE_NAME', 'baxter_dressing')).fatal(
@@ -215,6 +225,10 @@ def run(node_class, args=None, executor_class=None):
 
 def _shut_down(node):
     """Let the node halt what it drives, destroy it, shut rclpy down; never a traceback."""
+    # A second Ctrl-C (or a SIGTERM after it) must not cut the shutdown short: the node is
+    # already on its way out, and it halts the arm first.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     steps = (lambda: node is not None and node.on_shutdown(),
              lambda: node is not None and node.destroy_node(), rclpy.try_shutdown)
     for step in steps:

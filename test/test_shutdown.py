@@ -1,0 +1,47 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Ctrl-C and SIGTERM end every node cleanly: exit 0, no traceback, also without a clock."""
+
+import os
+import signal
+import time
+
+import pytest
+from ros_harness import NodeProcess
+
+pytestmark = pytest.mark.ros
+NODES = ('vision', 'constraint_kb', 'executive', 'arm_planner', 'skeleton_publisher',
+         'arm_sim', 'ros2_control_bridge')
+
+
+def parameters(name, tmp_path):
+    """What each node needs to start on its own."""
+    extra = {'constraint_kb': {'database_path': str(tmp_path / 'kb.db')},
+             'executive': {'outbox_path': str(tmp_path / 'outbox.json')},
+             'arm_planner': {'reachability_cache': str(tmp_path / 'maps')}}.get(name, {})
+    # Simulated time with nobody publishing /clock: its timers never fire, and the node
+    # must still notice the signal.
+    return {**extra, 'use_sim_time': name != 'arm_sim'}
+
+
+@pytest.mark.parametrize('signals', [(signal.SIGINT,), (signal.SIGINT, signal.SIGINT),
+                                     (signal.SIGTERM,)], ids=['ctrl-c', 'twice', 'sigterm'])
+def test_every_node_stops_cleanly(tmp_path, signals):
+    """Each node, sent the signals once it runs, exits 0 within 3 s and prints no traceback."""
+    processes = {name: NodeProcess(name, parameters(name, tmp_path), tmp_path)
+                 for name in NODES}
+    try:
+        time.sleep(6.0)  # every node up (arm_planner, the slowest, takes about 3 s)
+        for process in processes.values():
+            assert process.alive(), process.log()
+        for number in signals:
+            for process in processes.values():
+                os.killpg(process.process.pid, number)
+            time.sleep(0.05)
+        for name, process in processes.items():
+            code = process.process.wait(timeout=3.0)
+            log = process.log()
+            assert code == 0, (name, code, log[-2000:])
+            assert 'Traceback' not in log, (name, log[-2000:])
+    finally:
+        for process in processes.values():
+            process.stop()
