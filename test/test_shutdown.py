@@ -14,7 +14,7 @@ NODES = ('vision', 'constraint_kb', 'executive', 'arm_planner', 'skeleton_publis
 
 
 def parameters(name, tmp_path):
-    """What each node needs to start on its own."""
+    """Return the parameters each node needs to start on its own."""
     extra = {'constraint_kb': {'database_path': str(tmp_path / 'kb.db')},
              'executive': {'outbox_path': str(tmp_path / 'outbox.json')},
              'arm_planner': {'reachability_cache': str(tmp_path / 'maps')}}.get(name, {})
