@@ -36,6 +36,7 @@ def start_moving(system):
     start = client.tips[-1][1]
     assert client.spin_until(
         lambda: np.linalg.norm(client.tips[-1][1] - start) > 0.03, 20), system.logs()
+    assert not client.reports, 'the episode ended before the fault could be injected'
 
 
 # node killed -> what the episode must do once it is back: resume and succeed, or end with
@@ -53,7 +54,7 @@ OUTCOMES = {
 @pytest.mark.parametrize('victim', list(OUTCOMES))
 def test_kill_while_the_arm_moves(tmp_path, maps, victim):
     """SIGKILL of one node mid-motion: the arm stops within 50 mm; the episode ends named."""
-    system = System(tmp_path, maps, start='0.9,0.0', limits='none')
+    system = System(tmp_path, maps, start='0.9,0.0', limits='none', real_time_factor=1.0)
     try:
         client = system.client
         start_moving(system)
@@ -78,7 +79,7 @@ def test_kill_while_the_arm_moves(tmp_path, maps, victim):
 
 def test_clock_source_restart_then_a_new_episode_succeeds(tmp_path, maps):
     """After arm_sim restarts (the clock starts again at 0), vision and the rest recover."""
-    system = System(tmp_path, maps, start='0.9,0.0', limits='none')
+    system = System(tmp_path, maps, start='0.9,0.0', limits='none', real_time_factor=1.0)
     try:
         client = system.client
         start_moving(system)
@@ -128,7 +129,7 @@ def test_knowledge_base_down_for_30_s_loses_nothing_learned(tmp_path, maps):
 
 def test_ctrl_c_of_the_executive_halts_the_arm_and_exits_cleanly(tmp_path, maps):
     """SIGINT mid-motion: the executive halts the arm itself, reports, and exits 0."""
-    system = System(tmp_path, maps, start='0.9,0.0', limits='none')
+    system = System(tmp_path, maps, start='0.9,0.0', limits='none', real_time_factor=1.0)
     try:
         client = system.client
         start_moving(system)
