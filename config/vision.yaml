@@ -6,15 +6,13 @@ vision:
     kinect_rpy: [0.0, 0.25, 0.0]
     kinect_frame: kinect
     base_frame: base
-    # Stopped: every sample over the last gamma seconds within epsilon of the newest
-    # (section 3.1). A single joint (head, torso) jitters by about 6 mm between frames here
-    # (tracker jitter plus depth noise at 1.5 m); 4 cm never flickers, 3 cm does about once
-    # a minute.
+    # Stopped (section 3.1): every joint that places a body part stays, over the last gamma
+    # seconds, within epsilon of where it is now (the mean of the two newest frames). Joints
+    # jitter by about 6 mm between frames (tracker jitter plus depth noise at 1.5 m); at
+    # 4 cm no posture flickers in a minute at 3 or 5 mm of tracker jitter (straight, raised,
+    # crossed arms, seated, turned: test_stillness_postures.py).
     gamma: 0.5
     epsilon: 0.04
-    # Arm orientations come from joints 0.15-0.3 m apart: 5 mm of joint noise turns them by
-    # up to 0.3 rad, so 0.5 rad (29 degrees) is the smallest that does not flicker.
-    angular_epsilon: 0.5
     # Lost: this many frames without a valid person, or no valid frame for lost_timeout s.
     # 0.15 s (by arrival): a tracker that dies mid-motion stops the arm within 5 cm at
     # 0.25 m/s, with the motion stream's own delay.

@@ -27,6 +27,13 @@ SKELETON_JOINTS = (
 JOINT_INDEX = {name: index for index, name in enumerate(SKELETON_JOINTS)}
 
 BODY_PARTS = ('head', 'torso', 'left_arm', 'right_arm')
+# The joints that place each part: a part is still when all of them are (core/motion.py).
+PART_JOINTS = {
+    'head': ('head', 'neck'),
+    'torso': ('neck', 'torso', 'left_shoulder', 'right_shoulder', 'left_hip', 'right_hip'),
+    'left_arm': ('left_shoulder', 'left_elbow', 'left_hand'),
+    'right_arm': ('right_shoulder', 'right_elbow', 'right_hand'),
+}
 
 # Further than this from the torso joint no joint of an adult can be.
 MAX_JOINT_DISTANCE_FROM_TORSO = 1.5

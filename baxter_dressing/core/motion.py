@@ -12,13 +12,21 @@ Positions are compared in metres (``epsilon``) and orientations by rotation angl
 (``angular_epsilon``), since one number cannot weigh metres against quaternion components.
 Times are timestamps in seconds, never sample counts, so a changing frame rate does not
 change what "stopped" means.
+
+Given the skeleton's joints, the monitor decides stillness from what the camera measures
+well: each part is stopped when every joint that places it (``body.PART_JOINTS``) stays
+within epsilon of its newest position. A part's orientation is a function of those joints,
+so a part whose joints are still has not turned either; but an orientation read off nearly
+collinear joints (a straight, hanging arm has no defined roll) swings with joint noise, and
+comparing it would call a still person moving for ever.
 """
 
 from collections import deque
 from dataclasses import dataclass
 
-from baxter_dressing.core.body import BODY_PARTS
+from baxter_dressing.core.body import BODY_PARTS, JOINT_INDEX, PART_JOINTS
 from baxter_dressing.core.poses import angle_between, position_distance
+import numpy as np
 
 STOPPED = 'stopped'
 MOVING = 'moving'
@@ -71,6 +79,53 @@ class StoppedDetector:
         return True
 
 
+class PointsStoppedDetector:
+    """
+    The stopped test on a few points (a part's joints): each within epsilon of where it is.
+
+    "Where it is" is the mean of the newest ``reference_frames`` samples: one frame alone
+    carries the tracker's whole jitter, which the comparison would count twice. Averaging
+    two frames lags a real motion by half a frame's travel at most.
+    """
+
+    reference_frames = 2
+
+    def __init__(self, gamma, epsilon):
+        """Create a detector; ``gamma`` in seconds, ``epsilon`` in metres."""
+        if gamma <= 0.0 or epsilon <= 0.0:
+            raise ValueError('gamma and epsilon must be positive')
+        self.gamma = float(gamma)
+        self.epsilon = float(epsilon)
+        self._samples = deque()
+
+    def reset(self):
+        """Forget every sample."""
+        self._samples.clear()
+
+    def add(self, stamp, points):
+        """Add the (k, 3) points seen at ``stamp``; raise ValueError if time went backwards."""
+        if self._samples and stamp < self._samples[-1][0]:
+            raise ValueError(f'timestamp {stamp:.3f} is before the last one '
+                             f'{self._samples[-1][0]:.3f}')
+        self._samples.append((float(stamp), np.asarray(points, dtype=float)))
+        window_start = stamp - self.gamma
+        while len(self._samples) >= 2 and self._samples[1][0] <= window_start:
+            self._samples.popleft()
+
+    def is_stopped(self):
+        """Return True when every point stayed within epsilon of its newest for gamma s."""
+        if not self._samples:
+            return False
+        newest_stamp = self._samples[-1][0]
+        window_start = newest_stamp - self.gamma
+        if self._samples[0][0] > window_start + 1e-9:
+            return False
+        window = np.array([points for stamp, points in self._samples
+                           if stamp >= window_start - 1e-9])
+        reference = window[-self.reference_frames:].mean(axis=0)
+        return float(np.max(np.linalg.norm(window - reference, axis=2))) < self.epsilon
+
+
 @dataclass
 class MotionUpdate:
     """What the monitor concluded from one frame."""
@@ -93,6 +148,8 @@ class MotionMonitor:
         self.gamma = float(gamma)
         self.detectors = {
             part: StoppedDetector(gamma, epsilon, angular_epsilon) for part in BODY_PARTS}
+        self.joint_detectors = {part: PointsStoppedDetector(gamma, epsilon)
+                                for part in BODY_PARTS}
         self.lost_after_frames = int(lost_after_frames)
         self.lost_timeout = float(lost_timeout)
         self.state = LOST
@@ -105,16 +162,28 @@ class MotionMonitor:
         self.state = state
         return MotionUpdate(state, changed)
 
-    def update(self, stamp, parts):
-        """Feed one valid frame of {body part: Pose}; return the resulting state."""
+    def update(self, stamp, parts, joints=None):
+        """
+        Feed one valid frame of {body part: Pose}; return the resulting state.
+
+        With ``joints`` (the frame's (15, 3) skeleton) stillness is judged on each part's
+        joints; without, on the parts' poses (positions and orientations).
+        """
         if self._last_valid_stamp is not None and stamp < self._last_valid_stamp:
             raise ValueError(f'timestamp {stamp:.3f} is before the last one '
                              f'{self._last_valid_stamp:.3f}')
         self._missing_frames = 0
         self._last_valid_stamp = stamp
-        for part, detector in self.detectors.items():
-            detector.add(stamp, parts[part])
-        still = all(detector.is_stopped() for detector in self.detectors.values())
+        if joints is None:
+            for part, detector in self.detectors.items():
+                detector.add(stamp, parts[part])
+            detectors = self.detectors.values()
+        else:
+            joints = np.asarray(joints, dtype=float)
+            for part, detector in self.joint_detectors.items():
+                detector.add(stamp, joints[[JOINT_INDEX[name] for name in PART_JOINTS[part]]])
+            detectors = self.joint_detectors.values()
+        still = all(detector.is_stopped() for detector in detectors)
         if not still and self.state != MOVING:
             self._moving_since = stamp
         if still and self.state == MOVING and stamp - self._moving_since < self.gamma:
@@ -141,7 +210,7 @@ class MotionMonitor:
         return self._lose()
 
     def _lose(self):
-        for detector in self.detectors.values():
+        for detector in (*self.detectors.values(), *self.joint_detectors.values()):
             detector.reset()
         # A person seen again must be still for gamma before the arm may move.
         self._last_valid_stamp = None

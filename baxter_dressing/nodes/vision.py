@@ -93,8 +93,6 @@ class Vision(GuardedNode):
         gamma = declare(self, 'gamma', 0.5, 'Seconds a body part must be still to be stopped')
         epsilon = declare(self, 'epsilon', 0.04,
                           'Largest position change (m) over gamma that still counts as still')
-        angular_epsilon = declare(self, 'angular_epsilon', 0.5,
-                                  'Largest turn (rad) over gamma that still counts as still')
         lost_frames = declare(self, 'lost_after_frames', 5,
                               'Consecutive frames without a valid person before lost')
         self.lost_timeout = declare(self, 'lost_timeout', 0.15,
@@ -126,8 +124,9 @@ class Vision(GuardedNode):
                                'max_age and clock_jump must be positive')
         self.kinect_translation = np.array(translation, dtype=float)
         self.kinect_quaternion = quaternion_from_matrix(rotation_from_rpy(*rpy))
-        self.monitor = MotionMonitor(gamma, epsilon, angular_epsilon, lost_frames,
-                                     self.lost_timeout)
+        # Stillness from each part's joints (core/motion.py), whatever the posture.
+        self.monitor = MotionMonitor(gamma, epsilon, lost_after_frames=lost_frames,
+                                     lost_timeout=self.lost_timeout)
         self.rejected = 0
         self.valid_frames = 0
         self.last_stamp = None
@@ -238,7 +237,7 @@ class Vision(GuardedNode):
         self.last_valid_arrival = now
         self.parts = parts
         self.valid_frames += 1
-        update = self.monitor.update(stamp, parts)
+        update = self.monitor.update(stamp, parts, joints_base)
         self._apply(update)
         header = message.header
         header.frame_id = self.base_frame
