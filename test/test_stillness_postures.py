@@ -50,17 +50,17 @@ def arms(joints, shape):
 
 
 POSTURES = {
-    'arms hanging straight': dict(forearm_angle=0.0),
-    'arms bent 5 degrees': dict(forearm_angle=math.radians(5)),
-    'arms bent 30 degrees': dict(),
-    'arms raised': dict(shape='raised'),
-    'arms crossed': dict(shape='crossed'),
-    'arms straight forward': dict(shape='forward'),
-    'seated, arms on the armrests': dict(posture='seated'),
-    'seated, arms hanging': dict(posture='seated', forearm_angle=0.0),
-    'turned 40 degrees, arms hanging': dict(forearm_angle=0.0, heading=math.pi - 0.7),
-    '1.95 m, arms hanging': dict(height=1.95, forearm_angle=0.0),
-    '1.50 m, arms hanging': dict(height=1.50, forearm_angle=0.0),
+    'arms hanging straight': {'forearm_angle': 0.0},
+    'arms bent 5 degrees': {'forearm_angle': math.radians(5)},
+    'arms bent 30 degrees': {},
+    'arms raised': {'shape': 'raised'},
+    'arms crossed': {'shape': 'crossed'},
+    'arms straight forward': {'shape': 'forward'},
+    'seated, arms on the armrests': {'posture': 'seated'},
+    'seated, arms hanging': {'posture': 'seated', 'forearm_angle': 0.0},
+    'turned 40 degrees, arms hanging': {'forearm_angle': 0.0, 'heading': math.pi - 0.7},
+    '1.95 m, arms hanging': {'height': 1.95, 'forearm_angle': 0.0},
+    '1.50 m, arms hanging': {'height': 1.50, 'forearm_angle': 0.0},
 }
 
 
