@@ -20,6 +20,6 @@ arm_sim:
     # world's by more than sync_allowance (s), so supervision never sees false silences.
     sync_allowance: 0.05
     sync_wait: 0.5
-    hat: true
+    garment: hat             # hat, backpack or none (the bringup sets the episode's template)
     snapshot_path: ''
     goal_tolerance: 0.01     # rad

@@ -29,7 +29,7 @@ arguments:
   profile: [[skeleton_publisher, profile]]
   start: [[skeleton_publisher, start_override]]
   limits: [[skeleton_publisher, limits_override]]
-  template: [[executive, template], [arm_planner, template]]
+  template: [[executive, template], [arm_planner, template], [arm_sim, garment]]
   user_id: [[executive, user_id], [constraint_kb, user_id]]
   database: [[constraint_kb, database_path]]
   outbox: [[executive, outbox_path]]

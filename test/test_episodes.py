@@ -197,3 +197,16 @@ def test_a_node_that_cannot_start_ends_the_bringup_with_the_reason(tmp_path, map
     assert completed.returncode == 2, completed.stdout + completed.stderr
     assert 'skeleton_publisher (exit code 2)' in completed.stderr, completed.stderr
     assert 'nobody_at_all' in (output / 'logs' / 'skeleton_publisher.log').read_text()
+
+
+def test_backpack_both_straps_end_on_the_shoulders(tmp_path, maps):
+    """The four-goal backpack: each hand through its strap, both straps on the shoulders."""
+    code, report, output = episode(tmp_path, maps, '--profile', 'standing_162',
+                                   '--template', 'backpack', '--limits', 'none')
+    assert code == 0 and report['success'], report
+    assert report['garment_worn'] is True, report
+    assert report['goals_done'] == report['goals_total'] == 4
+    assert report['interactions'] >= 2  # the two user steps, at least
+    assert 'touched' not in report['reason']
+    log = (output / 'logs' / 'arm_sim.log').read_text()
+    assert 'right strap threaded' in log and 'left strap on_shoulder' in log

@@ -295,6 +295,7 @@ class Executive:
         self.motion = LOST
         self.motion_stamp = None
         self.alive = {}  # supervised node -> when it was last heard
+        self.silent_ticks = 0  # consecutive ticks that found a supervision stream silent
         self.clock = None
         self.constraints = []
         self._token = 0
@@ -514,7 +515,12 @@ class Executive:
     def _on_tick(self, event, commands):
         if self.state in (PLANNING, EXECUTING):
             stale = self._stale_vision(event.now)
-            if stale:
+            # A silent stream must be silent on two ticks running: one tick can run before
+            # the node handled messages already waiting for it (under simulated time, a
+            # few milliseconds of its own lag are many simulated ones).
+            self.silent_ticks = self.silent_ticks + 1 if stale else 0
+            if stale and (stale == 'body parts stopped arriving' or self.silent_ticks >= 2):
+                self.silent_ticks = 0
                 self._pause(commands, stale)
                 return
         if self.state == WAITING_FOR_STILL:

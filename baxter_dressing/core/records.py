@@ -392,7 +392,8 @@ class EpisodeReportRecord:
         'pauses': _count, 'replans': _count, 'goals_done': _count, 'goals_total': _count,
         'planning_time': _seconds, 'constraints_learned': _list_of(_text(200), 256),
         'min_arm_body_distance': _optional(_distance), 'hat_on_head': _optional(_boolean),
-        'transcript': _list_of(_text(400), MAX_TRANSCRIPT_LINES)}
+        'transcript': _list_of(_text(400), MAX_TRANSCRIPT_LINES),
+        'garment_worn': _optional(_boolean)}
     episode_id: str
     user_id: str
     template: str
@@ -411,6 +412,7 @@ class EpisodeReportRecord:
     min_arm_body_distance: float = None
     hat_on_head: bool = None
     transcript: list = field(default_factory=list)
+    garment_worn: bool = None  # the simulator's ground truth: hat on the head, backpack on
 
 
 def _goal(value, where):
@@ -589,10 +591,23 @@ class HatRecord:
     stamp: float = 0.0
 
 
+@dataclass
+class GarmentRecord:
+    """The simulated garment's ground truth (topic /sim/garment)."""
+
+    KIND = 'garment'
+    FIELDS = {'garment': _choice('hat', 'backpack', 'none'), 'state': _text(200),
+              'worn': _optional(_boolean), 'stamp': _stamp}
+    garment: str
+    state: str
+    worn: bool = None
+    stamp: float = 0.0
+
+
 RECORD_TYPES = {cls.KIND: cls for cls in (
     RequestRecord, ExpectationRecord, VerdictRecord, ConstraintSetRecord, EvidenceRecord,
     EpisodeReportRecord, PlanRequestRecord, PlanResultRecord, ReachabilityRequestRecord,
-    ReachabilityRecord, TrajectoryStatusRecord, SafetyRecord, HatRecord)}
+    ReachabilityRecord, TrajectoryStatusRecord, SafetyRecord, HatRecord, GarmentRecord)}
 SCHEMA_VERSION = 1
 
 

@@ -23,7 +23,7 @@ import pathlib
 import time
 
 from baxter_dressing.core.records import (
-    encode, HatRecord, SafetyRecord, trajectory_id as format_trajectory_id,
+    encode, GarmentRecord, HatRecord, SafetyRecord, trajectory_id as format_trajectory_id,
     TrajectoryStatusRecord)
 from baxter_dressing.core.supervision import Supervisor
 from baxter_dressing.core.trajectory import check_trajectory, Follower, TrajectoryError
@@ -34,6 +34,7 @@ from baxter_dressing.nodes.conversions import (
     duration_seconds, pose_array_to_joints, stamp_seconds)
 from baxter_dressing.resources import urdf_path
 from baxter_dressing.sim.arm_world import ArmWorld
+from baxter_dressing.sim.backpack import Backpack
 from baxter_dressing.storage.constraint_store import default_database_path
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PoseArray, PoseStamped
@@ -97,7 +98,12 @@ class ArmSim(GuardedNode):
             'With /clock: the world waits while a live node lags this far (sim s) behind')
         self.sync_wait = declare(self, 'sync_wait', 0.5,
                                  'Most wall seconds the world waits for a lagging node')
-        with_hat = declare(self, 'hat', True, 'Start with a hat in the right gripper')
+        garment = declare(self, 'garment', 'hat',
+                          'What the right gripper holds: hat, backpack or none; a template '
+                          'name or path stands for its garment (others: none)')
+        garment = pathlib.Path(garment).stem if garment.endswith(('.yaml', '.yml')) else garment
+        self.garment = garment if garment in ('hat', 'backpack') else 'none'
+        with_hat = self.garment == 'hat'
         snapshot = declare(self, 'snapshot_path', '',
                            'PNG written by ~/snapshot; empty: $ROS_HOME/baxter_dressing/')
         self.goal_tolerance = declare(self, 'goal_tolerance', 0.01,
@@ -140,6 +146,10 @@ class ArmSim(GuardedNode):
         self.tip_publisher = self.create_publisher(PoseStamped, 'robot/right_gripper/pose',
                                                    SENSOR)
         self.hat_publisher = self.create_publisher(String, 'sim/hat', LATCHED)
+        self.garment_publisher = self.create_publisher(String, 'sim/garment', LATCHED)
+        self.backpack = Backpack() if self.garment == 'backpack' else None
+        self.person_joints = None
+        self.garment_state = None
         self.safety_publisher = self.create_publisher(String, 'sim/safety', RELIABLE)
         self.create_subscription(JointTrajectory, 'robot/limb/right/joint_trajectory',
                                  self.on_trajectory, RELIABLE)
@@ -150,6 +160,7 @@ class ArmSim(GuardedNode):
         self.create_service(Trigger, 'robot/limb/right/halt', self.on_halt)
         self.create_service(Trigger, 'robot/right_gripper/release', self.on_release)
         self.create_service(Trigger, '~/reset_hat', self.on_reset_hat)
+        self.create_service(Trigger, '~/reset_garment', self.on_reset_garment)
         self.create_service(Trigger, '~/snapshot', self.on_snapshot)
         self.create_timer(1.0 / tick_rate, self.on_tick, clock=self.steady)
         self.physics_steps_per_second = physics_rate
@@ -334,6 +345,7 @@ class ArmSim(GuardedNode):
                                             'joints within 10 m of the base')
             return
         self.world.set_person(joints)
+        self.person_joints = joints
 
     def on_halt(self, request, response):
         """Service: halt now."""
@@ -344,10 +356,28 @@ class ArmSim(GuardedNode):
         return response
 
     def on_release(self, request, response):
-        """Service: open the gripper."""
+        """Service: open the gripper (let go of the hat, or of the strap it holds)."""
+        if self.backpack is not None:
+            side = self.backpack.active
+            if side is not None and self.person_joints is not None:
+                self.backpack.let_go(self.person_joints)
+                self._publish_garment()
+            response.success = side is not None
+            response.message = (f'let go of the {side} strap' if side is not None
+                                else 'the gripper is empty')
+            return response
         response.success = self.world.release_hat()
         response.message = 'released the hat' if response.success else 'the gripper is empty'
         return response
+
+    def on_reset_garment(self, request, response):
+        """Service: a new garment in the gripper (a hat, or a backpack with both straps)."""
+        if self.garment == 'backpack':
+            self.backpack = Backpack()
+            self._publish_garment()
+            response.success, response.message = True, 'a backpack in the gripper'
+            return response
+        return self.on_reset_hat(request, response)
 
     def on_reset_hat(self, request, response):
         """Service: put a hat back in the gripper."""
@@ -400,13 +430,36 @@ class ArmSim(GuardedNode):
             self.get_logger().warning(f'arm touching the person (links {sorted(touching)})')
         self.contacts |= touching
 
+    def _publish_garment(self):
+        """Publish the garment's ground truth when it changes (/sim/garment)."""
+        if self.backpack is not None:
+            if self.person_joints is not None:
+                self.backpack.update(self.world.tip_pose()[0], self.person_joints)
+            state = ', '.join(f'{side} strap {self.backpack.states[side]}'
+                              for side in ('right', 'left'))
+            worn = self.backpack.worn if self.backpack.active is None else None
+        elif self.garment == 'hat':
+            state = self.hat_state or 'held'
+            worn = {'on_head': True, 'off_head': False}.get(state)
+        else:
+            state, worn = 'no garment', None
+        if state != self.garment_state:
+            self.garment_state = state
+            self.garment_publisher.publish(String(data=encode(GarmentRecord(
+                self.garment, state, worn, self.world_seconds()))))
+            self.get_logger().info(f'{self.garment}: {state}')
+
     def _publish_hat(self):
+        if self.garment != 'hat':
+            self._publish_garment()
+            return
         state, position = self.world.hat_state(self.sim_time)
         if state != self.hat_state:
             self.hat_state = state
             self.hat_publisher.publish(String(data=encode(
                 HatRecord(state, [float(v) for v in position], self.world_seconds()))))
             self.get_logger().info(f'hat: {state}')
+            self._publish_garment()
 
 
 def main(args=None):

@@ -23,7 +23,7 @@ from baxter_dressing.core.executive import (
 from baxter_dressing.core.motion import MOTION_STATES
 from baxter_dressing.core.records import (
     check_user_id, ConstraintSetRecord, decode, encode, EpisodeReportRecord, EvidenceRecord,
-    HatRecord, PlanRequestRecord, PlanResultRecord, ReachabilityRecord,
+    GarmentRecord, HatRecord, PlanRequestRecord, PlanResultRecord, ReachabilityRecord,
     ReachabilityRequestRecord, RecordError, SafetyRecord, trajectory_id, trajectory_id_matches,
     TrajectoryStatusRecord, VerdictRecord)
 from baxter_dressing.core.repositioning import FeasibleSet
@@ -180,6 +180,7 @@ class ExecutiveNode(GuardedNode):
         self.min_distance = None
         self.contacts = set()
         self.hat_state = None
+        self.garment = None  # the simulator's GarmentRecord, if there is a simulator
         self.released = False
         self.report = None
         self.report_wait_since = None
@@ -214,6 +215,7 @@ class ExecutiveNode(GuardedNode):
         self.create_subscription(String, 'constraints', self.on_constraints, LATCHED)
         self.create_subscription(String, 'constraints/evidence/ack', self.on_ack, RELIABLE)
         self.create_subscription(String, 'sim/hat', self.on_hat, LATCHED)
+        self.create_subscription(String, 'sim/garment', self.on_garment, LATCHED)
         self.create_subscription(String, 'sim/safety', self.on_safety, RELIABLE)
         self.release_client = self.create_client(Trigger, 'robot/right_gripper/release')
         self.halt_client = self.create_client(Trigger, 'robot/limb/right/halt')
@@ -510,6 +512,12 @@ class ExecutiveNode(GuardedNode):
         if record is not None:
             self.hat_state = record.state
 
+    def on_garment(self, message):
+        """Note the simulated garment's ground truth (simulation only)."""
+        record = self._decode(message, GarmentRecord, 'garment state')
+        if record is not None:
+            self.garment = record
+
     def on_safety(self, message):
         """Note the arm-person distance over a motion (simulation only)."""
         record = self._decode(message, SafetyRecord, 'safety record')
@@ -541,7 +549,12 @@ class ExecutiveNode(GuardedNode):
         if self.unsent:
             self._send_requests(now)
         if self.report is not None:
-            settled = not self.released or self.hat_state in ('on_head', 'off_head', None)
+            garment = self.garment
+            if garment is not None and garment.garment == self.template.name != 'hat':
+                settled = garment.worn is not None  # the last strap let go of
+            else:
+                settled = (not self.released
+                           or self.hat_state in ('on_head', 'off_head', None))
             if settled or now - self.report_wait_since > HAT_SETTLE_SECONDS:
                 self._publish_report()
 
@@ -686,6 +699,12 @@ class ExecutiveNode(GuardedNode):
             if self.template.name == 'hat' and report.success and not report.hat_on_head:
                 report.success = False
                 report.reason = 'the hat did not end up on the head'
+        garment = self.garment
+        if garment is not None and garment.garment == self.template.name:
+            report.garment_worn = garment.worn
+            if report.success and garment.worn is False:
+                report.success = False
+                report.reason = f'the {garment.garment} is not on ({garment.state})'
         if self.contacts:
             report.reason += f' (the arm touched the person: {", ".join(sorted(self.contacts))})'
         self._send_report(encode(report), report.episode_id)

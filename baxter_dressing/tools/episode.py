@@ -417,6 +417,7 @@ def print_report(data):
     """Print the report's figures."""
     rows = [('success', data['success']), ('reason', data['reason']),
             ('hat on the head', data['hat_on_head']),
+            ('garment on (simulator)', data.get('garment_worn')),
             ('simulated time', f'{data["duration"]:.1f} s'),
             ('wall time', f'{data["wall_time"]:.1f} s'),
             ('requests', data['interactions']), ('failed requests', data['failed_requests']),

@@ -1,7 +1,10 @@
 # A backpack worn on the front: the robot holds each strap loop in front of a hand, the
-# person puts that hand through, the robot slides the strap up the arm to the shoulder.
-# Offsets are in the person's heading frame (x out of the chest, y to the person's left,
-# z up) centred on the body part, so the goals turn with the person.
+# person puts that hand through, the robot slides the strap up the arm to the shoulder and
+# lets go of it there. Offsets are in the person's heading frame (x out of the chest, y to
+# the person's left, z up) centred on the body part, so the goals turn with the person.
+# The strap's loop hangs 0.15 m under the gripper (sim/backpack.py): at the shoulder goals
+# the gripper is 0.15 m above the shoulder (the torso joint + 0.21 m to the side, 0.21 m
+# up for a 1.62 m person), just in front of it.
 name: backpack
 description: Help the person put both arms through a backpack's straps.
 anchor_part: torso
@@ -19,11 +22,12 @@ goals:
       amount: 0.15
       text: Please put your right hand through the strap I am holding.
   - name: right_strap_at_shoulder
-    body_part: right_arm
+    body_part: torso
     frame: heading
-    offset: [0.18, 0.0, 0.12]
+    offset: [0.05, -0.21, 0.36]
     orientation: [0.0, -0.7071068, 0.0, 0.7071068]
     tolerance: [0.04, 0.04, 0.04, 0.25, 0.25, 0.25, 0.25]
+    release: true  # let go of the right strap: it stays on the shoulder
   - name: left_strap_at_hand
     body_part: left_arm
     frame: heading
@@ -36,9 +40,9 @@ goals:
       amount: 0.15
       text: Please put your left hand through the strap I am holding.
   - name: left_strap_at_shoulder
-    body_part: left_arm
+    body_part: torso
     frame: heading
-    offset: [0.18, 0.0, 0.12]
+    offset: [0.05, 0.21, 0.36]
     orientation: [0.0, -0.7071068, 0.0, 0.7071068]
     tolerance: [0.04, 0.04, 0.04, 0.25, 0.25, 0.25, 0.25]
     release: true
