@@ -10,7 +10,7 @@ import numpy as np
 
 
 def person():
-    """A 1.62 m person with hips at (1.2, 0), facing the robot."""
+    """Return a 1.62 m person with hips at (1.2, 0), facing the robot."""
     return skeleton_in_base(local_skeleton(1.62), (1.2, 0.0), math.pi)
 
 

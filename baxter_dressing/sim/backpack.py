@@ -76,7 +76,7 @@ class Backpack:
         self.loops[side] = position
 
     def let_go(self, joints):
-        """The gripper leaves the strap it holds: it settles on the shoulder or slides off."""
+        """Let go of the held strap: it settles on the shoulder or slides off."""
         side = self.active
         if side is None:
             return
