@@ -169,6 +169,47 @@ def dimension_value(pose, dimension):
     return pose.position[AXIS_INDEX[dimension]]
 
 
+def progress(request, start_pose, actual_pose):
+    """Return how far the person went the way asked (m or rad; negative: the other way)."""
+    achieved = dimension_value(actual_pose, request.dimension) - dimension_value(
+        start_pose, request.dimension)
+    if request.dimension == 'yaw':
+        achieved = wrap_angle(achieved)
+    return request.sign * achieved
+
+
+def misunderstanding(request, start_parts, actual_parts, threshold):
+    """
+    Return how the person misunderstood ``request``, or '' when they did not.
+
+    Going the other way by more than ``threshold``, or leaving the part asked for still
+    while another one moved by more than twice that, is not a limitation: it is a request
+    that was not understood, and teaches nothing about the person. Stopping short (little
+    or no progress, a visible attempt) is what reveals a limitation.
+    """
+    asked = 'torso' if request.body_part in WHOLE_BODY_PARTS else request.body_part
+    went = progress(request, start_parts[asked], actual_parts[asked])
+    if went < -threshold:
+        return f'the person moved the other way ({-went:.2f} {_unit(request)})'
+    if request.dimension == 'yaw':
+        return ''
+    moved = {part: float(np.linalg.norm(np.subtract(actual_parts[part].position,
+                                                    start_parts[part].position)))
+             for part in BODY_PARTS if part in start_parts and part in actual_parts}
+    others = [part for part in moved if part != asked
+              and (asked != 'torso' or part not in WHOLE_BODY_PARTS)]
+    if moved.get(asked, 0.0) < threshold:
+        wrong = [part for part in others if moved[part] > 2.0 * threshold]
+        if wrong:
+            return (f'the person moved the {wrong[0].replace("_", " ")} instead '
+                    f'({moved[wrong[0]]:.2f} m)')
+    return ''
+
+
+def _unit(request):
+    return 'rad' if request.dimension == 'yaw' else 'm'
+
+
 def shortfall(request, start_pose, actual_pose):
     """
     Signed progress still missing along the request's direction (<= 0 means reached).

@@ -83,15 +83,14 @@ def validate_skeleton(joints):
     return array
 
 
-def _part_frame(primary_z, secondary_y, fallback_y):
-    try:
-        rotation = frame_from_axes(primary_z, secondary_y)
-    except ValueError:
+def _part_frame(primary_z, *secondary_ys):
+    """Return the frame with z along ``primary_z`` and y from the first usable secondary."""
+    for secondary_y in secondary_ys:
         try:
-            rotation = frame_from_axes(primary_z, fallback_y)
+            return tuple(quaternion_from_matrix(frame_from_axes(primary_z, secondary_y)))
         except ValueError:
-            raise SkeletonError('degenerate skeleton: consecutive joints coincide') from None
-    return tuple(quaternion_from_matrix(rotation))
+            continue
+    raise SkeletonError('degenerate skeleton: consecutive joints coincide')
 
 
 def body_parts_from_skeleton(joints):
@@ -115,7 +114,10 @@ def body_parts_from_skeleton(joints):
     for side in ('left', 'right'):
         shoulder, elbow, hand = (joint(f'{side}_{name}') for name in ('shoulder', 'elbow', 'hand'))
         centre = (shoulder + elbow + hand) / 3.0
-        parts[f'{side}_arm'] = Pose(tuple(centre), _part_frame(elbow - shoulder, hand - elbow, up))
+        # A straight arm (hanging, raised) has no bend to point y at: then y is the body's
+        # up, or for an arm along that, the line across the shoulders.
+        parts[f'{side}_arm'] = Pose(tuple(centre), _part_frame(elbow - shoulder, hand - elbow,
+                                                               up, across))
     return parts
 
 

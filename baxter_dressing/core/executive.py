@@ -28,7 +28,7 @@ jumps back (a restarted simulator) ends the episode.
 from dataclasses import dataclass, field
 import random
 
-from baxter_dressing.core.actions import dimension_value, expectations_for
+from baxter_dressing.core.actions import dimension_value, expectations_for, misunderstanding
 from baxter_dressing.core.constraints import (
     active_constraints, apply_evidence, Evidence, evidence_from_verdict)
 from baxter_dressing.core.motion import LOST, MOVING, STOPPED
@@ -315,6 +315,7 @@ class Executive:
         self.excluded = []
         self.target = None
         self.reposition_reason = "I can't reach you from here."
+        self.plain_words = False  # say the next request in other words (a misunderstanding)
         self.needs_replan = False
         self.deadline = None       # (time, what runs out) of the current state's wait
         self.waiting_since = None  # when the person was last asked to hold still
@@ -467,8 +468,11 @@ class Executive:
                       again=True)
             return
         self.parts = record.actual
+        misunderstood = '' if record.complied else misunderstanding(
+            request, self.request_start_parts, record.actual, self.config.shortfall_threshold)
         evidence = evidence_from_verdict(
-            request, self.request_start_parts, record.actual, record.complied,
+            request, self.request_start_parts, record.actual,
+            record.complied or bool(misunderstood),  # a misunderstanding reveals no limit
             self.constraints, self.config.shortfall_threshold, self.config.relax_margin)
         if evidence:
             self._learn(evidence, commands)
@@ -485,7 +489,12 @@ class Executive:
                 self._try_plan(commands)
             return
         self.counts['failed_requests'] += 1
-        self._say(commands, 'The person stopped short of where I asked.')
+        if misunderstood:
+            self._say(commands, f'I was not understood: {misunderstood}. I will say it '
+                                f'differently.')
+            self.plain_words = True
+        else:
+            self._say(commands, 'The person stopped short of where I asked.')
         if self.request_is_step:
             self._ask(commands, request, self.current_request.reason, is_step=True, again=True)
             return
@@ -724,8 +733,11 @@ class Executive:
             return
         self.counts['interactions'] += 1
         request_id = f'{self.episode_id}-r{self.counts["interactions"]}'
-        if is_step and reason:
+        plain, self.plain_words = self.plain_words, False
+        if is_step and reason and not plain:
             text = reason
+        elif plain:
+            text = request_sentence(request, 'Let me say it differently.', plain=True)
         else:
             text = request_sentence(request, 'Let me ask again.' if again else reason)
         expectations = expectations_for(request, self.parts, self.config.position_tolerance,

@@ -23,11 +23,37 @@ _ONE_ARM = {
 }
 
 
-def request_sentence(request, reason=''):
-    """Return what the robot says for ``request``, after ``reason`` if one is given."""
+# The same requests in other words, for a person who did something else the first time.
+_WHOLE_BODY_PLAIN = {
+    'forwards': 'Please come {amount:.2f} m toward me, the robot.',
+    'backwards': 'Please step {amount:.2f} m back, away from me, the robot.',
+    'left': 'Please move {amount:.2f} m sideways, toward your left hand.',
+    'right': 'Please move {amount:.2f} m sideways, toward your right hand.',
+    'up': 'Please straighten up by {amount:.2f} m.',
+    'down': 'Please bend your knees or lean down by {amount:.2f} m.',
+    'turn_left': 'Please turn your body {amount:.0f} degrees, toward your left hand.',
+    'turn_right': 'Please turn your body {amount:.0f} degrees, toward your right hand.',
+}
+_ONE_ARM_PLAIN = {
+    'forwards': 'Please keep still and move only your {part}: {amount:.2f} m toward me.',
+    'backwards': 'Please keep still and move only your {part}: {amount:.2f} m toward you.',
+    'left': 'Please keep still and move only your {part}: {amount:.2f} m to your left.',
+    'right': 'Please keep still and move only your {part}: {amount:.2f} m to your right.',
+    'up': 'Please keep still and lift only your {part}, by {amount:.2f} m.',
+    'down': 'Please keep still and lower only your {part}, by {amount:.2f} m.',
+}
+
+
+def request_sentence(request, reason='', plain=False):
+    """
+    Return what the robot says for ``request``, after ``reason`` if one is given.
+
+    ``plain`` says it in other, more explicit words (for a request that was misunderstood).
+    """
+    whole, one_arm = (_WHOLE_BODY_PLAIN, _ONE_ARM_PLAIN) if plain else (_WHOLE_BODY, _ONE_ARM)
     if request.body_part in ('head', 'torso'):
-        text = _WHOLE_BODY[request.action].format(amount=request.amount)
+        text = whole[request.action].format(amount=request.amount)
     else:
-        text = _ONE_ARM[request.action].format(part=PART_NAMES[request.body_part],
-                                               amount=request.amount)
+        text = one_arm[request.action].format(part=PART_NAMES[request.body_part],
+                                              amount=request.amount)
     return f'{reason} {text}'.strip()

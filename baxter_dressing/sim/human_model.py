@@ -93,3 +93,68 @@ def skeleton_in_base(local_joints, hip_position, heading):
     rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     origin = np.array([hip_position[0], hip_position[1], -BASE_HEIGHT])
     return np.asarray(local_joints) @ rotation.T + origin
+
+
+ARM_SHAPES = ('bent', 'hanging', 'raised', 'crossed', 'forward')
+
+
+def shape_arms(local_joints, shape):
+    """
+    Return local joints with both arms in ``shape``, limb lengths kept.
+
+    ``bent``: as ``local_skeleton`` makes them (forearms 30 degrees forward standing, on
+    the armrests seated); ``hanging``: straight down; ``raised``: straight up; ``crossed``:
+    forearms across the belly; ``forward``: straight out in front.
+    """
+    if shape not in ARM_SHAPES:
+        raise ValueError(f'arms must be one of {ARM_SHAPES}, got {shape!r}')
+    joints = np.array(local_joints, dtype=float)
+    if shape == 'bent':
+        return joints
+    index = {name: i for i, name in enumerate(SKELETON_JOINTS)}
+    for side, sign in (('left', 1.0), ('right', -1.0)):
+        shoulder = joints[index[f'{side}_shoulder']]
+        elbow, hand = joints[index[f'{side}_elbow']], joints[index[f'{side}_hand']]
+        upper, fore = np.linalg.norm(elbow - shoulder), np.linalg.norm(hand - elbow)
+        if shape == 'hanging':
+            directions = ((0.0, 0.0, -1.0), (0.0, 0.0, -1.0))
+        elif shape == 'raised':
+            directions = ((0.0, 0.0, 1.0), (0.0, 0.0, 1.0))
+        elif shape == 'forward':
+            directions = ((1.0, 0.0, 0.0), (1.0, 0.0, 0.0))
+        else:  # crossed: upper arm down, forearm across toward the other side
+            directions = ((0.15, 0.0, -1.0), (0.6, -sign * 0.8, 0.1))
+        upper_direction, fore_direction = (np.asarray(d) / np.linalg.norm(d)
+                                           for d in directions)
+        joints[index[f'{side}_elbow']] = shoulder + upper * upper_direction
+        joints[index[f'{side}_hand']] = (joints[index[f'{side}_elbow']]
+                                         + fore * fore_direction)
+    return joints
+
+
+def place_arm(shoulder, elbow, hand, hand_target):
+    """
+    Return (elbow, hand) of a rigid two-link arm whose hand goes to ``hand_target``.
+
+    The upper arm and forearm keep their lengths; a target out of reach is brought within
+    it along the shoulder's line to it. The elbow bends on the side where it was.
+    """
+    shoulder, elbow, hand = (np.asarray(p, dtype=float) for p in (shoulder, elbow, hand))
+    upper, fore = np.linalg.norm(elbow - shoulder), np.linalg.norm(hand - elbow)
+    reach = np.asarray(hand_target, dtype=float) - shoulder
+    distance = float(np.linalg.norm(reach))
+    low, high = abs(upper - fore) + 1e-3, upper + fore - 1e-3
+    if distance < 1e-9:
+        reach, distance = elbow - shoulder, upper
+    clamped = min(max(distance, low), high)
+    axis = reach / distance
+    along = (upper ** 2 - fore ** 2 + clamped ** 2) / (2.0 * clamped)
+    across = math.sqrt(max(0.0, upper ** 2 - along ** 2))
+    hint = (elbow - shoulder) - ((elbow - shoulder) @ axis) * axis
+    if np.linalg.norm(hint) < 1e-6:  # a straight arm: bend the elbow backwards and down
+        hint = np.cross(axis, (0.0, 1.0, 0.0))
+        if np.linalg.norm(hint) < 1e-6:
+            hint = np.array([-1.0, 0.0, 0.0])
+    hint = hint / np.linalg.norm(hint)
+    new_elbow = shoulder + along * axis + across * hint
+    return new_elbow, shoulder + clamped * axis

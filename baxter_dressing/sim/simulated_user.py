@@ -12,6 +12,14 @@ or take the person's accuracy) or earlier where a limitation blocks the way. A p
 blocked from the start makes a visible attempt (a short lift of the upper body) and stays
 where they are, so vision sees them move and stop short. Optional: tremor, spontaneous
 moves at set times (from the start, or from the arm's first motion), not responding at all.
+
+The body moves as a body: arms are rigid two-link chains (an arm request moves the hand and
+the elbow follows, limb lengths kept), arms have a posture (``arms``), a standing person
+sways slowly (``sway``). People do not always do what they are asked (``partial``,
+``overshoot``, ``wrong_way``, ``wrong_part`` are the probabilities of moving only part of
+the way, too far, the other way, or another part; ``hesitation`` adds up to that many
+seconds to the reaction delay). All of these default to a person who does exactly as
+asked, as the shipped profiles do; the population evaluation draws them.
 """
 
 from dataclasses import dataclass, field
@@ -21,7 +29,8 @@ import pathlib
 from baxter_dressing.core.actions import MotionRequest, WHOLE_BODY_PARTS
 from baxter_dressing.core.body import body_parts_from_skeleton, JOINT_INDEX, SkeletonError
 from baxter_dressing.core.constraints import parse_constraint
-from baxter_dressing.sim.human_model import local_skeleton, POSTURES, skeleton_in_base
+from baxter_dressing.sim.human_model import (
+    ARM_SHAPES, local_skeleton, place_arm, POSTURES, shape_arms, skeleton_in_base)
 import numpy as np
 import yaml
 
@@ -29,8 +38,10 @@ UPPER_BODY = ('head', 'neck', 'torso', 'left_shoulder', 'left_elbow', 'left_hand
               'right_shoulder', 'right_elbow', 'right_hand')
 ARM_JOINTS = {'left_arm': ('left_elbow', 'left_hand'), 'right_arm': ('right_elbow', 'right_hand')}
 ATTEMPT_SECONDS = 1.0
-# Moving the elbow and hand by 1.5 d moves the arm's centre (shoulder, elbow, hand) by d.
+# The hand moves about 1.5 d for the arm's centre (shoulder, elbow, hand) to move d; the
+# exact gain of a rigid arm is found by a few corrections (_arm).
 ARM_JOINT_GAIN = 1.5
+COMPLIANCE = ('partial', 'overshoot', 'wrong_way', 'wrong_part')
 
 
 class ProfileError(ValueError):
@@ -59,6 +70,14 @@ class UserProfile:
     attempt: float = 0.06
     spontaneous: list = field(default_factory=list)
     spontaneous_from: str = 'start'
+    arms: str = 'bent'
+    sway: float = 0.0
+    sway_frequency: float = 0.2
+    partial: float = 0.0
+    overshoot: float = 0.0
+    wrong_way: float = 0.0
+    wrong_part: float = 0.0
+    hesitation: float = 0.0
 
     def __post_init__(self):
         if self.posture not in POSTURES:
@@ -66,9 +85,17 @@ class UserProfile:
         for name in ('height', 'speed', 'arm_speed', 'turn_speed'):
             if not getattr(self, name) > 0.0:
                 raise ProfileError(f'{name} must be positive')
-        for name in ('reaction_delay', 'accuracy', 'tremor', 'attempt'):
+        for name in ('reaction_delay', 'accuracy', 'tremor', 'attempt', 'sway',
+                     'sway_frequency', 'hesitation'):
             if not getattr(self, name) >= 0.0:
                 raise ProfileError(f'{name} must be >= 0')
+        for name in COMPLIANCE:
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ProfileError(f'{name} is a probability: from 0 to 1')
+        if sum(getattr(self, name) for name in COMPLIANCE) > 1.0:
+            raise ProfileError(f'{", ".join(COMPLIANCE)} add up to more than 1')
+        if self.arms not in ARM_SHAPES:
+            raise ProfileError(f'arms must be one of {ARM_SHAPES}, got {self.arms!r}')
         if self.spontaneous_from not in SPONTANEOUS_CLOCKS:
             raise ProfileError(f'spontaneous_from must be one of {SPONTANEOUS_CLOCKS}')
 
@@ -76,7 +103,8 @@ class UserProfile:
 _PROFILE_KEYS = {'name', 'height', 'posture', 'seat_height', 'start', 'heading_degrees',
                  'limits', 'reaction_delay', 'speed', 'arm_speed', 'turn_speed', 'accuracy',
                  'tremor', 'tremor_frequency', 'responds', 'attempt', 'spontaneous',
-                 'spontaneous_from'}
+                 'spontaneous_from', 'arms', 'sway', 'sway_frequency', *COMPLIANCE,
+                 'hesitation'}
 # When the times of spontaneous moves count from: the start, or the arm's first motion.
 SPONTANEOUS_CLOCKS = ('start', 'arm_motion')
 
@@ -151,7 +179,9 @@ class SimulatedUser:
         """Place the person at the profile's start; ``rng`` is a numpy Generator."""
         self.profile = profile
         self.rng = rng
-        self.local = local_skeleton(profile.height, profile.posture, profile.seat_height)
+        self.local = shape_arms(local_skeleton(profile.height, profile.posture,
+                                               profile.seat_height), profile.arms)
+        self.behaviours = []  # how each request was carried out (for tests and logs)
         self.state = _State(np.array(profile.start, dtype=float), profile.heading, 0.0,
                             {arm: np.zeros(3) for arm in ARM_JOINTS})
         self.queue = []
@@ -168,21 +198,51 @@ class SimulatedUser:
 
     # ---------------------------------------------------------------- the body
 
+    def _arm(self, local, arm, offset):
+        """Move ``arm`` rigidly so that its centre moves by ``offset`` (as near as it can)."""
+        side = arm.split('_')[0]
+        shoulder, elbow, hand = (self.local[JOINT_INDEX[f'{side}_{name}']]
+                                 for name in ('shoulder', 'elbow', 'hand'))
+        wanted = float(offset @ offset)
+        if wanted < 1e-12:
+            return
+        gain = ARM_JOINT_GAIN
+        for _ in range(30):
+            new_elbow, new_hand = place_arm(shoulder, elbow, hand, hand + gain * offset)
+            moved = ((new_elbow - elbow) + (new_hand - hand)) / 3.0
+            along = float(moved @ offset)
+            if along <= 1e-12 or abs(along - wanted) < 1e-10 * wanted:
+                break
+            gain *= wanted / along
+        local[JOINT_INDEX[f'{side}_elbow']] = new_elbow
+        local[JOINT_INDEX[f'{side}_hand']] = new_hand
+
     def _joints(self, state, now=None):
         local = self.local.copy()
-        for arm, (elbow, hand) in ARM_JOINTS.items():
-            for joint in (elbow, hand):
-                local[JOINT_INDEX[joint]] += ARM_JOINT_GAIN * state.arms[arm]
+        for arm in ARM_JOINTS:
+            self._arm(local, arm, state.arms[arm])
         joints = skeleton_in_base(local, state.hip, state.heading)
         joints[:, 2] += state.lift
         if now is not None:
             lift = self._attempt_lift(now)
             tremor = self._tremor(now)
+            sway = self._sway(now, state.heading)
             for name in UPPER_BODY:
                 joints[JOINT_INDEX[name]][2] += lift
+                joints[JOINT_INDEX[name]] += sway
             for name in ('left_hand', 'right_hand', 'head'):
                 joints[JOINT_INDEX[name]] += tremor
         return joints
+
+    def _sway(self, now, heading):
+        """Return the slow sway of a standing person's upper body (fore-aft, and sideways)."""
+        if self.profile.sway <= 0.0 or self.profile.posture != 'standing':
+            return np.zeros(3)
+        phase = 2.0 * math.pi * self.profile.sway_frequency * now
+        forward, sideways = math.sin(phase), 0.5 * math.sin(0.7 * phase + 1.0)
+        return self.profile.sway * np.array([
+            math.cos(heading) * forward - math.sin(heading) * sideways,
+            math.sin(heading) * forward + math.cos(heading) * sideways, 0.0])
 
     def _attempt_lift(self, now):
         if self.attempt_started is None:
@@ -223,7 +283,43 @@ class SimulatedUser:
     def request(self, request, now):
         """Hear a request at ``now``; it is carried out after the reaction delay."""
         if self.profile.responds:
-            self.queue.append((now + self.profile.reaction_delay, request))
+            delay = self.profile.reaction_delay
+            if self.profile.hesitation > 0.0:
+                delay += self.rng.uniform(0.0, self.profile.hesitation)
+            self.queue.append((now + delay, request))
+
+    def _understood(self, request):
+        """
+        Return (what the person does for ``request``, how): as asked, or one of COMPLIANCE.
+
+        Drawn only when the profile has a compliance error, so that the randomness of
+        people who do as asked is what it always was.
+        """
+        profile = self.profile
+        if not any(getattr(profile, name) for name in COMPLIANCE):
+            return request, 'as asked'
+        draw = self.rng.random()
+        for name in COMPLIANCE:
+            if draw < getattr(profile, name):
+                break
+            draw -= getattr(profile, name)
+        else:
+            return request, 'as asked'
+        if name == 'wrong_way':
+            opposite = {'forwards': 'backwards', 'backwards': 'forwards', 'left': 'right',
+                        'right': 'left', 'up': 'down', 'down': 'up',
+                        'turn_left': 'turn_right', 'turn_right': 'turn_left'}
+            return MotionRequest(opposite[request.action], request.body_part,
+                                 request.amount), name
+        if name == 'wrong_part':
+            if request.dimension == 'yaw':
+                return None, name  # a turn misheard as an arm move: no turn
+            other = {'left_arm': 'right_arm', 'right_arm': 'left_arm'}.get(
+                request.body_part, 'right_arm')
+            return MotionRequest(request.action, other, min(request.amount, 0.25)), name
+        factor = (self.rng.uniform(0.4, 0.8) if name == 'partial'
+                  else self.rng.uniform(1.2, 1.5))
+        return MotionRequest(request.action, request.body_part, request.amount * factor), name
 
     def arm_started_moving(self, now):
         """Start the clock of spontaneous moves that count from the arm's first motion."""
@@ -303,7 +399,10 @@ class SimulatedUser:
             self.queue.append((now, request))
         if self.motion is None and self.queue and now >= self.queue[0][0]:
             begins, request = self.queue.pop(0)
-            self.motion = _Motion(request, begins, self._target(request))
+            done, how = self._understood(request)
+            self.behaviours.append(how)
+            if done is not None:
+                self.motion = _Motion(done, begins, self._target(done))
         if self.motion is None:
             return self.attempt_started is not None
         if not self._advance(self.motion, dt):

@@ -8,6 +8,11 @@ whole episode of real nodes over DDS with an empty knowledge base. Section 4.2: 
 constraint model taught first, then trials with it; and the learning curve of one
 constrained person over consecutive episodes on one knowledge base. Prints the results
 beside the paper's, writes them as CSV and the plots as PNG.
+
+``--population N --seed S`` instead runs N people drawn from published distributions
+(sim/population.py: stature, seated or standing, arm postures, headings, speeds, reaction
+times, compliance errors, hidden limitations) through a hat episode each, and the standing
+ones through the backpack too, and breaks the results down by group.
 """
 
 import argparse
@@ -22,8 +27,9 @@ import sys
 import time
 
 from baxter_dressing.core.constraints import parse_constraint
+from baxter_dressing.sim.population import generate, profile_yaml
 from baxter_dressing.storage.constraint_store import ConstraintStore
-from baxter_dressing.storage.private_files import PRIVATE_UMASK
+from baxter_dressing.storage.private_files import PRIVATE_UMASK, write_private_file
 from baxter_dressing.tools.episode import _terminate
 from baxter_dressing.tools.episode import build_parser as episode_parser
 from baxter_dressing.tools.episode import run as run_episode
@@ -95,6 +101,93 @@ def read_rows(path):
                              f'{", ".join(sorted(missing))}')
         return [{name: types.get(name, str)(value) for name, value in line.items()}
                 for line in reader]
+
+
+POPULATION_FIELDS = FIELDS + ('garment_worn', 'posture', 'stature', 'limits', 'compliance',
+                               'reason')
+GROUPS = ('posture', 'stature', 'limits', 'compliance')
+
+
+def run_population(args, output, cache):
+    """Run the population evaluation; return its rows (see POPULATION_FIELDS)."""
+    people = generate(args.population, args.seed)
+    rows = []
+    for person in people:
+        path = write_private_file(output / 'people', f'{person["name"]}.yaml',
+                                  profile_yaml(person), replace=True)
+        templates = ['hat'] + (['backpack'] if person['posture'] == 'standing' else [])
+        for template in templates:
+            folder = output / 'episodes' / f'{person["name"]}-{template}'
+            report = one_episode(folder, str(path), ['--template', template], args.seed,
+                                 folder / 'kb.db', cache, args.real_time_factor)
+            line = row('population', template, person['name'], 0, report)
+            line.update({'garment_worn': report.get('garment_worn'),
+                         'reason': report['reason'], **person['group']})
+            rows.append(line)
+            print(f'{person["name"]} ({", ".join(person["group"].values())}) {template}: '
+                  f'{"dressed" if report["success"] else "FAILED " + report["reason"]}, '
+                  f'{report["duration"]:.1f} s, {report["interactions"]} requests',
+                  flush=True)
+    return rows
+
+
+def summarise_population(rows):
+    """Print the population's results, whole and by group."""
+    def line(name, group):
+        dressed = sum(r['success'] for r in group)
+        times = [r['duration'] for r in group if r['success']]
+        mean, sd = mean_sd(times)
+        distances = [r['min_arm_body_distance'] for r in group
+                     if r['min_arm_body_distance'] is not None]
+        touched = sum('touched' in (r['reason'] or '') for r in group)
+        print(f'{name:<26} {len(group):>5} {100.0 * dressed / len(group):>7.0f}% '
+              f'{mean:>6.1f} +- {sd:<5.1f} '
+              f'{statistics.mean(r["interactions"] for r in group):>8.2f} '
+              f'{statistics.mean(r["failed_requests"] for r in group):>6.2f} '
+              f'{statistics.mean(r["pauses"] for r in group):>6.2f} '
+              f'{(min(distances) if distances else float("nan")):>8.3f} {touched:>7}')
+    print('\nPopulation (simulated people drawn from published distributions)')
+    print(f'{"group":<26} {"runs":>5} {"dressed":>8} {"time (s)":>14} {"requests":>8} '
+          f'{"failed":>6} {"pauses":>6} {"min dist":>8} {"touched":>7}')
+    for template in sorted({r['case'] for r in rows}):
+        line(f'all, {template}', [r for r in rows if r['case'] == template])
+    for key in GROUPS:
+        for value in sorted({r[key] for r in rows}):
+            for template in sorted({r['case'] for r in rows}):
+                group = [r for r in rows if r[key] == value and r['case'] == template]
+                if group:
+                    line(f'{value}, {template}', group)
+    failures = [r for r in rows if not r['success']]
+    for failure in failures:
+        print(f'  failed: {failure["user"]} {failure["case"]}: {failure["reason"]}')
+
+
+def plot_population(rows, path):
+    """Write a PNG: the share dressed per group, and the episode times."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    figure, (shares, times) = plt.subplots(1, 2, figsize=(12, 5))
+    labels, values = [], []
+    for key in GROUPS:
+        for value in sorted({r[key] for r in rows}):
+            group = [r for r in rows if r[key] == value]
+            labels.append(f'{value} ({len(group)})')
+            values.append(100.0 * sum(r['success'] for r in group) / len(group))
+    shares.barh(labels, values, color='#1565c0')
+    shares.set_xlim(0, 100)
+    shares.set_xlabel('dressed (%)')
+    shares.set_title('by group (hat and backpack)')
+    for template, colour in (('hat', '#1565c0'), ('backpack', '#ef6c00')):
+        durations = [r['duration'] for r in rows if r['case'] == template and r['success']]
+        if durations:
+            times.hist(durations, bins=20, alpha=0.6, color=colour, label=template)
+    times.set_xlabel('simulated time to dress (s)')
+    times.set_ylabel('episodes')
+    times.legend()
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
 
 
 def teach_perfect_model(database, user):
@@ -219,6 +312,11 @@ def main(argv=None):
     parser.add_argument('--cases', default='ABCD')
     parser.add_argument('--real-time-factor', type=float, default=3.0)
     parser.add_argument('--output', default='evaluation')
+    parser.add_argument('--population', type=int, default=0, metavar='N',
+                        help='instead of the paper: N people drawn from published '
+                             'distributions, a hat episode each and the backpack for those '
+                             'who stand')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the population')
     parser.add_argument('--from-csv', metavar='RESULTS_CSV',
                         help='run nothing: print the tables and write results.png into '
                              '--output from the results.csv of an earlier run')
@@ -238,6 +336,19 @@ def main(argv=None):
         return 0 if all(r['success'] for r in rows) else 1
     output.mkdir(parents=True, exist_ok=True)
     cache = output / 'reachability'
+    if args.population:
+        began = time.monotonic()
+        rows = run_population(args, output, cache)
+        with open(output / 'population.csv', 'w', newline='', encoding='utf-8') as stream:
+            writer = csv.DictWriter(stream, fieldnames=POPULATION_FIELDS)
+            writer.writeheader()
+            writer.writerows(rows)
+        summarise_population(rows)
+        plot_population(rows, output / 'population.png')
+        print(f'\n{len(rows)} episodes of {args.population} people in '
+              f'{time.monotonic() - began:.0f} s; {output / "population.csv"}, '
+              f'{output / "population.png"}')
+        return 0 if all(r['success'] for r in rows) else 1
     users = [user for user in args.users.split(',') if user]
     rows = []
     began = time.monotonic()
