@@ -103,8 +103,8 @@ def read_rows(path):
                 for line in reader]
 
 
-POPULATION_FIELDS = FIELDS + ('garment_worn', 'posture', 'stature', 'limits', 'compliance',
-                               'reason')
+POPULATION_FIELDS = FIELDS + (
+    'garment_worn', 'posture', 'stature', 'limits', 'compliance', 'reason')
 GROUPS = ('posture', 'stature', 'limits', 'compliance')
 
 
