@@ -131,3 +131,17 @@ def test_kinect_sees_the_person_with_depth_dependent_noise():
     assert 0.0 < error < 0.01
     noisy = kinect_observation(truth, translation, rotation, rng, joint_jitter=0.005)
     assert body_parts_from_skeleton(noisy @ rotation.T + translation)
+
+
+def test_spontaneous_moves_can_count_from_the_episode_or_the_arm():
+    """spontaneous_from: episode waits for the episode; arm_motion for the arm's motion."""
+    for clock, start in (('episode', 'episode_started'), ('arm_motion', 'arm_started_moving')):
+        user = SimulatedUser(quiet(spontaneous=[{'at': 1.0, 'action': 'right',
+                                                 'body_part': 'torso', 'amount': 0.2}],
+                                   spontaneous_from=clock), np.random.default_rng(0))
+        assert not any(run(user, 5.0))  # nothing yet: the clock has not started
+        other = 'arm_started_moving' if start == 'episode_started' else 'episode_started'
+        getattr(user, other)(5.0)
+        assert not any(run(user, 8.0, start=5.0))  # the other clock does not start it
+        getattr(user, start)(8.0)
+        assert any(run(user, 12.0, start=8.0))

@@ -37,6 +37,9 @@ AXIS_INDEX = {'x': 0, 'y': 1, 'z': 2}
 
 # An arm's orientation changes when it is lifted, so arm expectations check position only.
 UNCHECKED_ORIENTATION = 2.0
+# An arm is a rigid lever about the shoulder: moving its centre 0.15 m along one axis swings
+# it by up to about 0.1 m along another, so across the request's axis the check is loose.
+ARM_ACROSS_TOLERANCE = 0.12
 
 
 def check_action(name):
@@ -126,13 +129,17 @@ def expectations_for(request, parts, position_tolerance, orientation_tolerance):
     Return the expectations of ``request`` given the person's current ``parts``.
 
     Whole-body requests check each part's position and orientation; arm requests check
-    position only.
+    position only, and across the request's axis within ARM_ACROSS_TOLERANCE.
     """
     expectations = []
     for part, pose in expected_parts(request, parts).items():
-        quaternion_tol = (orientation_tolerance if part in WHOLE_BODY_PARTS
-                          else UNCHECKED_ORIENTATION)
-        tolerance = (position_tolerance,) * 3 + (quaternion_tol,) * 4
+        if part in WHOLE_BODY_PARTS:
+            tolerance = (position_tolerance,) * 3 + (orientation_tolerance,) * 4
+        else:
+            across = max(position_tolerance, ARM_ACROSS_TOLERANCE)
+            position = [position_tolerance if axis == request.dimension else across
+                        for axis in 'xyz']
+            tolerance = tuple(position) + (UNCHECKED_ORIENTATION,) * 4
         expectations.append(Expectation(part, PoseGoal(pose, tolerance, name=part)))
     return expectations
 

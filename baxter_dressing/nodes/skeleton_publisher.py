@@ -10,7 +10,7 @@ joints on /sim/user/skeleton for the simulated arm. A real tracker replaces this
 from baxter_dressing.core.constraints import parse_constraint
 from baxter_dressing.core.records import decode, RecordError, RequestRecord
 from baxter_dressing.nodes.common import (
-    declare, GuardedNode, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
+    declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
 from baxter_dressing.nodes.conversions import joints_to_pose_array
 from baxter_dressing.nodes.vision import rotation_from_rpy
 from baxter_dressing.resources import named_config
@@ -82,6 +82,7 @@ class SkeletonPublisher(GuardedNode):
         self.create_subscription(String, 'user/request', self.on_request, RELIABLE)
         self.create_subscription(String, 'robot/limb/right/trajectory_status',
                                  self.on_arm_status, RELIABLE)
+        self.create_subscription(String, 'dressing/state', self.on_episode_state, LATCHED)
         self.create_timer(1.0 / rate, self.on_frame)
         self.get_logger().info(
             f'simulated user {profile.name}: {profile.height:.2f} m {profile.posture}, hips at '
@@ -102,6 +103,11 @@ class SkeletonPublisher(GuardedNode):
             return
         self.get_logger().info(f'heard request {record.id}: {record.text or request}')
         self.user.request(request, self.now())
+
+    def on_episode_state(self, message):
+        """Note the episode's start: spontaneous moves may count from it."""
+        if message.data not in ('idle', 'succeeded', 'failed'):
+            self.user.episode_started(self.now())
 
     def on_arm_status(self, message):
         """Note the arm's first motion: occlusion and spontaneous moves may count from it."""

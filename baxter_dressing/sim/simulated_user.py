@@ -105,8 +105,9 @@ _PROFILE_KEYS = {'name', 'height', 'posture', 'seat_height', 'start', 'heading_d
                  'tremor', 'tremor_frequency', 'responds', 'attempt', 'spontaneous',
                  'spontaneous_from', 'arms', 'sway', 'sway_frequency', *COMPLIANCE,
                  'hesitation'}
-# When the times of spontaneous moves count from: the start, or the arm's first motion.
-SPONTANEOUS_CLOCKS = ('start', 'arm_motion')
+# When the times of spontaneous moves count from: the start, the episode's start (the
+# executive leaving idle), or the arm's first motion.
+SPONTANEOUS_CLOCKS = ('start', 'episode', 'arm_motion')
 
 
 def parse_profile(data, source='profile'):
@@ -323,7 +324,12 @@ class SimulatedUser:
 
     def arm_started_moving(self, now):
         """Start the clock of spontaneous moves that count from the arm's first motion."""
-        if self.started is None:
+        if self.started is None and self.profile.spontaneous_from == 'arm_motion':
+            self.started = now
+
+    def episode_started(self, now):
+        """Start the clock of spontaneous moves that count from the episode's start."""
+        if self.started is None and self.profile.spontaneous_from == 'episode':
             self.started = now
 
     def _target(self, request):
