@@ -37,3 +37,43 @@ def test_resource_marker_and_setup_cfg():
     setup_cfg = (ROOT / 'setup.cfg').read_text(encoding='utf-8')
     assert 'script_dir=$base/lib/baxter_dressing' in setup_cfg
     assert 'install_scripts=$base/lib/baxter_dressing' in setup_cfg
+
+
+# Top-level modules and the rosdep keys that provide them.
+ROSDEP_KEYS = {
+    'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
+    'PIL': 'python3-pil', 'psutil': 'python3-psutil', 'pytest': 'python3-pytest',
+    'lxml': 'python3-lxml'}
+PIP_ONLY = {'pybullet', 'ompl', 'yourdfpy', 'setuptools'}  # requirements.txt; no rosdep keys
+NOT_IMPORTED = {'ros2launch'}  # provides the `ros2 launch` command the launch file is for
+OWN = {'baxter_dressing', 'helpers', 'ros_harness', 'system_harness', 'bad_inputs',
+       'test_executive', 'jtc_standin', 'contract_driver', 'contract_skeleton'}
+
+
+def imported(paths):
+    """Return the top-level modules imported anywhere in the Python files under ``paths``."""
+    import ast
+    import sys
+    modules = set()
+    for path in paths:
+        for source in ([path] if path.is_file() else sorted(path.rglob('*.py'))):
+            for node in ast.walk(ast.parse(source.read_text(encoding='utf-8'))):
+                if isinstance(node, ast.Import):
+                    modules.update(alias.name.split('.')[0] for alias in node.names)
+                elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                    modules.add(node.module.split('.')[0])
+    return {module for module in modules
+            if module not in sys.stdlib_module_names and module not in OWN}
+
+
+def test_package_xml_lists_exactly_what_the_code_imports():
+    """exec_depend: what the package and launch file import; test_depend: what tests add."""
+    package = etree.parse(str(ROOT / 'package.xml')).getroot()
+    exec_depends = {element.text for element in package.findall('exec_depend')}
+    test_depends = {element.text for element in package.findall('test_depend')}
+    runtime = imported([ROOT / 'baxter_dressing', ROOT / 'launch'])
+    tests = imported([ROOT / 'test']) - runtime
+    wanted_exec = {ROSDEP_KEYS.get(module, module) for module in runtime - PIP_ONLY}
+    wanted_test = {ROSDEP_KEYS.get(module, module) for module in tests - PIP_ONLY}
+    assert exec_depends - NOT_IMPORTED == wanted_exec
+    assert test_depends == wanted_test
