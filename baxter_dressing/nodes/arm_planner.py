@@ -72,27 +72,35 @@ class ArmPlanner(GuardedNode):
         """Load the robot model and connect the topics."""
         super().__init__(self.NODE_NAME)
         urdf = declare(self, 'urdf_path', '', 'Baxter URDF; empty: the one in the package')
-        arm = declare(self, 'arm', 'right', 'The arm that dresses')
+        arm = declare(self, 'arm', 'right', 'The arm that dresses', choices=('right', 'left'))
         clearance = declare(self, 'clearance', 0.05,
-                            'Margin (m) kept from the person except near the goal')
+                            'Margin (m) kept from the person except near the goal',
+                            low=0.0, high=0.5)
         approach = declare(self, 'approach_radius', 0.2,
-                           'Within this distance (m) of the goal or start the margin is off')
+                           'Within this distance (m) of the goal or start the margin is off',
+                           low=0.0, high=1.0)
         head_clearance = declare(
             self, 'head_clearance', 0.015,
-            'Margin (m) the links behind the hand keep from the head, even at the goal')
+            'Margin (m) the links behind the hand keep from the head, even at the goal',
+            low=0.0, high=0.2)
         self.config = PlannerConfig(
-            time_budget=declare(self, 'time_budget', 1.0, 'Seconds to find a path'),
-            ik_attempts=declare(self, 'ik_attempts', 60, 'IK tries per goal'),
+            time_budget=declare(self, 'time_budget', 1.0, 'Seconds to find a path',
+                                low=0.01, high=60.0),
+            ik_attempts=declare(self, 'ik_attempts', 60, 'IK tries per goal', low=1, high=10000),
             tip_speed=declare(self, 'tip_speed', 0.25,
-                              'Gripper speed limit (m/s); ISO 10218-1 reduced speed'),
+                              'Gripper speed limit (m/s); ISO 10218-1 reduced speed',
+                              low=0.01, high=1.0),
             velocity_scale=declare(self, 'velocity_scale', 0.8,
-                                   'Fraction of the joint velocity limits used'))
-        self.voxel_size = declare(self, 'voxel_size', 0.04, 'Edge (m) of /user/occupancy voxels')
+                                   'Fraction of the joint velocity limits used',
+                                   low=0.01, high=1.0))
+        self.voxel_size = declare(self, 'voxel_size', 0.04, 'Edge (m) of /user/occupancy voxels',
+                                  low=0.005, high=0.5)
         cache = declare(self, 'reachability_cache', '',
                         'Folder of cached maps; empty: $ROS_HOME/baxter_dressing/reachability')
-        resolution = declare(self, 'reachability_resolution', 0.05, 'Map grid spacing (m)')
+        resolution = declare(self, 'reachability_resolution', 0.05, 'Map grid spacing (m)',
+                             low=0.01, high=0.5)
         self.map_ik_attempts = declare(self, 'reachability_ik_attempts', 10,
-                                       'IK tries per map cell')
+                                       'IK tries per map cell', low=1, high=1000)
         seed = declare(self, 'seed', 0, 'Seed of IK sampling and of OMPL')
         extra_template = declare(self, 'template', '',
                                  'A template (name or YAML path) to know besides those in '
@@ -261,8 +269,11 @@ class ArmPlanner(GuardedNode):
                 self.get_logger().warning(f'reachability map not cached: {error}')
         self.get_logger().info(f'reachability of {template.name}: {len(feasible.positions)} '
                                f'feasible cells ({"cached" if cached else f"{seconds:.1f} s"})')
+        detail = '' if len(feasible.positions) else (
+            f'no place on the map where the {template.name} goals can be reached for this '
+            f'person (their body is in the way of every approach)')
         answer = ReachabilityRecord(request.id, feasible.anchor_part, feasible.resolution,
-                                    feasible.positions.tolist(), seconds, cached)
+                                    feasible.positions.tolist(), seconds, cached, detail)
         self.map_answers[request.id] = answer
         while len(self.map_answers) > MAX_MAP_ANSWERS:
             del self.map_answers[next(iter(self.map_answers))]

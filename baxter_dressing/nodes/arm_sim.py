@@ -37,6 +37,7 @@ from baxter_dressing.sim.arm_world import ArmWorld
 from baxter_dressing.sim.backpack import Backpack
 from baxter_dressing.storage.constraint_store import default_database_path
 from builtin_interfaces.msg import Time as TimeMsg
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseArray, PoseStamped
 import numpy as np
 from rclpy.clock import Clock, ClockType
@@ -74,13 +75,18 @@ class ArmSim(GuardedNode):
         self.publish_clock = declare(self, 'publish_clock', True,
                                      'Publish /clock: the world is the time source of the episode')
         self.real_time_factor = declare(self, 'real_time_factor', 1.0,
-                                        'Simulated seconds per wall second (with /clock)')
-        physics_rate = declare(self, 'physics_rate', 240.0, 'Physics steps per simulated second')
-        tick_rate = declare(self, 'tick_rate', 100.0, 'World updates per wall second')
+                                        'Simulated seconds per wall second (with /clock)',
+                                        low=0.01, high=100.0)
+        physics_rate = declare(self, 'physics_rate', 240.0, 'Physics steps per simulated second',
+                               low=10.0, high=10000.0)
+        tick_rate = declare(self, 'tick_rate', 100.0, 'World updates per wall second',
+                            low=1.0, high=1000.0)
         self.joint_state_period = 1.0 / declare(self, 'joint_state_rate', 100.0,
-                                                'Hz (simulated) of /robot/joint_states')
+                                                'Hz (simulated) of /robot/joint_states',
+                                                low=1.0, high=1000.0)
         self.safety_period = 1.0 / declare(self, 'safety_rate', 10.0,
-                                           'Hz (simulated) of the arm-person distance check')
+                                           'Hz (simulated) of the arm-person distance check',
+                                           low=0.1, high=1000.0)
         self.halt_on_motion = declare(self, 'halt_on_motion', True,
                                       'Move only while vision says the person is stopped '
                                       '(false: ignore the person, for arm-only tests)')
@@ -88,16 +94,21 @@ class ArmSim(GuardedNode):
                                     'Move only while the heartbeat of the executive is fresh')
         supervision_timeout = declare(
             self, 'supervision_timeout', 0.15,
-            'Seconds after the last /user/motion or heartbeat before the arm halts by itself')
+            'Seconds after the last /user/motion or heartbeat before the arm halts by itself',
+            low=0.01, high=5.0)
         self.max_tip_speed = declare(self, 'max_tip_speed', 0.25,
-                                     'Gripper speed cap (m/s), ISO 10218-1 reduced speed')
+                                     'Gripper speed cap (m/s), ISO 10218-1 reduced speed',
+                                     low=0.001, high=2.0)
         self.max_step = declare(self, 'max_step', 0.05,
-                                'Most simulated seconds one tick may advance the world')
+                                'Most simulated seconds one tick may advance the world',
+                                low=0.001, high=1.0)
         self.sync_allowance = declare(
             self, 'sync_allowance', 0.05,
-            'With /clock: the world waits while a live node lags this far (sim s) behind')
+            'With /clock: the world waits while a live node lags this far (sim s) behind',
+            low=0.001, high=10.0)
         self.sync_wait = declare(self, 'sync_wait', 0.5,
-                                 'Most wall seconds the world waits for a lagging node')
+                                 'Most wall seconds the world waits for a lagging node',
+                                 low=0.0, high=10.0)
         garment = declare(self, 'garment', 'hat',
                           'What the right gripper holds: hat, backpack or none; a template '
                           'name or path stands for its garment (others: none)')
@@ -107,7 +118,8 @@ class ArmSim(GuardedNode):
         snapshot = declare(self, 'snapshot_path', '',
                            'PNG written by ~/snapshot; empty: $ROS_HOME/baxter_dressing/')
         self.goal_tolerance = declare(self, 'goal_tolerance', 0.01,
-                                      'Largest joint error (rad) at the end of a success')
+                                      'Largest joint error (rad) at the end of a success',
+                                      low=0.0001, high=1.0)
         if min(self.real_time_factor, physics_rate, tick_rate, supervision_timeout,
                self.max_tip_speed, self.max_step) <= 0.0:
             raise StartupError('real_time_factor, physics_rate, tick_rate, '
@@ -130,7 +142,7 @@ class ArmSim(GuardedNode):
         self.hat_state = None
         self._complaints = RateLimitedLog(self.get_logger())
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.last_tick = time.monotonic()
+        self.last_tick = self.started_wall = time.monotonic()
         self.world_due = 0.0  # where the world's time should be after this tick
         # Without /clock the world's time runs with the wall (world_due keeps it within a
         # physics step), from here: stamps then say exactly when positions were reached.
@@ -168,6 +180,17 @@ class ArmSim(GuardedNode):
             f'arm_sim: {path}, '
             + (f'publishing /clock at {self.real_time_factor:g}x real time'
                if self.publish_clock else 'real time, no /clock'))
+
+    def diagnostics(self):
+        """Return what the arm does, whether it may move, and how fast the world runs."""
+        refusal = self._refusal()
+        wall = time.monotonic() - self.started_wall
+        values = {'trajectory': self.execution.id if self.execution else 'none',
+                  'permission': refusal or 'granted', 'world time (s)': f'{self.sim_time:.1f}',
+                  'achieved real-time factor': f'{self.sim_time / max(wall, 1e-6):.2f}',
+                  'waited for lagging nodes (s)': f'{self.waited:.1f}'}
+        moving = 'following a trajectory' if self.execution else 'still'
+        return DiagnosticStatus.OK, f'{moving}; {refusal or "may move"}', values
 
     def on_callback_error(self, what, error):
         """Stop the arm: one of its callbacks failed."""

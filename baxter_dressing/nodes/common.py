@@ -9,9 +9,11 @@ import sys
 import time
 
 from baxter_dressing.storage.private_files import PRIVATE_UMASK
-from rcl_interfaces.msg import ParameterDescriptor
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -48,11 +50,39 @@ STREAM_IN = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                        reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
-def declare(node, name, default, description, read_only=False):
-    """Declare a parameter with a description and return its value."""
-    return node.declare_parameter(
-        name, default, ParameterDescriptor(description=description,
-                                           read_only=read_only)).value
+def declare(node, name, default, description, read_only=True, low=None, high=None,
+            choices=()):
+    """
+    Declare a parameter whose descriptor says what it is and what it may be; return it.
+
+    A parameter is read at start-up and read-only, unless the node applies changes while it
+    runs (``read_only=False``, with an on-set callback that validates them): ``ros2 param
+    set`` never reports success for a change that does nothing. ``low`` and ``high`` give a
+    number's range (FloatingPointRange or IntegerRange, which rclpy enforces on every set),
+    ``choices`` a string's allowed values. A start-up value of the wrong type or outside
+    these stops the node with the reason (StartupError).
+    """
+    descriptor = ParameterDescriptor(description=description, read_only=read_only)
+    if not isinstance(default, bool) and (low is not None or high is not None):
+        if isinstance(default, int):
+            descriptor.integer_range = [IntegerRange(
+                from_value=int(low if low is not None else -2 ** 63),
+                to_value=int(high if high is not None else 2 ** 63 - 1), step=0)]
+        elif isinstance(default, float):
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=float(low if low is not None else -sys.float_info.max),
+                to_value=float(high if high is not None else sys.float_info.max), step=0.0)]
+    if choices:
+        descriptor.additional_constraints = f'one of: {", ".join(choices)}'
+    try:
+        value = node.declare_parameter(name, default, descriptor).value
+    except ParameterException as error:
+        raise StartupError(f'{node.get_name()} not started: parameter {name}: '
+                           f'{str(error)[:300]}') from None
+    if choices and value not in choices:
+        raise StartupError(f'{node.get_name()} not started: parameter {name} is {value!r}, '
+                           f'not one of {", ".join(choices)}')
+    return value
 
 
 class RateLimitedLog:
@@ -86,6 +116,7 @@ class StartupError(RuntimeError):
 
 
 ALIVE_TOPIC = '/dressing/alive'
+DIAGNOSTICS_PERIOD = 1.0  # s of wall time between /diagnostics messages
 WAKE_PERIOD = 0.1  # s of wall time: how soon a signal is noticed, whatever the clock does
 ALIVE_RATE = 30.0  # Hz (ROS clock) of every node's liveness heartbeat
 
@@ -106,9 +137,18 @@ class GuardedNode(Node):
 
     def __init__(self, node_name, **kwargs):
         """Create the node; see rclpy.node.Node."""
+        # Before Node.__init__: its time source subscribes to /clock through this class.
+        self.received = {}  # topic -> messages received
         super().__init__(node_name, **kwargs)
         self.callback_failures = 0
+        self.last_error = ''
+        self._failures_reported = 0
+        self._rates_from = (time.monotonic(), {})
         self._failure_log = RateLimitedLog(self.get_logger())
+        self._diagnostics_publisher = self.create_publisher(DiagnosticArray, '/diagnostics',
+                                                            10)
+        self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._alive_publisher = self.create_publisher(Header, ALIVE_TOPIC, STREAM)
         self.create_timer(1.0 / ALIVE_RATE, self._say_alive)
         # On the wall clock, whatever the node's clock: under use_sim_time a stopped /clock
@@ -126,9 +166,37 @@ class GuardedNode(Node):
     def on_shutdown(self):
         """Run while the node can still publish, before it is destroyed (override)."""
 
+    def diagnostics(self):
+        """Return (level, message, {key: value}) of the node's own health (override)."""
+        return DiagnosticStatus.OK, 'running', {}
+
+    def _publish_diagnostics(self):
+        """Publish the node's health on /diagnostics: state, rates, rejections, errors."""
+        level, message, values = self.diagnostics()
+        now = time.monotonic()
+        since, before = self._rates_from
+        elapsed = max(1e-6, now - since)
+        for topic, count in sorted(self.received.items()):
+            values[f'{topic} (Hz)'] = f'{(count - before.get(topic, 0)) / elapsed:.1f}'
+        self._rates_from = (now, dict(self.received))
+        values['callback failures'] = str(self.callback_failures)
+        if self.last_error:
+            values['last error'] = self.last_error
+            if self.callback_failures != self._failures_reported:
+                level, message = DiagnosticStatus.ERROR, f'a callback failed: {self.last_error}'
+        self._failures_reported = self.callback_failures
+        status = DiagnosticStatus(level=level, name=f'baxter_dressing: {self.get_name()}',
+                                  message=message[:200], hardware_id=self.get_name(),
+                                  values=[KeyValue(key=key, value=str(value)[:200])
+                                          for key, value in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics_publisher.publish(array)
+
     def _guard(self, callback, what, on_failure=None):
         def failed(error, args):
             self.callback_failures += 1
+            self.last_error = f'{what}: {type(error).__name__}: {str(error)[:120]}'
             self._failure_log.error(
                 what, f'{what}: {type(error).__name__}: {str(error)[:200]} (dropped; '
                       f'{self.callback_failures} callback failures so far)')
@@ -157,10 +225,15 @@ class GuardedNode(Node):
         return guarded
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
-        """Create a subscription whose callback is guarded."""
-        return super().create_subscription(
-            msg_type, topic, self._guard(callback, f'message on {topic}'), qos_profile,
-            **kwargs)
+        """Create a subscription whose callback is guarded and counted (for diagnostics)."""
+        guarded = self._guard(callback, f'message on {topic}')
+        name = topic if topic.startswith('/') else f'/{topic}'
+        self.received.setdefault(name, 0)
+
+        def counted(message):
+            self.received[name] = self.received.get(name, 0) + 1
+            return guarded(message)
+        return super().create_subscription(msg_type, topic, counted, qos_profile, **kwargs)
 
     def create_service(self, srv_type, srv_name, callback, **kwargs):
         """Create a service whose callback is guarded (a failure answers the response)."""

@@ -24,6 +24,7 @@ from baxter_dressing.nodes.common import (
 from baxter_dressing.storage.constraint_store import (
     ConstraintStore, default_database_path, StoreError)
 from baxter_dressing.storage.private_files import write_private_file
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Point
 from rcl_interfaces.msg import SetParametersResult
 
@@ -87,10 +88,12 @@ class ConstraintKnowledgeBase(GuardedNode):
                        'SQLite file of the knowledge base; empty: '
                        '$ROS_HOME/baxter_dressing/constraints.db')
         self.user_id = declare(self, 'user_id', 'default',
-                               'The person being dressed; changing it loads their constraints')
+                               'The person being dressed; changing it loads their constraints',
+                               read_only=False)
         self.initial_confidence = declare(
             self, 'initial_confidence', 1.0,
-            'Confidence of a newly inferred constraint (before any N_s or N_f count)')
+            'Confidence of a newly inferred constraint (before any N_s or N_f count)',
+            read_only=False, low=0.0, high=1.0)
         self.frame_id = declare(self, 'frame_id', 'base', 'Frame of the constraint markers')
         self.export_directory = declare(
             self, 'export_directory', '',
@@ -129,6 +132,12 @@ class ConstraintKnowledgeBase(GuardedNode):
         if store is not None:
             store.close()
         return super().destroy_node()
+
+    def diagnostics(self):
+        """Return the database in use and the records refused."""
+        return DiagnosticStatus.OK, f'user {self.user_id}', {
+            'database': str(self.database_path), 'user': self.user_id,
+            'rejected records': self.rejections}
 
     def _reject(self, kind, reason):
         self.rejections += 1

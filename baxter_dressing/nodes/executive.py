@@ -12,6 +12,7 @@ outbox and is resent until it is, also after a restart of either node.
 """
 
 import collections
+from dataclasses import asdict, fields
 import itertools
 import time
 
@@ -38,8 +39,10 @@ from baxter_dressing.robot_model import RIGHT_ARM_JOINTS
 from baxter_dressing.storage.constraint_store import default_database_path
 from baxter_dressing.storage.outbox import Outbox, OutboxError
 from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Point, PoseArray
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header, String
@@ -142,8 +145,11 @@ class ExecutiveNode(GuardedNode):
             'clock_jump': 'Seconds the clock may go back before the episode ends',
             'seed': 'Seed of the constraint activation draws',
         }
+        # Applied while the node runs (validated as a whole by ExecutiveConfig), but for the
+        # seed, whose draws begin at start-up.
         for name, description in descriptions.items():
-            config[name] = declare(self, name, getattr(defaults, name), description)
+            config[name] = declare(self, name, getattr(defaults, name), description,
+                                   read_only=name == 'seed')
         config['supervised_nodes'] = tuple(declare(
             self, 'supervised_nodes', ['arm_planner', 'constraint_kb'],
             'Nodes whose /dressing/alive heartbeat must be fresh for the arm to move '
@@ -161,6 +167,7 @@ class ExecutiveNode(GuardedNode):
         self.outbox = Outbox(outbox_path or default_database_path().parent
                              / 'executive_outbox.json')
         self.executive = Executive(self.config)
+        self.add_on_set_parameters_callback(self.on_parameters)
         self.episode_counter = itertools.count(1)
         self.episode_id = ''
         self.map_detail = ''
@@ -274,6 +281,29 @@ class ExecutiveNode(GuardedNode):
             self.dispatching = False
             self.events.clear()
 
+    def on_parameters(self, parameters):
+        """Apply changed tunables at once, or refuse them all with the reason."""
+        known = {item.name for item in fields(ExecutiveConfig)}
+        changes = {p.name: p.value for p in parameters if p.name in known}
+        if not changes:
+            return SetParametersResult(successful=True)
+        try:
+            config = ExecutiveConfig(**{**asdict(self.config), **changes})
+        except (TypeError, ValueError) as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        self.config = self.executive.config = config
+        self.get_logger().info('parameters now: ' + ', '.join(
+            f'{name} = {value!r}' for name, value in changes.items()))
+        return SetParametersResult(successful=True)
+
+    def diagnostics(self):
+        """Return the episode's state and what waits for the knowledge base."""
+        pending = len(self.outbox.pending)
+        level = DiagnosticStatus.OK if pending < 10 else DiagnosticStatus.WARN
+        return level, f'{self.executive.state} {self.episode_id}'.strip(), {
+            'state': self.executive.state, 'episode': self.episode_id or 'none',
+            'unacknowledged records': pending, 'outbox': str(self.outbox.path)}
+
     def on_callback_error(self, what, error):
         """Stop whatever moves and plan again: one of the callbacks failed."""
         self.dispatch(Fault(self.now(), f'internal error in {what}'))
@@ -355,9 +385,14 @@ class ExecutiveNode(GuardedNode):
         if record is None or record.id != self.map_request:
             return
         if not record.positions:
-            # Asked again from on_tick (the person may not be seen yet) until the deadline.
             self.map_detail = record.detail or 'an empty map'
-            self._complaints.warn('map', f'no reachability map yet: {self.map_detail}')
+            if record.detail.startswith('nobody seen'):
+                # Asked again from on_tick (the person may be seen soon) until the deadline.
+                self._complaints.warn('map', f'no reachability map yet: {self.map_detail}')
+                return
+            self.map_request = None  # a map for a person seen, with nowhere to reach: final
+            self._publish_state('failed')
+            self._fail_before_start(f'no reachability map: {self.map_detail}')
             return
         self.map_request = None
         feasible = FeasibleSet(record.anchor_part, np.array(record.positions),

@@ -69,17 +69,21 @@ class Ros2ControlBridge(GuardedNode):
                                   'A std_srvs/Trigger service that opens the gripper; empty: '
                                   'no gripper (the release answers false)', read_only=True)
         timeout = declare(self, 'supervision_timeout', 0.15,
-                          'Seconds after the last /user/motion or heartbeat before a halt')
+                          'Seconds after the last /user/motion or heartbeat before a halt',
+                          low=0.01, high=5.0)
         require_heartbeat = declare(self, 'require_heartbeat', True,
                                     'Move only while the heartbeat of the executive is fresh')
         self.max_tip_speed = declare(self, 'max_tip_speed', MAX_TIP_SPEED,
-                                     'Gripper speed cap (m/s) the re-timing keeps')
+                                     'Gripper speed cap (m/s) the re-timing keeps',
+                                     low=0.001, high=2.0)
         self.goal_tolerance = declare(self, 'goal_tolerance', 0.02,
-                                      'Largest joint error (rad) at the end of a success')
+                                      'Largest joint error (rad) at the end of a success',
+                                      low=0.0001, high=1.0)
         self.goal_time = declare(self, 'goal_time', 2.0,
                                  'Seconds past the end of a trajectory for the controller to '
-                                 'reach it before it counts as halted')
-        rate = declare(self, 'control_rate', 100.0, 'Hz of the supervision and progress check')
+                                 'reach it before it counts as halted', low=0.0, high=60.0)
+        rate = declare(self, 'control_rate', 100.0, 'Hz of the supervision and progress check',
+                       low=1.0, high=1000.0)
         if min(timeout, self.max_tip_speed, self.goal_tolerance, self.goal_time, rate) <= 0:
             raise StartupError('supervision_timeout, max_tip_speed, goal_tolerance, goal_time '
                                'and control_rate must be positive')

@@ -38,7 +38,8 @@ class SkeletonPublisher(GuardedNode):
                                   'Hidden limits instead of the profile ones, ";"-separated '
                                   '(e.g. "head.x > 0.9; head.y > -0.2"), or "none"')
         seed = declare(self, 'seed', 0, 'Seed of the randomness of the person and the Kinect')
-        rate = declare(self, 'rate', 30.0, 'Skeleton frames per second (the Kinect runs 30)')
+        rate = declare(self, 'rate', 30.0, 'Skeleton frames per second (the Kinect runs 30)',
+                       low=1.0, high=240.0)
         translation = declare(self, 'kinect_translation', [0.10, 0.0, 0.80],
                               'Position (m) of the kinect frame in base')
         rpy = declare(self, 'kinect_rpy', [0.0, 0.25, 0.0],
@@ -46,9 +47,11 @@ class SkeletonPublisher(GuardedNode):
         self.kinect_frame = declare(self, 'kinect_frame', 'kinect', 'Frame of /skeleton')
         self.base_frame = declare(self, 'base_frame', 'base', 'The robot base frame')
         self.joint_jitter = declare(self, 'joint_jitter', 0.003,
-                                    'Skeleton tracker jitter (m, standard deviation)')
+                                    'Skeleton tracker jitter (m, standard deviation)',
+                                    low=0.0, high=0.1)
         self.dropout_rate = declare(self, 'dropout_rate', 0.0,
-                                    'Probability that a frame has nobody tracked')
+                                    'Probability that a frame has nobody tracked',
+                                    low=0.0, high=1.0)
         self.loss_start = declare(self, 'tracking_loss_start', -1.0,
                                   'Seconds after start when tracking is lost; < 0: never')
         self.loss_after_motion = declare(
@@ -56,7 +59,7 @@ class SkeletonPublisher(GuardedNode):
             'Seconds after the first arm motion starts when tracking is lost (the arm '
             'occluding the Kinect, as in the paper); < 0: never')
         self.loss_duration = declare(self, 'tracking_loss_duration', 2.0,
-                                     'How long tracking stays lost (s)')
+                                     'How long tracking stays lost (s)', low=0.0, high=3600.0)
         try:
             profile = load_profile(named_config(profile_name, 'users'))
             if start_override:

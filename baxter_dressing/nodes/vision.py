@@ -29,6 +29,7 @@ from baxter_dressing.nodes.common import (
     STREAM)
 from baxter_dressing.nodes.conversions import (
     parts_to_pose_array, points_to_cloud, stamp_seconds)
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseArray
 import numpy as np
 from rclpy.clock import JumpThreshold
@@ -90,32 +91,39 @@ class Vision(GuardedNode):
                               'Position (m) of the kinect frame in base')
         rpy = declare(self, 'kinect_rpy', [0.0, 0.25, 0.0],
                       'Orientation of the kinect frame in base: roll, pitch, yaw (rad)')
-        gamma = declare(self, 'gamma', 0.5, 'Seconds a body part must be still to be stopped')
+        gamma = declare(self, 'gamma', 0.5, 'Seconds a body part must be still to be stopped',
+                        low=0.05, high=10.0)
         epsilon = declare(self, 'epsilon', 0.04,
-                          'Largest position change (m) over gamma that still counts as still')
+                          'Largest position change (m) over gamma that still counts as still',
+                          low=0.001, high=1.0)
         lost_frames = declare(self, 'lost_after_frames', 5,
-                              'Consecutive frames without a valid person before lost')
+                              'Consecutive frames without a valid person before lost',
+                              low=1, high=1000)
         self.lost_timeout = declare(self, 'lost_timeout', 0.15,
                                     'Seconds (ROS clock, by arrival) without a valid frame '
-                                    'before lost')
-        self.voxel_size = declare(self, 'voxel_size', 0.04, 'Occupancy voxel edge (m)')
+                                    'before lost', low=0.01, high=10.0)
+        self.voxel_size = declare(self, 'voxel_size', 0.04, 'Occupancy voxel edge (m)',
+                                  low=0.005, high=0.5)
         self.occupancy_every = declare(self, 'occupancy_every_n_frames', 3,
-                                       'Publish the occupancy every n valid frames')
+                                       'Publish the occupancy every n valid frames',
+                                       low=1, high=100)
         self.base_frame = declare(self, 'base_frame', 'base', 'The robot base frame')
         self.kinect_frame = declare(self, 'kinect_frame', 'kinect',
                                     'The frame skeletons must be in')
         watch_rate = declare(self, 'watchdog_rate', 30.0,
                              'Hz of the /user/motion stream, the lost-tracking and the '
-                             'expectation timeout checks')
+                             'expectation timeout checks', low=1.0, high=1000.0)
         self.future_tolerance = declare(
             self, 'future_tolerance', 0.5,
-            'Frames stamped further than this (s) ahead of the ROS clock are rejected')
+            'Frames stamped further than this (s) ahead of the ROS clock are rejected',
+            low=0.01, high=60.0)
         self.max_age = declare(self, 'max_age', 1.0,
                                'Frames stamped further than this (s) behind the clock are '
-                               'rejected as stale')
+                               'rejected as stale', low=0.01, high=60.0)
         self.clock_jump = declare(self, 'clock_jump', 1.0,
                                   'A step back of the clock or the stamps by more than this '
-                                  '(s) is a restart: the history is cleared')
+                                  '(s) is a restart: the history is cleared',
+                                  low=0.01, high=3600.0)
         if len(translation) != 3 or len(rpy) != 3:
             raise StartupError('kinect_translation and kinect_rpy need three numbers each')
         if min(gamma, epsilon, self.voxel_size, watch_rate, self.future_tolerance,
@@ -160,6 +168,13 @@ class Vision(GuardedNode):
         self.rejected += 1
         self._complaints.warn(kind, f'rejected skeleton ({self.rejected} so far): {reason}')
         self._apply(self.monitor.missing())
+
+    def diagnostics(self):
+        """Return the person's state, the frames taken and refused, the open expectations."""
+        level = DiagnosticStatus.OK if self.monitor.state != LOST else DiagnosticStatus.WARN
+        return level, f'the person is {self.monitor.state}', {
+            'valid frames': self.valid_frames, 'rejected frames': self.rejected,
+            'expectations watched': len(self.watchers)}
 
     def on_callback_error(self, what, error):
         """Declare the person lost (a callback failed): frames must prove them still again."""

@@ -21,7 +21,8 @@ import math
 from baxter_dressing.sim.simulated_user import parse_profile, ProfileError, SimulatedUser
 import numpy as np
 
-STANDING_ARMS = (('hanging', 0.45), ('bent', 0.40), ('crossed', 0.10), ('forward', 0.05))
+# Arms held straight out (the profile key allows it) are left out: nobody is dressed so.
+STANDING_ARMS = (('hanging', 0.45), ('bent', 0.45), ('crossed', 0.10))
 SEATED_ARMS = (('bent', 0.7), ('hanging', 0.3))
 LIMITATIONS = (('none', 0.5), ('close', 0.2), ('side', 0.15), ('both', 0.15))
 
