@@ -9,7 +9,7 @@ pytestmark = pytest.mark.ros
 
 
 def test_nodes_report_state_rates_and_errors(tmp_path):
-    """vision and constraint_kb report their state, topic rates and failures."""
+    """The vision and constraint_kb nodes report their state, topic rates and failures."""
     nodes = [NodeProcess('vision', {}, tmp_path),
              NodeProcess('constraint_kb', {'database_path': str(tmp_path / 'kb.db')},
                          tmp_path)]

@@ -1,9 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Parameters tell the truth: live ones take effect, bad values and read-only ones are refused."""
 
+import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
-import pytest
 from ros_harness import Client, NodeProcess
 
 pytestmark = pytest.mark.ros
