@@ -68,7 +68,7 @@ def test_executive_parameters_are_live_and_validated(tmp_path):
 
 
 def test_ranges_are_declared_and_enforced(tmp_path):
-    """vision's epsilon has a range that ros2 param describe shows and a set cannot leave."""
+    """The epsilon of vision has a range that describe shows and a set cannot leave."""
     node = NodeProcess('vision', {}, tmp_path)
     client = Client()
     try:
