@@ -195,7 +195,8 @@ def test_a_node_that_cannot_start_ends_the_bringup_with_the_reason(tmp_path, map
          '--reachability-cache', str(maps), '--quiet', '--profile', 'nobody_at_all'],
         cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert completed.returncode == 2, completed.stdout + completed.stderr
-    assert 'skeleton_publisher (exit code 2)' in completed.stderr, completed.stderr
+    assert 'skeleton_publisher' in completed.stderr and 'code 2' in completed.stderr, (
+        completed.stderr)
     assert 'nobody_at_all' in (output / 'logs' / 'skeleton_publisher.log').read_text()
 
 

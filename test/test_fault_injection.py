@@ -82,8 +82,9 @@ def test_clock_source_restart_then_a_new_episode_succeeds(tmp_path, maps):
     system = System(tmp_path, maps, start='0.9,0.0', limits='none', real_time_factor=1.0)
     try:
         client = system.client
-        start_moving(system)
-        system.kill('arm_sim')
+        assert client.call('executive/start', timeout=60).success
+        assert client.spin_until(lambda: 'executing' in client.states, 120), system.logs()
+        system.kill('arm_sim')  # at once: what is tested is the recovery, not the travel
         client.spin_for(1.0)
         system.start('arm_sim')
         assert client.spin_until(lambda: client.reports, 120), system.logs()

@@ -19,7 +19,7 @@ goals:
     user_step:
       action: forwards
       body_part: right_arm
-      amount: 0.15
+      amount: 0.10  # the arm's centre; the hand swings about twice as far, into the loop
       text: Please put your right hand through the strap I am holding.
   - name: right_strap_at_shoulder
     body_part: torso
@@ -37,7 +37,7 @@ goals:
     user_step:
       action: forwards
       body_part: left_arm
-      amount: 0.15
+      amount: 0.10  # the arm's centre; the hand swings about twice as far, into the loop
       text: Please put your left hand through the strap I am holding.
   - name: left_strap_at_shoulder
     body_part: torso
