@@ -17,7 +17,6 @@ import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -96,8 +95,9 @@ class SystemClient:
             parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        # Only what the tests read: the client handles one message per spin, and a client
+        # that falls behind injects its faults late.
         self.states, self.reports, self.transcript, self.tips = [], [], [], []
-        self.joint_states = []
         node = self.node
         node.create_subscription(String, 'dressing/state',
                                  lambda m: self.states.append(m.data), LATCHED)
@@ -105,8 +105,6 @@ class SystemClient:
         node.create_subscription(String, 'dressing/transcript',
                                  lambda m: self.transcript.append(m.data), RELIABLE)
         node.create_subscription(PoseStamped, 'robot/right_gripper/pose', self._on_tip,
-                                 SENSOR_IN)
-        node.create_subscription(JointState, 'robot/joint_states', self.joint_states.append,
                                  SENSOR_IN)
 
     def _on_report(self, message):

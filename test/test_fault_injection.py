@@ -36,7 +36,8 @@ def start_moving(system):
     start = client.tips[-1][1]
     assert client.spin_until(
         lambda: np.linalg.norm(client.tips[-1][1] - start) > 0.03, 20), system.logs()
-    assert not client.reports, 'the episode ended before the fault could be injected'
+    assert client.states[-1] == 'executing' and not client.reports, (
+        'the episode moved on before the fault could be injected', client.states)
 
 
 # node killed -> what the episode must do once it is back: resume and succeed, or end with
@@ -144,5 +145,27 @@ def test_ctrl_c_of_the_executive_halts_the_arm_and_exits_cleanly(tmp_path, maps)
         assert 'Traceback' not in log and 'halt: the executive is shutting down' in log
         assert client.spin_until(lambda: client.reports, 10)
         assert client.reports[-1].reason == 'aborted: the executive was shut down'
+    finally:
+        system.close()
+
+
+def test_start_refuses_without_a_garment_in_the_gripper(tmp_path, maps):
+    """After the hat went on, a second start is refused until a new hat is in the gripper."""
+    system = System(tmp_path, maps, start='0.9,0.0', limits='none')
+    try:
+        client = system.client
+        assert client.call('executive/start', timeout=60).success
+        assert client.spin_until(lambda: client.reports, 150), system.logs()
+        assert client.reports[-1].success
+        refused = client.call('executive/start', timeout=10)
+        assert not refused.success and 'holds no hat' in refused.message, refused.message
+        assert 'reset_garment' in refused.message
+        assert client.call('arm_sim/reset_garment', timeout=10).success
+        client.spin_for(1.0)
+        assert client.call('executive/start', timeout=10).success
+        aborted = client.call('executive/abort', timeout=10)
+        assert aborted.success
+        nothing = client.call('executive/abort', timeout=10)
+        assert not nothing.success and 'no episode is running' in nothing.message
     finally:
         system.close()

@@ -597,11 +597,12 @@ class GarmentRecord:
 
     KIND = 'garment'
     FIELDS = {'garment': _choice('hat', 'backpack', 'none'), 'state': _text(200),
-              'worn': _optional(_boolean), 'stamp': _stamp}
+              'worn': _optional(_boolean), 'stamp': _stamp, 'held': _optional(_boolean)}
     garment: str
     state: str
     worn: bool = None
     stamp: float = 0.0
+    held: bool = None  # the gripper holds the garment, ready for an episode
 
 
 RECORD_TYPES = {cls.KIND: cls for cls in (

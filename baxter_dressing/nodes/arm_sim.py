@@ -461,15 +461,17 @@ class ArmSim(GuardedNode):
             state = ', '.join(f'{side} strap {self.backpack.states[side]}'
                               for side in ('right', 'left'))
             worn = self.backpack.worn if self.backpack.active is None else None
+            held = self.backpack.states['right'] == 'held'
         elif self.garment == 'hat':
             state = self.hat_state or 'held'
             worn = {'on_head': True, 'off_head': False}.get(state)
+            held = state == 'held'
         else:
-            state, worn = 'no garment', None
+            state, worn, held = 'no garment', None, None
         if state != self.garment_state:
             self.garment_state = state
             self.garment_publisher.publish(String(data=encode(GarmentRecord(
-                self.garment, state, worn, self.world_seconds()))))
+                self.garment, state, worn, self.world_seconds(), held))))
             self.get_logger().info(f'{self.garment}: {state}')
 
     def _publish_hat(self):

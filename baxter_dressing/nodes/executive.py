@@ -360,6 +360,12 @@ class ExecutiveNode(GuardedNode):
         if self.map_request is not None:
             response.success, response.message = False, 'already starting'
             return response
+        if self.garment is not None and self.garment.held is False:
+            response.success = False
+            response.message = (f'the gripper holds no {self.garment.garment} '
+                                f'({self.garment.state}): put one in (in simulation: '
+                                f'/arm_sim/reset_garment) and start again')
+            return response
         # Unique across restarts: the knowledge base keys its history by episode id.
         self.episode_id = (f'{self.user_id}-{self.template.name}-'
                            f'{time.strftime("%Y%m%dT%H%M%S")}-{next(self.episode_counter)}')

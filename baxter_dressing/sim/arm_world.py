@@ -91,6 +91,7 @@ class ArmWorld:
         self.hat = None
         self.hat_constraint = None
         self.hat_still_since = None
+        self.hat_rested = False  # decided on or off the head: it takes a clear move to undo
         if with_hat:
             self._make_hat()
             self.attach_hat()
@@ -186,6 +187,7 @@ class ArmWorld:
             pybullet.removeConstraint(self.hat_constraint, physicsClientId=self.client)
             self.hat_constraint = None
             self.hat_still_since = None
+            self.hat_rested = False
             return True
         return False
 
@@ -199,8 +201,10 @@ class ArmWorld:
             return 'held', position
         speed = float(np.linalg.norm(pybullet.getBaseVelocity(self.hat,
                                                               physicsClientId=c)[0]))
-        if speed > 0.02:
+        # A hat at rest jitters in the physics; once decided, only a clear move undoes it.
+        if speed > (0.1 if self.hat_rested else 0.02):
             self.hat_still_since = None
+            self.hat_rested = False
             return 'falling', position
         if self.hat_still_since is None:
             self.hat_still_since = now
@@ -208,6 +212,7 @@ class ArmWorld:
             return 'falling', position
         touching_head = self.head_body is not None and bool(pybullet.getContactPoints(
             self.hat, self.head_body, physicsClientId=c))
+        self.hat_rested = True
         return ('on_head' if touching_head else 'off_head'), position
 
     # ------------------------------------------------------------------ the arm
