@@ -32,6 +32,7 @@ executive:
     release_timeout: 5.0       # s for the gripper to confirm a release
     verdict_margin: 5.0        # s past request_timeout for vision's verdict
     clock_jump: 1.0            # s the clock may step back before the episode ends
+    retry_delay: 0.5           # s before a trajectory the arm refused or stopped is replanned
     # The arm moves only while these nodes' /dressing/alive heartbeats are fresh.
     supervised_nodes: [arm_planner, constraint_kb]
     outbox_path: ''            # empty: $ROS_HOME/baxter_dressing/executive_outbox.json

@@ -4,14 +4,13 @@
 import os
 import pathlib
 import signal
-import subprocess
 import time
 
 from baxter_dressing.bringup_description import load_description, node_overrides
 from baxter_dressing.core.records import decode, EpisodeReportRecord, RecordError
 from baxter_dressing.nodes.common import LATCHED, RELIABLE, SENSOR_IN
 from baxter_dressing.resources import config_path
-from baxter_dressing.tools.episode import start_nodes
+from baxter_dressing.tools.episode import start_nodes, stop_nodes
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 import rclpy
@@ -70,17 +69,7 @@ class System:
         """Stop the client and every node (SIGINT, then SIGKILL)."""
         if self.client is not None:
             self.client.close()
-        for process, _ in self.processes.values():
-            if process.poll() is None:
-                os.killpg(process.pid, signal.SIGINT)
-        deadline = time.monotonic() + 10.0
-        for process, log in self.processes.values():
-            try:
-                process.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                os.killpg(process.pid, signal.SIGKILL)
-                process.wait()
-            log.close()
+        stop_nodes(self.processes, timeout=10.0)
 
 
 class SystemClient:

@@ -12,9 +12,10 @@ import math
 from bad_inputs import record_corpus, text_corpus
 from baxter_dressing.core.constraints import MAX_COORDINATE
 from baxter_dressing.core.records import check_user_id
+from baxter_dressing.nodes.conversions import joints_to_pose_array
 from baxter_dressing.storage.constraint_store import ConstraintStore
 from builtin_interfaces.msg import Duration, Time
-from geometry_msgs.msg import Pose, PoseArray
+from geometry_msgs.msg import PoseArray
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -40,18 +41,9 @@ ARM = [f'right_{j}' for j in ('s0', 's1', 'e0', 'e1', 'w0', 'w1', 'w2')]
 
 def pose_array(points, frame='kinect', sec=None, nanosec=0, client=None):
     """Return a PoseArray of (x, y, z) points with a given stamp (default: now)."""
-    message = PoseArray()
-    message.header.frame_id = frame
-    if sec is None:
-        message.header.stamp = client.node.get_clock().now().to_msg()
-    else:
-        message.header.stamp = Time(sec=sec, nanosec=nanosec)
-    for point in points:
-        pose = Pose()
-        pose.position.x, pose.position.y, pose.position.z = (float(v) for v in point)
-        pose.orientation.w = 1.0
-        message.poses.append(pose)
-    return message
+    stamp = (client.node.get_clock().now().to_msg() if sec is None
+             else Time(sec=sec, nanosec=nanosec))
+    return joints_to_pose_array(points, frame, stamp)
 
 
 def skeleton_corpus(client):

@@ -249,3 +249,14 @@ def test_config_refuses_values_that_cannot_work(changes):
     """A configuration that cannot work is refused with the parameter's name."""
     with pytest.raises(ValueError, match=next(iter(changes))):
         ExecutiveConfig(**changes)
+
+
+def test_a_refused_trajectory_is_retried_after_a_delay_not_at_once():
+    """The arm refuses (supervision not yet up): replanned after retry_delay, not at once."""
+    clock = Clock(Executive(ExecutiveConfig(retry_delay=0.5)))
+    token = executing(clock)
+    commands = clock.send(ExecutionFinished(token, False, 'no motion state from vision yet'))
+    assert not of(commands, PlanGoal)
+    assert not of(clock.advance(0.4), PlanGoal)
+    (replan,) = of(clock.advance(0.2), PlanGoal)
+    assert replan.replan

@@ -78,6 +78,7 @@ class ExecutiveConfig:
     release_timeout: float = 5.0
     verdict_margin: float = 5.0
     clock_jump: float = 1.0
+    retry_delay: float = 0.5
     supervised_nodes: tuple = ()
     seed: int = 0
 
@@ -92,7 +93,8 @@ class ExecutiveConfig:
             if not isinstance(value, (int, float)) or not 0.0 < value < 1e6:
                 raise ValueError(f'{name} must be a positive number of seconds or metres, '
                                  f'got {value!r}')
-        for name in ('relax_margin', 'min_move', 'execution_margin', 'verdict_margin'):
+        for name in ('relax_margin', 'min_move', 'execution_margin', 'verdict_margin',
+                     'retry_delay'):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not 0.0 <= value < 1e6:
                 raise ValueError(f'{name} must be >= 0, got {value!r}')
@@ -320,6 +322,7 @@ class Executive:
         self.deadline = None       # (time, what runs out) of the current state's wait
         self.waiting_since = None  # when the person was last asked to hold still
         self.plan_duration = 0.0
+        self.retry_after = None    # a trajectory the arm refused or stopped: not before this
         self.plan_failures = 0     # plans the planner did not answer in time, in a row
         self.driver_failures = 0   # trajectories the arm driver did not finish in time
         self.counts = {'interactions': 0, 'failed_requests': 0, 'unanswered_requests': 0,
@@ -421,6 +424,9 @@ class Executive:
             self._say(commands, f'The arm stopped before the goal ({event.reason}).')
             self._wait_for_still()
             self.needs_replan = True
+            # Whatever stopped it (supervision not yet established after a restart, say)
+            # may take a moment to clear: replanning at once would spend every replan.
+            self.retry_after = self.clock + self.config.retry_delay
             self._try_plan(commands)
             return
         goal = self.template.goals[self.goal_index]
@@ -648,6 +654,9 @@ class Executive:
             return
         if self._stale_vision(self.clock):
             return
+        if self.retry_after is not None and self.clock < self.retry_after:
+            return
+        self.retry_after = None
         replan = self.needs_replan
         if replan:
             self.counts['replans'] += 1

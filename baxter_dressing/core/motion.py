@@ -34,52 +34,61 @@ LOST = 'lost'
 MOTION_STATES = (STOPPED, MOVING, LOST)
 
 
-class StoppedDetector:
-    """The stopped test for one body part over a sliding window of timestamped poses."""
+class _Window:
+    """Timestamped samples over the last gamma seconds, with one sample proving coverage."""
 
-    def __init__(self, gamma, epsilon, angular_epsilon=0.5):
-        """Create a detector; ``gamma`` in seconds, ``epsilon`` in metres."""
-        if gamma <= 0.0 or epsilon <= 0.0 or angular_epsilon <= 0.0:
-            raise ValueError('gamma, epsilon and angular_epsilon must be positive')
+    def __init__(self, gamma):
+        """Keep ``gamma`` seconds of samples."""
         self.gamma = float(gamma)
-        self.epsilon = float(epsilon)
-        self.angular_epsilon = float(angular_epsilon)
         self._samples = deque()
 
     def reset(self):
         """Forget every sample (after the person was lost)."""
         self._samples.clear()
 
-    def add(self, stamp, pose):
-        """Add the pose seen at ``stamp`` seconds; raise ValueError if time went backwards."""
+    def add(self, stamp, sample):
+        """Add the sample seen at ``stamp`` seconds; raise ValueError if time went backwards."""
         if self._samples and stamp < self._samples[-1][0]:
             raise ValueError(f'timestamp {stamp:.3f} is before the last one '
                              f'{self._samples[-1][0]:.3f}')
-        self._samples.append((float(stamp), pose))
+        self._samples.append((float(stamp), sample))
         window_start = stamp - self.gamma
         # Keep exactly one sample at or before the window start: it proves coverage.
         while len(self._samples) >= 2 and self._samples[1][0] <= window_start:
             self._samples.popleft()
 
+    def window(self):
+        """Return the samples of the last gamma seconds, or None before gamma was covered."""
+        if not self._samples:
+            return None
+        window_start = self._samples[-1][0] - self.gamma
+        if self._samples[0][0] > window_start + 1e-9:
+            return None
+        return [sample for stamp, sample in self._samples if stamp >= window_start - 1e-9]
+
+
+class StoppedDetector(_Window):
+    """The stopped test for one body part over a sliding window of timestamped poses."""
+
+    def __init__(self, gamma, epsilon, angular_epsilon=0.5):
+        """Create a detector; ``gamma`` in seconds, ``epsilon`` in metres."""
+        if gamma <= 0.0 or epsilon <= 0.0 or angular_epsilon <= 0.0:
+            raise ValueError('gamma, epsilon and angular_epsilon must be positive')
+        super().__init__(gamma)
+        self.epsilon = float(epsilon)
+        self.angular_epsilon = float(angular_epsilon)
+
     def is_stopped(self):
         """Return True when the part has been still (within epsilon) for the last gamma s."""
-        if not self._samples:
+        window = self.window()
+        if window is None:
             return False
-        newest_stamp, newest = self._samples[-1]
-        window_start = newest_stamp - self.gamma
-        if self._samples[0][0] > window_start + 1e-9:
-            return False
-        for stamp, pose in self._samples:
-            if stamp < window_start - 1e-9:
-                continue
-            if position_distance(pose, newest) >= self.epsilon:
-                return False
-            if angle_between(pose, newest) >= self.angular_epsilon:
-                return False
-        return True
+        newest = window[-1]
+        return all(position_distance(pose, newest) < self.epsilon
+                   and angle_between(pose, newest) < self.angular_epsilon for pose in window)
 
 
-class PointsStoppedDetector:
+class PointsStoppedDetector(_Window):
     """
     The stopped test on a few points (a part's joints): each within epsilon of where it is.
 
@@ -94,34 +103,19 @@ class PointsStoppedDetector:
         """Create a detector; ``gamma`` in seconds, ``epsilon`` in metres."""
         if gamma <= 0.0 or epsilon <= 0.0:
             raise ValueError('gamma and epsilon must be positive')
-        self.gamma = float(gamma)
+        super().__init__(gamma)
         self.epsilon = float(epsilon)
-        self._samples = deque()
-
-    def reset(self):
-        """Forget every sample."""
-        self._samples.clear()
 
     def add(self, stamp, points):
         """Add the (k, 3) points seen at ``stamp``; raise ValueError if time went backwards."""
-        if self._samples and stamp < self._samples[-1][0]:
-            raise ValueError(f'timestamp {stamp:.3f} is before the last one '
-                             f'{self._samples[-1][0]:.3f}')
-        self._samples.append((float(stamp), np.asarray(points, dtype=float)))
-        window_start = stamp - self.gamma
-        while len(self._samples) >= 2 and self._samples[1][0] <= window_start:
-            self._samples.popleft()
+        super().add(stamp, np.asarray(points, dtype=float))
 
     def is_stopped(self):
-        """Return True when every point stayed within epsilon of its newest for gamma s."""
-        if not self._samples:
+        """Return True when every point stayed within epsilon of where it is for gamma s."""
+        window = self.window()
+        if window is None:
             return False
-        newest_stamp = self._samples[-1][0]
-        window_start = newest_stamp - self.gamma
-        if self._samples[0][0] > window_start + 1e-9:
-            return False
-        window = np.array([points for stamp, points in self._samples
-                           if stamp >= window_start - 1e-9])
+        window = np.array(window)
         reference = window[-self.reference_frames:].mean(axis=0)
         return float(np.max(np.linalg.norm(window - reference, axis=2))) < self.epsilon
 

@@ -472,7 +472,8 @@ class ArmSim(GuardedNode):
             self.garment_state = state
             self.garment_publisher.publish(String(data=encode(GarmentRecord(
                 self.garment, state, worn, self.world_seconds(), held))))
-            self.get_logger().info(f'{self.garment}: {state}')
+            if self.garment != 'hat':  # the hat's state is logged with /sim/hat
+                self.get_logger().info(f'{self.garment}: {state}')
 
     def _publish_hat(self):
         if self.garment != 'hat':

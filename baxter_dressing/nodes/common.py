@@ -253,7 +253,11 @@ class GuardedNode(Node):
                                     **kwargs)
 
 
+_signalled = []  # set once Ctrl-C or SIGTERM arrived
+
+
 def _interrupt(signum, frame):
+    _signalled.append(signum)
     raise KeyboardInterrupt
 
 
@@ -277,6 +281,7 @@ def run(node_class, args=None, executor_class=None):
     node = None
     try:
         signal.signal(signal.SIGTERM, _interrupt)
+        signal.signal(signal.SIGINT, _interrupt)
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = node_class()
         executor = (executor_class or SingleThreadedExecutor)()
@@ -290,6 +295,11 @@ def run(node_class, args=None, executor_class=None):
         exit_code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:  # noqa: B902
+        # A signal that lands inside rclpy's C++ code (taking a message) can surface as a
+        # RuntimeError of the binding instead of a KeyboardInterrupt: it is the same stop.
+        if not _signalled:
+            raise
     finally:
         _shut_down(node)
     if exit_code:

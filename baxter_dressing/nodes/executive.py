@@ -143,6 +143,8 @@ class ExecutiveNode(GuardedNode):
             'release_timeout': 'Seconds for the gripper to confirm a release',
             'verdict_margin': 'Seconds past request_timeout to wait for the verdict of vision',
             'clock_jump': 'Seconds the clock may go back before the episode ends',
+            'retry_delay': 'Seconds before a trajectory the arm refused or stopped is planned '
+                           'again',
             'seed': 'Seed of the constraint activation draws',
         }
         # Applied while the node runs (validated as a whole by ExecutiveConfig), but for the
