@@ -79,7 +79,14 @@ def test_kill_while_the_arm_moves(tmp_path, maps, victim):
 
 
 def test_clock_source_restart_then_a_new_episode_succeeds(tmp_path, maps):
-    """After arm_sim restarts (the clock starts again at 0), vision and the rest recover."""
+    """
+    After arm_sim restarts (the clock starts again at 0), vision and the rest recover.
+
+    The episode under way either ends because the executive saw the clock go back, or, when
+    discovery of the new /clock publisher took so long that the clock was already near where
+    it stopped (seen under load in CI), carries on and dresses the person: both are safe.
+    What must not happen is a node stuck on the old time, so a second episode must succeed.
+    """
     system = System(tmp_path, maps, start='0.9,0.0', limits='none', real_time_factor=1.0)
     try:
         client = system.client
@@ -89,8 +96,11 @@ def test_clock_source_restart_then_a_new_episode_succeeds(tmp_path, maps):
         client.spin_for(1.0)
         system.start('arm_sim')
         assert client.spin_until(lambda: client.reports, 120), system.logs()
-        assert 'clock jumped back' in client.reports[-1].reason
+        first = client.reports[-1]
+        assert 'clock jumped back' in first.reason or first.success, (first, system.logs())
         client.reports.clear()
+        if first.success:
+            assert client.call('arm_sim/reset_garment', timeout=30).success
         response = client.call('executive/start', timeout=60)
         assert response is not None and response.success, response
         assert client.spin_until(lambda: client.reports, 150), system.logs()
