@@ -26,6 +26,7 @@ TOOLS = {
     'dressing_benchmark_safety': 'baxter_dressing.tools.benchmark_safety:main',
     'dressing_reachability': 'baxter_dressing.tools.maps:main',
     'dressing_check_driver': 'baxter_dressing.tools.check_driver:main',
+    'dressing_record': 'baxter_dressing.tools.record:main',
 }
 
 
@@ -46,6 +47,7 @@ setup(
         ('share/' + PACKAGE + '/config/users', share('config/users/*.yaml')),
         ('share/' + PACKAGE + '/urdf', share('urdf/*.urdf')),
         ('share/' + PACKAGE + '/launch', share('launch/*.py')),
+        ('share/' + PACKAGE + '/rviz', share('rviz/*.rviz')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -39,14 +39,14 @@ class ArgumentSpec:
 ARGUMENT_KINDS = ('string', 'integer', 'double', 'bool')
 
 
-def _read(path):
+def _read(path, required='nodes'):
     path = pathlib.Path(path)
     try:
         data = yaml.safe_load(path.read_text(encoding='utf-8'))
     except (OSError, yaml.YAMLError) as error:
         raise DescriptionError(f'cannot read {path}: {error}') from None
-    if not isinstance(data, dict) or not isinstance(data.get('nodes'), list):
-        raise DescriptionError(f'{path}: expected a "nodes" list')
+    if not isinstance(data, dict) or (required and not isinstance(data.get(required), list)):
+        raise DescriptionError(f'{path}: expected a "{required}" list')
     return path, data
 
 
@@ -163,3 +163,24 @@ def node_overrides(arguments, values):
         for node, parameter in arguments[argument]:
             overrides.setdefault(node, {})[parameter] = value
     return overrides
+
+
+def camera_pose(path):
+    """
+    Return (translation, rpy, frame) of the Kinect from ``config/kinect.yaml`` at ``path``.
+
+    The one place the camera pose is set: vision and skeleton_publisher load the file as a
+    parameter file, the launch file's static transform base -> kinect reads it here.
+    """
+    path, data = _read(path, required=None)
+    values = ((data.get('/**') or {}).get('ros__parameters') or {})
+    try:
+        translation = [float(v) for v in values['kinect_translation']]
+        rpy = [float(v) for v in values['kinect_rpy']]
+        frame = str(values.get('kinect_frame', 'kinect'))
+    except (KeyError, TypeError, ValueError) as error:
+        raise DescriptionError(f'{path}: kinect_translation and kinect_rpy must be lists of '
+                               f'numbers ({error})') from None
+    if len(translation) != 3 or len(rpy) != 3:
+        raise DescriptionError(f'{path}: kinect_translation and kinect_rpy need three numbers')
+    return translation, rpy, frame

@@ -105,3 +105,15 @@ def right_arm_frames(positions):
 def tip_position(positions):
     """Return the right gripper tip (``right_gripper``) in ``base`` for 7 joint positions."""
     return right_arm_frames(positions)[-1][:3, 3].copy()
+
+
+# The gripper and the garment it holds, from the wrist to the tip.
+GRIPPER_RADIUS = 0.05
+
+
+def right_arm_capsules(positions):
+    """Return [(start, end, radius)] in ``base``: the right arm's links for 7 joint positions."""
+    origins = [frame[:3, 3] for frame in right_arm_frames(positions)]
+    radii = [CAPSULE_RADIUS[entry[1]] for entry in ARM_CHAIN] + [GRIPPER_RADIUS]
+    return [(origins[i], origins[i + 1], radii[i]) for i in range(len(origins) - 1)
+            if np.linalg.norm(origins[i + 1] - origins[i]) > 1e-6]

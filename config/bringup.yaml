@@ -7,10 +7,10 @@ nodes:
     clock_source: true
     simulation: true         # left out on real hardware (sim:=false, --hardware)
   - name: skeleton_publisher
-    parameters: [skeleton_publisher.yaml]
+    parameters: [skeleton_publisher.yaml, kinect.yaml]
     simulation: true
   - name: vision
-    parameters: [vision.yaml]
+    parameters: [vision.yaml, kinect.yaml]   # kinect.yaml: the camera pose, in one place
   - name: constraint_kb
     parameters: [constraint_kb.yaml]
   - name: arm_planner

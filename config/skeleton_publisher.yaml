@@ -9,10 +9,7 @@ skeleton_publisher:
     limits_override: ''
     seed: 0
     rate: 30.0
-    # Must match vision's extrinsic.
-    kinect_translation: [0.10, 0.0, 0.80]
-    kinect_rpy: [0.0, 0.25, 0.0]
-    kinect_frame: kinect
+    # The Kinect's pose (kinect_translation, kinect_rpy, kinect_frame): config/kinect.yaml.
     base_frame: base
     joint_jitter: 0.003
     dropout_rate: 0.0
@@ -21,3 +18,5 @@ skeleton_publisher:
     tracking_loss_duration: 2.0
     # Tracking lost this long after the first arm motion starts (occlusion); < 0: never.
     tracking_loss_after_motion: -1.0
+    # Hide the joints behind the robot's arm (sent NaN), as a depth camera would.
+    occlusion: true

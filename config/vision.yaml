@@ -1,10 +1,7 @@
 # Parameters of the vision node.
 vision:
   ros__parameters:
-    # The Kinect's pose in base: on Baxter's head, looking 0.25 rad down.
-    kinect_translation: [0.10, 0.0, 0.80]
-    kinect_rpy: [0.0, 0.25, 0.0]
-    kinect_frame: kinect
+    # The Kinect's pose (kinect_translation, kinect_rpy, kinect_frame): config/kinect.yaml.
     base_frame: base
     # Stopped (section 3.1): every joint that places a body part stays, over the last gamma
     # seconds, within epsilon of where it is now (the mean of the two newest frames). Joints
@@ -27,3 +24,6 @@ vision:
     future_tolerance: 0.5
     max_age: 1.0
     clock_jump: 1.0
+    # A joint the tracker does not see (NaN) is held where it was last seen this long (s);
+    # hidden longer, or a part with none of its joints seen, the person counts as moving.
+    occlusion_hold: 1.0

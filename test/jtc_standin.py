@@ -10,7 +10,6 @@ for both of Baxter's arms. It enforces nothing: limits are the bridge's job.
 """
 
 import sys
-import time
 
 import numpy as np
 import rclpy
@@ -48,19 +47,25 @@ class StandIn(Node):
         times = [0.0] + [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
                          for p in message.points]
         positions = np.array([start] + [list(p.positions) for p in message.points])
-        self.plan = (time.monotonic(), names, np.array(times), positions)
+        self.plan = (self._seconds(), names, np.array(times), positions)
+
+    def _seconds(self):
+        return self.get_clock().now().nanoseconds * 1e-9
 
     def on_tick(self):
         """Move along the plan and publish the joint states."""
+        # One reading of the clock for both the positions and their stamp: a preemption
+        # between two readings would make the stamps lie about when the arm was there.
+        now = self.get_clock().now()
         if self.plan is not None:
             began, names, times, positions = self.plan
-            elapsed = time.monotonic() - began
+            elapsed = now.nanoseconds * 1e-9 - began
             for index, name in enumerate(names):
                 self.positions[name] = float(np.interp(elapsed, times, positions[:, index]))
             if elapsed >= times[-1]:
                 self.plan = None
         message = JointState(name=NAMES, position=[self.positions[n] for n in NAMES])
-        message.header.stamp = self.get_clock().now().to_msg()
+        message.header.stamp = now.to_msg()
         self.publisher.publish(message)
 
 

@@ -107,3 +107,36 @@ def test_launch_file_has_the_switches_and_ends_on_a_failed_node():
     for text in ("'sim'", "'bridge'", 'argument_specs', 'typed_value', 'OnProcessExit',
                  'Shutdown', 'use_sim_time', 'load_bridge'):
         assert text in source, text
+
+
+def test_the_camera_pose_is_set_in_one_place():
+    """config/kinect.yaml holds it; vision and skeleton_publisher load it; no node file does."""
+    from baxter_dressing.bringup_description import camera_pose
+    translation, rpy, frame = camera_pose(ROOT / 'config' / 'kinect.yaml')
+    assert translation == [0.10, 0.0, 0.80] and rpy == [0.0, 0.25, 0.0] and frame == 'kinect'
+    nodes, _ = load_description(ROOT / 'config' / 'bringup.yaml')
+    loading = {node.name for node in nodes
+               if ROOT / 'config' / 'kinect.yaml' in node.parameter_files}
+    assert loading == {'vision', 'skeleton_publisher'}
+    for path in (ROOT / 'config').glob('*.yaml'):
+        if path.name != 'kinect.yaml':
+            assert 'kinect_translation:' not in path.read_text(), path
+
+
+def test_the_rviz_view_shows_topics_the_package_publishes():
+    """rviz/dressing.rviz: fixed frame base; every topic it names is in the README's tables."""
+    import yaml
+    view = yaml.safe_load((ROOT / 'rviz' / 'dressing.rviz').read_text())
+    manager = view['Visualization Manager']
+    assert manager['Global Options']['Fixed Frame'] == 'base'
+    readme = (ROOT / 'README.md').read_text()
+    topics = []
+    for display in manager['Displays']:
+        for key in ('Topic', 'Description Topic'):
+            if key in display:
+                topics.append(display[key]['Value'])
+    assert '/sim/markers' in topics and '/robot_description' in topics
+    for topic in topics:
+        assert f'`{topic}`' in readme, topic
+    setup = (ROOT / 'setup.py').read_text()
+    assert "share('rviz/*.rviz')" in setup

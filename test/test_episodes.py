@@ -173,13 +173,35 @@ def test_person_who_never_responds(tmp_path, maps):
     assert report['unanswered_requests'] == 2
 
 
+def assert_recording_reads_back(path):
+    """Check the episode's MCAP has the package's topics, each decoded from its schema."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    with open(path, 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        topics = {channel.topic for channel in reader.get_summary().channels.values()}
+        for topic in ('/skeleton', '/user/motion', '/dressing/episode', '/robot_description',
+                      '/sim/markers', '/robot/joint_states', '/user/occlusion'):
+            assert topic in topics, (topic, sorted(topics))
+        last = {}
+        for _, channel, _, message in reader.iter_decoded_messages():
+            last[channel.topic] = message
+    assert len(last['/skeleton'].poses) == 15
+    assert '<robot' in last['/robot_description'].data
+    assert '"episode_report"' in last['/dressing/episode'].data
+    assert {m.ns for m in last['/sim/markers'].markers} >= {'robot_arm', 'person'}
+
+
 def test_everything_written_about_the_person_is_private(tmp_path, maps):
-    """Report, pictures, logs, database and outbox are 0600; their folders 0700."""
+    """Report, pictures, logs, database, outbox, recording are 0600; their folders 0700."""
     import os
     import stat
     code, report, output = episode(tmp_path, maps, '--profile', 'standing_162',
-                                   '--start', '0.9,0.0', '--limits', 'none')
+                                   '--start', '0.9,0.0', '--limits', 'none', '--record')
     assert code == 0, report
+    assert report['recording'] == str(output / 'episode.mcap')
+    assert_recording_reads_back(output / 'episode.mcap')
+    assert report['frames'] > 100 and 0 <= report['occluded_frames'] <= report['frames']
     for path in [output, *output.rglob('*')]:
         expected = 0o700 if path.is_dir() else 0o600
         assert stat.S_IMODE(os.stat(path).st_mode) == expected, path

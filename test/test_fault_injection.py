@@ -10,6 +10,7 @@ episode either resumes and dresses the person or ends with a reason naming what 
 
 import os
 import signal
+import time
 
 from baxter_dressing.storage.constraint_store import ConstraintStore
 import numpy as np
@@ -101,7 +102,13 @@ def test_clock_source_restart_then_a_new_episode_succeeds(tmp_path, maps):
         client.reports.clear()
         if first.success:
             assert client.call('arm_sim/reset_garment', timeout=30).success
+        # The executive hears of the new hat on /sim/garment a moment after the reset.
+        deadline = time.monotonic() + 10.0
         response = client.call('executive/start', timeout=60)
+        while (response is not None and not response.success and 'holds no' in response.message
+               and time.monotonic() < deadline):
+            client.spin_for(0.5)
+            response = client.call('executive/start', timeout=60)
         assert response is not None and response.success, response
         assert client.spin_until(lambda: client.reports, 150), system.logs()
         assert client.reports[-1].success, client.reports[-1]

@@ -44,7 +44,8 @@ ROSDEP_KEYS = {
     'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
     'PIL': 'python3-pil', 'psutil': 'python3-psutil', 'pytest': 'python3-pytest',
     'lxml': 'python3-lxml'}
-PIP_ONLY = {'pybullet', 'ompl', 'yourdfpy', 'setuptools'}  # requirements.txt; no rosdep keys
+PIP_ONLY = {'pybullet', 'ompl', 'yourdfpy', 'setuptools', 'mcap',  # requirements.txt;
+            'mcap_ros2'}  # no rosdep keys
 NOT_IMPORTED = {'ros2launch'}  # provides the `ros2 launch` command the launch file is for
 OWN = {'baxter_dressing', 'helpers', 'ros_harness', 'system_harness', 'bad_inputs',
        'test_executive', 'jtc_standin', 'contract_driver', 'contract_skeleton'}

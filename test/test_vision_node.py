@@ -5,7 +5,7 @@ import json
 import math
 
 from baxter_dressing.core.actions import expectations_for, MotionRequest
-from baxter_dressing.core.body import transform_joints
+from baxter_dressing.core.body import SKELETON_JOINTS, transform_joints
 from baxter_dressing.core.geometry import matrix_from_quaternion, quaternion_from_matrix
 from baxter_dressing.core.records import decode, encode, ExpectationRecord
 from baxter_dressing.nodes.common import LATCHED, RELIABLE, SENSOR
@@ -53,6 +53,9 @@ class VisionSession:
             node.create_subscription(PointCloud2, 'user/occupancy', self.clouds.append, SENSOR)
             self.markers = []
             node.create_subscription(MarkerArray, 'user/markers', self.markers.append, SENSOR)
+            self.occlusion = []
+            node.create_subscription(String, 'user/occlusion',
+                                     lambda m: self.occlusion.append(decode(m.data)), RELIABLE)
             self.skeleton = node.create_publisher(PoseArray, 'skeleton', SENSOR)
             self.expectation = node.create_publisher(String, 'vision/expectation', RELIABLE)
             assert self.client.spin_until(lambda: self.motion == ['lost'], 20), self.process.log()
@@ -180,6 +183,39 @@ def test_bad_input_is_rejected_and_the_node_goes_on(vision):
                    'is not after', 'rejected expectation: invalid JSON',
                    'expected a expectation record'):
         assert reason in log, reason
+
+
+def hidden(joints, *names):
+    """Return a copy of kinect-frame joints with the named ones not tracked (all NaN)."""
+    joints = np.array(joints, dtype=float)
+    for name in names:
+        joints[SKELETON_JOINTS.index(name)] = np.nan
+    return joints
+
+
+def test_partial_skeletons_hidden_joints_held_a_hidden_part_halts(vision):
+    """A hand behind the arm: still stopped, reported; a whole arm hidden: moving at once."""
+    vision.hold(1.2, 0.6)
+    assert vision.client.spin_until(lambda: vision.motion[-1] == 'stopped', 2)
+    for _ in range(12):  # 0.4 s, within the hold
+        vision.send(hidden(kinect_joints(1.2), 'right_hand'))
+    assert vision.motion[-1] == 'stopped'
+    assert vision.client.spin_until(
+        lambda: vision.occlusion and vision.occlusion[-1].hidden_joints == ['right_hand'], 2)
+    assert vision.occlusion[-1].occluded_frames >= 12
+    vision.send(hidden(kinect_joints(1.2), 'right_shoulder', 'right_elbow', 'right_hand'))
+    assert vision.client.spin_until(lambda: vision.motion[-1] == 'moving', 0.2)
+    vision.hold(1.2, 0.7)
+    assert vision.client.spin_until(lambda: vision.motion[-1] == 'stopped', 2)
+    for _ in range(45):  # 1.5 s: hidden for longer than the hold of 1 s
+        vision.send(hidden(kinect_joints(1.2), 'left_hand'))
+    assert vision.motion[-1] == 'moving'
+    vision.send(hidden(kinect_joints(1.2), *SKELETON_JOINTS))  # all hidden: nobody tracked
+    log = vision.process.log()
+    assert 'not seen by the camera: right_hand' in log
+    assert 'left_hand hidden for more than 1 s' in log
+    assert 'right_arm: none of its joints is seen' in log
+    assert vision.process.alive()
 
 
 def test_lost_when_nobody_is_tracked_or_frames_stop(vision):

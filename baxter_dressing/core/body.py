@@ -83,6 +83,30 @@ def validate_skeleton(joints):
     return array
 
 
+def split_tracked(joints):
+    """
+    Return ((15, 3) array, tracked mask) of a frame in which hidden joints are all NaN.
+
+    A joint the tracker does not see (occluded, low confidence) has all three coordinates
+    NaN; any other non-finite coordinate is a malformed frame (SkeletonError).
+    """
+    try:
+        array = np.asarray(joints, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise SkeletonError(f'joints are not numbers: {error}') from None
+    if array.shape != (len(SKELETON_JOINTS), 3):
+        raise SkeletonError(
+            f'expected {len(SKELETON_JOINTS)} joints of 3 coordinates, got shape {array.shape}')
+    finite = np.isfinite(array)
+    untracked = np.all(np.isnan(array), axis=1)
+    bad = [SKELETON_JOINTS[i] for i in range(len(array))
+           if not untracked[i] and not np.all(finite[i])]
+    if bad:
+        raise SkeletonError(f'NaN or infinite coordinates in joints: {", ".join(bad)} (a '
+                            f'joint not tracked has all three coordinates NaN)')
+    return array, ~untracked
+
+
 def _part_frame(primary_z, *secondary_ys):
     """Return the frame with z along ``primary_z`` and y from the first usable secondary."""
     for secondary_y in secondary_ys:

@@ -156,12 +156,13 @@ class MotionMonitor:
         self.state = state
         return MotionUpdate(state, changed)
 
-    def update(self, stamp, parts, joints=None):
+    def update(self, stamp, parts, joints=None, unjudged=()):
         """
         Feed one valid frame of {body part: Pose}; return the resulting state.
 
         With ``joints`` (the frame's (15, 3) skeleton) stillness is judged on each part's
-        joints; without, on the parts' poses (positions and orientations).
+        joints; without, on the parts' poses (positions and orientations). Parts in
+        ``unjudged`` (hidden from the camera, core/occlusion.py) count as not still.
         """
         if self._last_valid_stamp is not None and stamp < self._last_valid_stamp:
             raise ValueError(f'timestamp {stamp:.3f} is before the last one '
@@ -177,7 +178,7 @@ class MotionMonitor:
             for part, detector in self.joint_detectors.items():
                 detector.add(stamp, joints[[JOINT_INDEX[name] for name in PART_JOINTS[part]]])
             detectors = self.joint_detectors.values()
-        still = all(detector.is_stopped() for detector in detectors)
+        still = not unjudged and all(detector.is_stopped() for detector in detectors)
         if not still and self.state != MOVING:
             self._moving_since = stamp
         if still and self.state == MOVING and stamp - self._moving_since < self.gamma:

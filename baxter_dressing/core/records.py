@@ -24,7 +24,7 @@ import math
 import re
 
 from baxter_dressing.core.actions import ACTIONS, MotionRequest
-from baxter_dressing.core.body import BODY_PARTS
+from baxter_dressing.core.body import BODY_PARTS, SKELETON_JOINTS
 from baxter_dressing.core.constraints import (
     Constraint, CONSTRAINT_DIMENSIONS, Evidence, EVIDENCE_KINDS, MAX_COORDINATE, MAX_COUNT,
     RELATIONS, USER_ID_PATTERN)
@@ -393,7 +393,8 @@ class EpisodeReportRecord:
         'planning_time': _seconds, 'constraints_learned': _list_of(_text(200), 256),
         'min_arm_body_distance': _optional(_distance), 'hat_on_head': _optional(_boolean),
         'transcript': _list_of(_text(400), MAX_TRANSCRIPT_LINES),
-        'garment_worn': _optional(_boolean)}
+        'garment_worn': _optional(_boolean), 'frames': _optional(_count),
+        'occluded_frames': _optional(_count)}
     episode_id: str
     user_id: str
     template: str
@@ -413,6 +414,8 @@ class EpisodeReportRecord:
     hat_on_head: bool = None
     transcript: list = field(default_factory=list)
     garment_worn: bool = None  # the simulator's ground truth: hat on the head, backpack on
+    frames: int = None           # skeleton frames vision took during the episode
+    occluded_frames: int = None  # of them, frames with a joint hidden from the camera
 
 
 def _goal(value, where):
@@ -605,10 +608,26 @@ class GarmentRecord:
     held: bool = None  # the gripper holds the garment, ready for an episode
 
 
+@dataclass
+class OcclusionRecord:
+    """What the camera does not see of the person (topic /user/occlusion)."""
+
+    KIND = 'occlusion'
+    FIELDS = {'hidden_joints': _list_of(_choice(*SKELETON_JOINTS), len(SKELETON_JOINTS)),
+              'unjudged_parts': _list_of(_choice(*BODY_PARTS), len(BODY_PARTS)),
+              'frames': _count, 'occluded_frames': _count, 'stamp': _stamp}
+    hidden_joints: list
+    unjudged_parts: list
+    frames: int = 0            # valid frames since vision started
+    occluded_frames: int = 0   # of them, frames with at least one joint hidden
+    stamp: float = 0.0
+
+
 RECORD_TYPES = {cls.KIND: cls for cls in (
     RequestRecord, ExpectationRecord, VerdictRecord, ConstraintSetRecord, EvidenceRecord,
     EpisodeReportRecord, PlanRequestRecord, PlanResultRecord, ReachabilityRequestRecord,
-    ReachabilityRecord, TrajectoryStatusRecord, SafetyRecord, HatRecord, GarmentRecord)}
+    ReachabilityRecord, TrajectoryStatusRecord, SafetyRecord, HatRecord, GarmentRecord,
+    OcclusionRecord)}
 SCHEMA_VERSION = 1
 
 

@@ -22,6 +22,7 @@ machine the achieved real-time factor drops instead of supervision seeing false 
 import pathlib
 import time
 
+from baxter_dressing.core.occupancy import body_capsules
 from baxter_dressing.core.records import (
     encode, GarmentRecord, HatRecord, SafetyRecord, trajectory_id as format_trajectory_id,
     TrajectoryStatusRecord)
@@ -33,9 +34,11 @@ from baxter_dressing.nodes.common import (
 from baxter_dressing.nodes.conversions import (
     duration_seconds, pose_array_to_joints, stamp_seconds)
 from baxter_dressing.resources import urdf_path
+from baxter_dressing.robot_model import right_arm_capsules
 from baxter_dressing.sim.arm_world import ArmWorld
-from baxter_dressing.sim.backpack import Backpack
+from baxter_dressing.sim.backpack import Backpack, LOOP_RADIUS
 from baxter_dressing.storage.constraint_store import default_database_path
+from baxter_dressing.visualization import scene_markers
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseArray, PoseStamped
@@ -47,6 +50,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 
 def trajectory_id(message):
@@ -163,6 +167,12 @@ class ArmSim(GuardedNode):
         self.person_joints = None
         self.garment_state = None
         self.safety_publisher = self.create_publisher(String, 'sim/safety', RELIABLE)
+        # As robot_state_publisher does: the URDF, latched, for RViz and Foxglove.
+        self.description_publisher = self.create_publisher(String, 'robot_description',
+                                                           LATCHED)
+        self.description_publisher.publish(String(data=path.read_text(encoding='utf-8')))
+        self.scene_publisher = self.create_publisher(MarkerArray, 'sim/markers', SENSOR)
+        self.hat_position = None
         self.create_subscription(JointTrajectory, 'robot/limb/right/joint_trajectory',
                                  self.on_trajectory, RELIABLE)
         self.create_subscription(String, 'user/motion', self.on_motion, STREAM_IN)
@@ -269,6 +279,7 @@ class ArmSim(GuardedNode):
             self.next_safety = self.sim_time + self.safety_period
             self._check_safety()
             self._publish_hat()
+            self._publish_scene()
 
     # ------------------------------------------------------------------ the arm
 
@@ -475,11 +486,27 @@ class ArmSim(GuardedNode):
             if self.garment != 'hat':  # the hat's state is logged with /sim/hat
                 self.get_logger().info(f'{self.garment}: {state}')
 
+    def _publish_scene(self):
+        """Publish the arm, the person and the garment as markers in base (/sim/markers)."""
+        if self.scene_publisher.get_subscription_count() == 0:
+            return  # nobody looking: no work
+        person = body_capsules(self.person_joints) if self.person_joints is not None else ()
+        garment = None
+        if self.backpack is not None:
+            garment = ('backpack', [loop for loop in self.backpack.loops.values()
+                                    if loop is not None], LOOP_RADIUS)
+        elif self.garment == 'hat' and self.hat_position is not None:
+            garment = ('hat', [self.hat_position], 0.1)
+        self.scene_publisher.publish(scene_markers(
+            Header(stamp=self.stamp(), frame_id='base'),
+            right_arm_capsules(self.world.positions), person, garment))
+
     def _publish_hat(self):
         if self.garment != 'hat':
             self._publish_garment()
             return
         state, position = self.world.hat_state(self.sim_time)
+        self.hat_position = [float(v) for v in position]
         if state != self.hat_state:
             self.hat_state = state
             self.hat_publisher.publish(String(data=encode(

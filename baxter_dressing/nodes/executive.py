@@ -24,9 +24,9 @@ from baxter_dressing.core.executive import (
 from baxter_dressing.core.motion import MOTION_STATES
 from baxter_dressing.core.records import (
     check_user_id, ConstraintSetRecord, decode, encode, EpisodeReportRecord, EvidenceRecord,
-    GarmentRecord, HatRecord, PlanRequestRecord, PlanResultRecord, ReachabilityRecord,
-    ReachabilityRequestRecord, RecordError, SafetyRecord, trajectory_id, trajectory_id_matches,
-    TrajectoryStatusRecord, VerdictRecord)
+    GarmentRecord, HatRecord, OcclusionRecord, PlanRequestRecord, PlanResultRecord,
+    ReachabilityRecord, ReachabilityRequestRecord, RecordError, SafetyRecord, trajectory_id,
+    trajectory_id_matches, TrajectoryStatusRecord, VerdictRecord)
 from baxter_dressing.core.repositioning import FeasibleSet
 from baxter_dressing.core.templates import load_template, TemplateError
 from baxter_dressing.display import render_screen
@@ -190,6 +190,8 @@ class ExecutiveNode(GuardedNode):
         self.contacts = set()
         self.hat_state = None
         self.garment = None  # the simulator's GarmentRecord, if there is a simulator
+        self.occlusion = None  # vision's latest OcclusionRecord
+        self.occlusion_at_start = None
         self.released = False
         self.report = None
         self.report_wait_since = None
@@ -226,6 +228,7 @@ class ExecutiveNode(GuardedNode):
         self.create_subscription(String, 'sim/hat', self.on_hat, LATCHED)
         self.create_subscription(String, 'sim/garment', self.on_garment, LATCHED)
         self.create_subscription(String, 'sim/safety', self.on_safety, RELIABLE)
+        self.create_subscription(String, 'user/occlusion', self.on_occlusion, RELIABLE)
         self.release_client = self.create_client(Trigger, 'robot/right_gripper/release')
         self.halt_client = self.create_client(Trigger, 'robot/limb/right/halt')
         self.create_service(Trigger, '~/start', self.on_start)
@@ -372,6 +375,7 @@ class ExecutiveNode(GuardedNode):
         self.episode_id = (f'{self.user_id}-{self.template.name}-'
                            f'{time.strftime("%Y%m%dT%H%M%S")}-{next(self.episode_counter)}')
         self.map_request = f'{self.episode_id}-map'
+        self.occlusion_at_start = self.occlusion
         self.map_started_at = self.now()
         self.map_detail = ''
         self._request_map()
@@ -561,6 +565,12 @@ class ExecutiveNode(GuardedNode):
         if record is not None:
             self.garment = record
 
+    def on_occlusion(self, message):
+        """Note vision's counts of frames with joints hidden (for the episode report)."""
+        record = self._decode(message, OcclusionRecord, 'occlusion record')
+        if record is not None:
+            self.occlusion = record
+
     def on_safety(self, message):
         """Note the arm-person distance over a motion (simulation only)."""
         record = self._decode(message, SafetyRecord, 'safety record')
@@ -737,6 +747,12 @@ class ExecutiveNode(GuardedNode):
     def _publish_report(self):
         report, self.report = self.report, None
         report.min_arm_body_distance = self.min_distance
+        start, end = self.occlusion_at_start, self.occlusion
+        if end is not None:
+            if start is None or start.frames > end.frames:  # vision restarted meanwhile
+                start = OcclusionRecord([], [], 0, 0)
+            report.frames = end.frames - start.frames
+            report.occluded_frames = max(0, end.occluded_frames - start.occluded_frames)
         if self.released and self.hat_state in ('on_head', 'off_head'):
             report.hat_on_head = self.hat_state == 'on_head'
             if self.template.name == 'hat' and report.success and not report.hat_on_head:

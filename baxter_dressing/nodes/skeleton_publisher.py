@@ -5,20 +5,28 @@ skeleton_publisher: a simulated person seen by a simulated Kinect.
 Publishes what a Kinect skeleton tracker would on /skeleton, answers requests from
 /user/request as the person in the chosen profile would, and publishes the person's true
 joints on /sim/user/skeleton for the simulated arm. A real tracker replaces this node.
+
+With ``occlusion`` the Kinect does not see joints behind the robot's right arm (from
+/robot/joint_states, sim/occlusion.py): they go out with all three coordinates NaN, as the
+driver contract says a tracker reports a joint it does not see.
 """
 
 from baxter_dressing.core.constraints import parse_constraint
 from baxter_dressing.core.records import decode, RecordError, RequestRecord
 from baxter_dressing.nodes.common import (
-    declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR, StartupError)
+    declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR, SENSOR_IN,
+    StartupError)
 from baxter_dressing.nodes.conversions import joints_to_pose_array
 from baxter_dressing.nodes.vision import rotation_from_rpy
 from baxter_dressing.resources import named_config
+from baxter_dressing.robot_model import (
+    NEUTRAL_POSITIONS, right_arm_capsules, RIGHT_ARM_JOINTS)
+from baxter_dressing.sim.occlusion import hidden_joints
 from baxter_dressing.sim.simulated_user import (
     kinect_observation, load_profile, ProfileError, SimulatedUser)
 from geometry_msgs.msg import PoseArray
 import numpy as np
-
+from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 
@@ -60,6 +68,9 @@ class SkeletonPublisher(GuardedNode):
             'occluding the Kinect, as in the paper); < 0: never')
         self.loss_duration = declare(self, 'tracking_loss_duration', 2.0,
                                      'How long tracking stays lost (s)', low=0.0, high=3600.0)
+        self.occlusion = declare(self, 'occlusion', True,
+                                 "Hide the joints behind the robot's arm, as a depth camera "
+                                 'would (reported NaN)')
         try:
             profile = load_profile(named_config(profile_name, 'users'))
             if start_override:
@@ -86,6 +97,11 @@ class SkeletonPublisher(GuardedNode):
         self.create_subscription(String, 'robot/limb/right/trajectory_status',
                                  self.on_arm_status, RELIABLE)
         self.create_subscription(String, 'dressing/state', self.on_episode_state, LATCHED)
+        self.arm_capsules = right_arm_capsules(NEUTRAL_POSITIONS)
+        self.hidden_frames = 0
+        if self.occlusion:
+            self.create_subscription(JointState, 'robot/joint_states', self.on_joint_states,
+                                     SENSOR_IN)
         self.create_timer(1.0 / rate, self.on_frame)
         self.get_logger().info(
             f'simulated user {profile.name}: {profile.height:.2f} m {profile.posture}, hips at '
@@ -121,6 +137,14 @@ class SkeletonPublisher(GuardedNode):
             self.loss_start = self.now() - self.started + self.loss_after_motion
             self.get_logger().info(f'tracking will be lost at {self.loss_start:.1f} s')
 
+    def on_joint_states(self, message):
+        """Place the arm that may hide the person from the camera."""
+        positions = dict(zip(message.name, message.position))
+        values = [positions.get(name) for name in RIGHT_ARM_JOINTS]
+        if None in values or not np.all(np.isfinite(values)):
+            return
+        self.arm_capsules = right_arm_capsules(values)
+
     def _tracked(self, now):
         since = now - self.started
         if 0.0 <= self.loss_start <= since < self.loss_start + self.loss_duration:
@@ -142,6 +166,11 @@ class SkeletonPublisher(GuardedNode):
             return
         seen = kinect_observation(joints, self.translation, self.rotation, self.rng,
                                   self.joint_jitter)
+        if self.occlusion:
+            hidden = hidden_joints(joints, self.translation, self.arm_capsules)
+            if hidden.any():
+                self.hidden_frames += 1
+                seen[hidden] = np.nan
         self.skeleton_publisher.publish(joints_to_pose_array(seen, self.kinect_frame, stamp))
 
 

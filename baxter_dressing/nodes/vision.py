@@ -12,17 +12,23 @@ on every change, so an arm driver that stops hearing it knows vision is gone. St
 checked against the ROS clock (none negative, none from the future or too old, each after
 the last); when the clock or the stamps jump back (a restarted simulator), the history is
 cleared and the person must be seen still for gamma again.
+
+A joint the tracker does not see (all three coordinates NaN) is held where it was last seen
+(core/occlusion.py); a part that cannot be judged counts as moving. What is hidden is
+published on /user/occlusion on every change and once a second.
 """
 
 import math
 
 from baxter_dressing.core.body import (
-    BODY_PARTS, body_parts_from_skeleton, SKELETON_JOINTS, SkeletonError, transform_joints)
+    BODY_PARTS, body_parts_from_skeleton, SKELETON_JOINTS, SkeletonError, split_tracked,
+    transform_joints)
 from baxter_dressing.core.geometry import quaternion_from_matrix
 from baxter_dressing.core.motion import LOST, MotionMonitor
+from baxter_dressing.core.occlusion import OcclusionFiller
 from baxter_dressing.core.occupancy import occupancy_voxels
 from baxter_dressing.core.records import (
-    decode, encode, ExpectationRecord, RecordError)
+    decode, encode, ExpectationRecord, OcclusionRecord, RecordError)
 from baxter_dressing.core.verification import ExpectationWatcher
 from baxter_dressing.nodes.common import (
     declare, GuardedNode, RateLimitedLog, RELIABLE, run, SENSOR, SENSOR_IN, StartupError,
@@ -124,6 +130,10 @@ class Vision(GuardedNode):
                                   'A step back of the clock or the stamps by more than this '
                                   '(s) is a restart: the history is cleared',
                                   low=0.01, high=3600.0)
+        occlusion_hold = declare(
+            self, 'occlusion_hold', 1.0,
+            'Seconds a joint the tracker does not see (NaN) is held where it was last seen; '
+            'hidden longer, its body part counts as moving', low=0.05, high=10.0)
         if len(translation) != 3 or len(rpy) != 3:
             raise StartupError('kinect_translation and kinect_rpy need three numbers each')
         if min(gamma, epsilon, self.voxel_size, watch_rate, self.future_tolerance,
@@ -135,6 +145,9 @@ class Vision(GuardedNode):
         # Stillness from each part's joints (core/motion.py), whatever the posture.
         self.monitor = MotionMonitor(gamma, epsilon, lost_after_frames=lost_frames,
                                      lost_timeout=self.lost_timeout)
+        self.filler = OcclusionFiller(occlusion_hold)
+        self.occluded_frames = 0
+        self.hidden = ((), ())  # (hidden joints, unjudged parts) of the last valid frame
         self.rejected = 0
         self.valid_frames = 0
         self.last_stamp = None
@@ -147,6 +160,8 @@ class Vision(GuardedNode):
         self.occupancy_publisher = self.create_publisher(PointCloud2, 'user/occupancy', SENSOR)
         self.markers_publisher = self.create_publisher(MarkerArray, 'user/markers', SENSOR)
         self.verdict_publisher = self.create_publisher(String, 'vision/verdict', RELIABLE)
+        self.occlusion_publisher = self.create_publisher(String, 'user/occlusion', RELIABLE)
+        self.create_timer(1.0, self.publish_occlusion)
         self.create_subscription(PoseArray, 'skeleton', self.on_skeleton, SENSOR_IN)
         self.create_subscription(String, 'vision/expectation', self.on_expectation, RELIABLE)
         self.create_timer(1.0 / watch_rate, self.on_watchdog)
@@ -164,6 +179,30 @@ class Vision(GuardedNode):
         """Publish the person's motion state (latched)."""
         self.motion_publisher.publish(String(data=state))
 
+    def publish_occlusion(self):
+        """Publish what the camera does not see of the person, and the frame counts."""
+        hidden_joints, unjudged_parts = self.hidden
+        self.occlusion_publisher.publish(String(data=encode(OcclusionRecord(
+            list(hidden_joints), list(unjudged_parts), self.valid_frames, self.occluded_frames,
+            max(self.now(), 0.0)))))
+
+    def _note_hidden(self, frame):
+        hidden = (frame.hidden_joints, frame.unjudged_parts)
+        if frame.hidden_joints:
+            self.occluded_frames += 1
+        if hidden == self.hidden:
+            return
+        if frame.unjudged_parts:
+            self._complaints.warn(
+                f'unjudged {frame.unjudged_parts}', 'cannot tell whether the person is still: '
+                + '; '.join(f'{part}: {frame.why[part]}' for part in frame.unjudged_parts))
+        elif frame.hidden_joints:
+            self._complaints.warn(f'hidden {frame.hidden_joints}',
+                                  f'not seen by the camera: {", ".join(frame.hidden_joints)}',
+                                  'info')
+        self.hidden = hidden
+        self.publish_occlusion()
+
     def _reject(self, kind, reason):
         self.rejected += 1
         self._complaints.warn(kind, f'rejected skeleton ({self.rejected} so far): {reason}')
@@ -174,6 +213,8 @@ class Vision(GuardedNode):
         level = DiagnosticStatus.OK if self.monitor.state != LOST else DiagnosticStatus.WARN
         return level, f'the person is {self.monitor.state}', {
             'valid frames': self.valid_frames, 'rejected frames': self.rejected,
+            'frames with hidden joints': self.occluded_frames,
+            'hidden joints': ', '.join(self.hidden[0]) or 'none',
             'expectations watched': len(self.watchers)}
 
     def on_callback_error(self, what, error):
@@ -189,6 +230,7 @@ class Vision(GuardedNode):
         self.get_logger().warning(f'{why}: clearing the motion history (the person must be '
                                   f'still for gamma again)')
         self.last_stamp = None
+        self.filler.reset()
         self._apply(self.monitor.lose())
         now = self.now()
         for watcher in self.watchers.values():
@@ -198,6 +240,7 @@ class Vision(GuardedNode):
         if update.changed:
             self.publish_motion(update.state)
             if update.state == LOST:
+                self.filler.reset()  # where hidden joints were is no longer known
                 self.get_logger().warning('person lost from tracking')
                 for watcher in self.watchers.values():
                     watcher.update(self.now(), LOST, self.parts)
@@ -242,17 +285,25 @@ class Vision(GuardedNode):
             return
         joints = [(p.position.x, p.position.y, p.position.z) for p in message.poses]
         try:
-            joints_base = transform_joints(self.kinect_translation, self.kinect_quaternion,
-                                           np.asarray(joints, dtype=float))
+            joints, tracked = split_tracked(joints)
+            if not tracked.any():
+                self._apply(self.monitor.missing())  # every joint hidden: nobody tracked
+                return
+            # A hidden joint's NaN row stays NaN through the transform; no other row mixes.
+            frame = self.filler.fill(stamp, transform_joints(
+                self.kinect_translation, self.kinect_quaternion, joints), tracked)
+            joints_base = frame.joints
             parts = body_parts_from_skeleton(joints_base)
         except (SkeletonError, ValueError) as error:
             self._reject(f'joints {str(error)[:30]}', f'joints: {error}')
             return
+        self.filler.accept(stamp, frame)
         self.last_stamp = stamp
         self.last_valid_arrival = now
         self.parts = parts
         self.valid_frames += 1
-        update = self.monitor.update(stamp, parts, joints_base)
+        self._note_hidden(frame)
+        update = self.monitor.update(stamp, parts, joints_base, frame.unjudged_parts)
         self._apply(update)
         header = message.header
         header.frame_id = self.base_frame

@@ -314,6 +314,9 @@ def build_parser():
                         help='a real robot: leave out arm_sim and skeleton_publisher and run '
                              'every node on the wall clock (a driver and a skeleton source '
                              'keeping docs/driver_contract.md must be running)')
+    parser.add_argument('--record', action='store_true',
+                        help='record every topic into OUTPUT/episode.mcap (dressing_record; '
+                             'ros2 bag info/play and Foxglove read it)')
     parser.add_argument('--bridge', action='store_true',
                         help='with --hardware: start ros2_control_bridge in front of a '
                              'ros2_control joint_trajectory_controller')
@@ -356,6 +359,7 @@ def run(args):
     if args.hardware:
         overrides = {name: parameters for name, parameters in overrides.items()
                      if name in {node.name for node in nodes}}
+    recorder = start_recorder(output, env) if args.record else None
     processes = start_nodes(nodes, overrides, output / 'logs', env, sim_time)
     supervisor = Supervisor(nodes, overrides, output / 'logs', env, sim_time, processes)
     observer = None
@@ -403,6 +407,8 @@ def run(args):
         data = json.loads(encode(report))
         data['wall_time'] = time.monotonic() - began
         data['peak_memory_mb'] = memory.peaks()
+        if recorder is not None:
+            data['recording'] = str(output / 'episode.mcap')
         write_private_file(output, 'report.json', json.dumps(data, indent=2), replace=True)
         print_report(data)
         code = EXIT_SUCCESS if report.success else EXIT_FAILED
@@ -411,6 +417,21 @@ def run(args):
         if observer is not None:
             observer.close()
         stop_nodes(processes)
+        if recorder is not None:
+            stop_nodes(recorder, timeout=10.0)  # after the nodes: their last words too
+
+
+def start_recorder(output, env):
+    """Start dressing_record writing OUTPUT/episode.mcap; return it as stop_nodes takes it."""
+    path = output / 'episode.mcap'
+    if path.exists():
+        path.unlink()  # a fresh recording of this run, as every other output file
+    log = open(output / 'logs' / 'record.log', 'a')
+    process = subprocess.Popen(
+        [sys.executable, '-m', 'baxter_dressing.tools.record', '--output', str(path)],
+        stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+        env=dict(env, PYTHONUNBUFFERED='1'))
+    return {'record': (process, log)}
 
 
 def print_report(data):
@@ -426,6 +447,8 @@ def print_report(data):
             ('planning time', f'{data["planning_time"]:.2f} s'),
             ('min arm-body distance', 'n/a' if data['min_arm_body_distance'] is None
              else f'{data["min_arm_body_distance"]:.3f} m'),
+            ('frames, joints hidden', 'n/a' if data.get('frames') is None
+             else f'{data["occluded_frames"]} of {data["frames"]}'),
             ('constraints learned', ', '.join(data['constraints_learned']) or 'none')]
     print('\nEpisode report')
     for name, value in rows:

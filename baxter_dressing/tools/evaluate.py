@@ -104,7 +104,8 @@ def read_rows(path):
 
 
 POPULATION_FIELDS = FIELDS + (
-    'garment_worn', 'posture', 'stature', 'limits', 'compliance', 'reason')
+    'garment_worn', 'posture', 'stature', 'limits', 'compliance', 'reason', 'frames',
+    'occluded_frames')
 GROUPS = ('posture', 'stature', 'limits', 'compliance')
 
 
@@ -122,7 +123,9 @@ def run_population(args, output, cache):
                                  folder / 'kb.db', cache, args.real_time_factor)
             line = row('population', template, person['name'], 0, report)
             line.update({'garment_worn': report.get('garment_worn'),
-                         'reason': report['reason'], **person['group']})
+                         'reason': report['reason'], 'frames': report.get('frames'),
+                         'occluded_frames': report.get('occluded_frames'),
+                         **person['group']})
             rows.append(line)
             print(f'{person["name"]} ({", ".join(person["group"].values())}) {template}: '
                   f'{"dressed" if report["success"] else "FAILED " + report["reason"]}, '
@@ -157,6 +160,11 @@ def summarise_population(rows):
                 group = [r for r in rows if r[key] == value and r['case'] == template]
                 if group:
                     line(f'{value}, {template}', group)
+    counted = [r for r in rows if r.get('frames')]
+    if counted:
+        shares = [100.0 * int(r['occluded_frames'] or 0) / int(r['frames']) for r in counted]
+        print(f'frames with a joint hidden by the arm: {statistics.mean(shares):.1f} % per '
+              f'episode on average, at most {max(shares):.1f} % ({len(counted)} episodes)')
     failures = [r for r in rows if not r['success']]
     for failure in failures:
         print(f'  failed: {failure["user"]} {failure["case"]}: {failure["reason"]}')

@@ -1,0 +1,82 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+Partial skeletons: joints the camera does not see, held where they were last seen.
+
+The paper's main vision problem was "the robot arms occluded the field of view" (Klee et
+al., section 4.1). A tracker reports a joint it does not see with all three coordinates NaN
+(core/body.py ``split_tracked``). Vision then works from what is still seen:
+
+- a hidden joint is placed where it was last seen, for at most ``hold`` seconds, so the
+  body parts and the occupancy keep their shape;
+- a body part is judged still from its joints that are seen; a part none of whose joints is
+  seen, or with a joint hidden for longer than ``hold``, cannot be judged and counts as not
+  still, so the arm halts (the person might be moving behind the robot's arm);
+- a joint never seen since tracking began cannot be placed: the frame is rejected.
+"""
+
+from dataclasses import dataclass, field
+
+from baxter_dressing.core.body import BODY_PARTS, JOINT_INDEX, PART_JOINTS, SKELETON_JOINTS
+from baxter_dressing.core.body import SkeletonError
+import numpy as np
+
+
+@dataclass
+class FilledFrame:
+    """One partial frame made whole: the joints, and what was hidden."""
+
+    joints: np.ndarray           # (15, 3): seen joints, and hidden ones where last seen
+    tracked: np.ndarray          # (15,) bool
+    hidden_joints: tuple = ()    # names of the joints not seen in this frame
+    unjudged_parts: tuple = ()   # parts whose stillness cannot be judged from this frame
+    why: dict = field(default_factory=dict)  # unjudged part -> the reason
+
+
+class OcclusionFiller:
+    """Where each joint was last seen and when; fills the hidden joints of a frame."""
+
+    def __init__(self, hold):
+        """Create a filler; a joint hidden for longer than ``hold`` s makes its part unjudged."""
+        if not hold > 0.0:
+            raise ValueError('hold must be positive')
+        self.hold = float(hold)
+        self.reset()
+
+    def reset(self):
+        """Forget every joint (the person was lost, or the clock jumped)."""
+        self.last_seen = np.full((len(SKELETON_JOINTS), 3), np.nan)
+        self.seen_at = np.full(len(SKELETON_JOINTS), -np.inf)
+
+    def fill(self, stamp, joints, tracked):
+        """
+        Return the FilledFrame of ``joints`` (hidden rows NaN) seen at ``stamp``.
+
+        Raises SkeletonError when a hidden joint was never seen. Nothing is remembered until
+        ``accept`` is called with the result (a frame may still fail later checks).
+        """
+        joints = np.asarray(joints, dtype=float)
+        tracked = np.asarray(tracked, dtype=bool)
+        hidden = [SKELETON_JOINTS[i] for i in np.flatnonzero(~tracked)]
+        never = [name for name in hidden if not np.isfinite(self.seen_at[JOINT_INDEX[name]])]
+        if never:
+            raise SkeletonError(f'not tracked and not seen since tracking began: '
+                                f'{", ".join(never)}')
+        filled = np.where(tracked[:, None], joints, self.last_seen)
+        unjudged, why = [], {}
+        for part in BODY_PARTS:
+            indices = [JOINT_INDEX[name] for name in PART_JOINTS[part]]
+            if not tracked[indices].any():
+                unjudged.append(part)
+                why[part] = 'none of its joints is seen'
+                continue
+            stale = [SKELETON_JOINTS[i] for i in indices
+                     if not tracked[i] and stamp - self.seen_at[i] > self.hold]
+            if stale:
+                unjudged.append(part)
+                why[part] = f'{", ".join(stale)} hidden for more than {self.hold:g} s'
+        return FilledFrame(filled, tracked, tuple(hidden), tuple(unjudged), why)
+
+    def accept(self, stamp, frame):
+        """Remember the seen joints of a frame that passed every check."""
+        self.last_seen[frame.tracked] = frame.joints[frame.tracked]
+        self.seen_at[frame.tracked] = stamp

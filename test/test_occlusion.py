@@ -1,0 +1,147 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Partial skeletons (core/occlusion.py) and the simulated Kinect's view (sim/occlusion.py)."""
+
+import math
+
+from baxter_dressing.core.body import (
+    body_parts_from_skeleton, JOINT_INDEX, SkeletonError, split_tracked)
+from baxter_dressing.core.motion import MotionMonitor, MOVING, STOPPED
+from baxter_dressing.core.occlusion import OcclusionFiller
+from baxter_dressing.robot_model import NEUTRAL_POSITIONS, right_arm_capsules, tip_position
+from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
+from baxter_dressing.sim.occlusion import hidden_joints
+import numpy as np
+import pytest
+
+FRAME = 1.0 / 30.0
+
+
+def person(x=0.9):
+    """Return the joints of a 1.62 m person facing the robot, hips at (x, 0), in base."""
+    return skeleton_in_base(local_skeleton(1.62), (x, 0.0), math.pi)
+
+
+def hide(joints, *names):
+    """Return a copy with the named joints NaN, as a tracker reports them."""
+    joints = np.array(joints, dtype=float)
+    for name in names:
+        joints[JOINT_INDEX[name]] = np.nan
+    return joints
+
+
+def test_a_joint_with_all_coordinates_nan_is_not_tracked():
+    """All three NaN: hidden; one NaN or an infinity: a malformed frame."""
+    joints, tracked = split_tracked(hide(person(), 'right_hand'))
+    assert not tracked[JOINT_INDEX['right_hand']] and tracked.sum() == 14
+    one_nan = person()
+    one_nan[JOINT_INDEX['head'], 1] = np.nan
+    with pytest.raises(SkeletonError, match='head'):
+        split_tracked(one_nan)
+    infinite = hide(person(), 'left_hand')
+    infinite[JOINT_INDEX['left_hand']] = np.inf
+    with pytest.raises(SkeletonError, match='left_hand'):
+        split_tracked(infinite)
+    with pytest.raises(SkeletonError, match='15 joints'):
+        split_tracked(person()[:14])
+
+
+def test_hidden_joints_are_held_where_last_seen():
+    """A joint hidden for less than the hold keeps its last position; nothing is unjudged."""
+    filler = OcclusionFiller(hold=1.0)
+    seen = person()
+    frame = filler.fill(0.0, *split_tracked(seen))
+    filler.accept(0.0, frame)
+    moved = person() + [0.01, 0.0, 0.0]
+    frame = filler.fill(0.5, *split_tracked(hide(moved, 'right_hand', 'right_elbow')))
+    assert frame.hidden_joints == ('right_elbow', 'right_hand')
+    assert frame.unjudged_parts == ()
+    assert np.allclose(frame.joints[JOINT_INDEX['right_hand']],
+                       seen[JOINT_INDEX['right_hand']])
+    assert np.allclose(frame.joints[JOINT_INDEX['head']], moved[JOINT_INDEX['head']])
+    body_parts_from_skeleton(frame.joints)  # a whole skeleton again
+
+
+def test_a_part_cannot_be_judged_when_hidden_whole_or_too_long():
+    """Every joint of a part hidden, or one hidden beyond the hold: the part is unjudged."""
+    filler = OcclusionFiller(hold=1.0)
+    filler.accept(0.0, filler.fill(0.0, *split_tracked(person())))
+    whole = filler.fill(0.1, *split_tracked(
+        hide(person(), 'right_shoulder', 'right_elbow', 'right_hand')))
+    assert whole.unjudged_parts == ('right_arm',)
+    assert 'none of its joints' in whole.why['right_arm']
+    long = filler.fill(1.5, *split_tracked(hide(person(), 'left_hand')))
+    assert long.unjudged_parts == ('left_arm',)
+    assert 'left_hand hidden for more than 1 s' in long.why['left_arm']
+
+
+def test_a_joint_never_seen_cannot_be_placed():
+    """After a reset (the person was lost) a hidden joint must be seen again first."""
+    filler = OcclusionFiller(hold=1.0)
+    with pytest.raises(SkeletonError, match='head'):
+        filler.fill(0.0, *split_tracked(hide(person(), 'head')))
+    filler.accept(0.0, filler.fill(0.0, *split_tracked(person())))
+    filler.reset()
+    with pytest.raises(SkeletonError, match='not seen since tracking began: head'):
+        filler.fill(0.1, *split_tracked(hide(person(), 'head')))
+
+
+def test_nothing_is_remembered_until_accepted():
+    """A frame that fails a later check does not move the held joints."""
+    filler = OcclusionFiller(hold=1.0)
+    first = person()
+    filler.accept(0.0, filler.fill(0.0, *split_tracked(first)))
+    filler.fill(0.1, *split_tracked(person() + 5.0))  # rejected later, never accepted
+    frame = filler.fill(0.2, *split_tracked(hide(person(), 'right_hand')))
+    assert np.allclose(frame.joints[JOINT_INDEX['right_hand']],
+                       first[JOINT_INDEX['right_hand']])
+
+
+def monitor_run(frames, unjudged_from=None):
+    """Feed still frames (some parts unjudged from a frame on); return the states."""
+    monitor = MotionMonitor(0.3, 0.03, lost_after_frames=5, lost_timeout=0.15)
+    states = []
+    for index, joints in enumerate(frames):
+        stamp = index * FRAME
+        unjudged = ('right_arm',) if unjudged_from is not None and index >= unjudged_from \
+            else ()
+        update = monitor.update(stamp, body_parts_from_skeleton(joints), joints, unjudged)
+        states.append(update.state)
+    return states
+
+
+def test_an_unjudged_part_counts_as_moving_and_the_person_is_still_again_after():
+    """Still: stopped; a part that cannot be judged: moving at once (the arm halts)."""
+    frames = [person()] * 40
+    states = monitor_run(frames, unjudged_from=20)
+    assert states[19] == STOPPED
+    assert states[20] == MOVING and set(states[20:]) == {MOVING}
+
+
+def test_an_arm_between_the_camera_and_a_joint_hides_it():
+    """A capsule across the line of sight hides; behind the joint or beside it, not."""
+    camera = np.array([0.0, 0.0, 0.0])
+    joints = np.array([[1.0, 0.0, 0.0], [1.0, 0.8, 0.0], [0.3, 0.0, 0.0]])
+    across = [(np.array([0.5, -0.2, 0.0]), np.array([0.5, 0.2, 0.0]), 0.05)]
+    assert hidden_joints(joints, camera, across).tolist() == [True, False, False]
+    behind = [(np.array([1.3, -0.2, 0.0]), np.array([1.3, 0.2, 0.0]), 0.05)]
+    assert not hidden_joints(joints, camera, behind).any()
+    touching = [(np.array([0.98, -0.2, 0.0]), np.array([0.98, 0.2, 0.0]), 0.05)]
+    assert not hidden_joints(joints[:1], camera, touching).any()
+
+
+def test_the_arm_capsules_follow_the_kinematics():
+    """The chain ends at the gripper tip; at the neutral pose it hides nobody at 0.9 m."""
+    capsules = right_arm_capsules(NEUTRAL_POSITIONS)
+    assert np.allclose(capsules[-1][1], tip_position(NEUTRAL_POSITIONS))
+    assert all(0.04 <= radius <= 0.09 for _, _, radius in capsules)
+    assert not hidden_joints(person(), (0.10, 0.0, 0.80), capsules).any()
+
+
+def test_a_gripper_held_in_front_of_the_face_hides_the_head():
+    """The tip on the line from the camera to the head hides the head joint."""
+    head = person()[JOINT_INDEX['head']]
+    camera = np.array([0.10, 0.0, 0.80])
+    point = camera + 0.6 * (head - camera)
+    capsules = [(point + [0.0, -0.3, 0.0], point, 0.06)]
+    hidden = hidden_joints(person(), camera, capsules)
+    assert hidden[JOINT_INDEX['head']]
