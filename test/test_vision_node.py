@@ -202,15 +202,17 @@ def test_partial_skeletons_hidden_joints_held_a_hidden_part_halts(vision):
     assert vision.motion[-1] == 'stopped'
     assert vision.client.spin_until(
         lambda: vision.occlusion and vision.occlusion[-1].hidden_joints == ['right_hand'], 2)
-    assert vision.occlusion[-1].occluded_frames >= 12
     vision.send(hidden(kinect_joints(1.2), 'right_shoulder', 'right_elbow', 'right_hand'))
-    assert vision.client.spin_until(lambda: vision.motion[-1] == 'moving', 0.2)
+    assert vision.client.spin_until(lambda: vision.motion[-1] == 'moving', 0.2), \
+        vision.process.log()[-3000:]
     vision.hold(1.2, 0.7)
     assert vision.client.spin_until(lambda: vision.motion[-1] == 'stopped', 2)
     for _ in range(45):  # 1.5 s: hidden for longer than the hold of 1 s
         vision.send(hidden(kinect_joints(1.2), 'left_hand'))
     assert vision.motion[-1] == 'moving'
     vision.send(hidden(kinect_joints(1.2), *SKELETON_JOINTS))  # all hidden: nobody tracked
+    # 12 + 1 + 45 frames with a joint hidden, counted in the once-a-second record.
+    assert vision.client.spin_until(lambda: vision.occlusion[-1].occluded_frames >= 58, 2)
     log = vision.process.log()
     assert 'not seen by the camera: right_hand' in log
     assert 'left_hand hidden for more than 1 s' in log

@@ -101,10 +101,20 @@ class RateLimitedLog:
         if now - self._last.get(key, -1e9) >= self.period:
             extra = self._suppressed.pop(key, 0)
             suffix = f' ({extra} more like this suppressed)' if extra else ''
-            getattr(self.logger, level)(text + suffix)
+            self._emit(level, text + suffix)
             self._last[key] = now
         else:
             self._suppressed[key] = self._suppressed.get(key, 0) + 1
+
+    def _emit(self, level, text):
+        # One call site per severity: rclpy's logger refuses (ValueError) a call site that
+        # logs at a severity other than the one it first logged at.
+        if level == 'error':
+            self.logger.error(text)
+        elif level == 'info':
+            self.logger.info(text)
+        else:
+            self.logger.warning(text)
 
     def error(self, key, text):
         """Like ``warn``, at error level."""
@@ -197,9 +207,13 @@ class GuardedNode(Node):
         def failed(error, args):
             self.callback_failures += 1
             self.last_error = f'{what}: {type(error).__name__}: {str(error)[:120]}'
-            self._failure_log.error(
-                what, f'{what}: {type(error).__name__}: {str(error)[:200]} (dropped; '
-                      f'{self.callback_failures} callback failures so far)')
+            try:
+                self._failure_log.error(
+                    what, f'{what}: {type(error).__name__}: {str(error)[:200]} (dropped; '
+                          f'{self.callback_failures} callback failures so far)')
+            except Exception as logging_error:  # noqa: B902 (never let the log kill the node)
+                print(f'{self.get_name()}: {what} failed: {error!r}; logging it failed too: '
+                      f'{logging_error!r}', file=sys.stderr, flush=True)
             try:
                 self.on_callback_error(what, error)
             except Exception as second:  # noqa: B902
