@@ -24,6 +24,6 @@ vision:
     future_tolerance: 0.5
     max_age: 1.0
     clock_jump: 1.0
-    # A joint the tracker does not see (NaN) is held where it was last seen this long (s);
-    # hidden longer, or a part with none of its joints seen, the person counts as moving.
+    # A joint the tracker does not see (NaN) is held where it was last seen; hidden longer
+    # than this (s) it is reported stale. A part with none of its joints seen: moving.
     occlusion_hold: 1.0

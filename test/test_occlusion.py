@@ -61,17 +61,18 @@ def test_hidden_joints_are_held_where_last_seen():
     body_parts_from_skeleton(frame.joints)  # a whole skeleton again
 
 
-def test_a_part_cannot_be_judged_when_hidden_whole_or_too_long():
-    """Every joint of a part hidden, or one hidden beyond the hold: the part is unjudged."""
+def test_a_part_cannot_be_judged_when_hidden_whole():
+    """Every joint of a part hidden: the part is unjudged; one hidden long is only stale."""
     filler = OcclusionFiller(hold=1.0)
     filler.accept(0.0, filler.fill(0.0, *split_tracked(person())))
     whole = filler.fill(0.1, *split_tracked(
         hide(person(), 'right_shoulder', 'right_elbow', 'right_hand')))
     assert whole.unjudged_parts == ('right_arm',)
     assert 'none of its joints' in whole.why['right_arm']
-    long = filler.fill(1.5, *split_tracked(hide(person(), 'left_hand')))
-    assert long.unjudged_parts == ('left_arm',)
-    assert 'left_hand hidden for more than 1 s' in long.why['left_arm']
+    assert whole.stale_joints == ()
+    # The hat over the head hides the head joint for long: judged from the neck.
+    long = filler.fill(1.5, *split_tracked(hide(person(), 'head')))
+    assert long.unjudged_parts == () and long.stale_joints == ('head',)
 
 
 def test_a_joint_never_seen_cannot_be_placed():

@@ -207,15 +207,16 @@ def test_partial_skeletons_hidden_joints_held_a_hidden_part_halts(vision):
         vision.process.log()[-3000:]
     vision.hold(1.2, 0.7)
     assert vision.client.spin_until(lambda: vision.motion[-1] == 'stopped', 2)
-    for _ in range(45):  # 1.5 s: hidden for longer than the hold of 1 s
-        vision.send(hidden(kinect_joints(1.2), 'left_hand'))
-    assert vision.motion[-1] == 'moving'
+    for _ in range(45):  # 1.5 s: the head hidden for longer than the hold of 1 s
+        vision.send(hidden(kinect_joints(1.2), 'head'))
+    assert vision.motion[-1] == 'stopped'  # judged from the neck: the hat hides the head
+    assert vision.client.spin_until(lambda: vision.occlusion[-1].stale_joints == ['head'], 2)
     vision.send(hidden(kinect_joints(1.2), *SKELETON_JOINTS))  # all hidden: nobody tracked
     # 12 + 1 + 45 frames with a joint hidden, counted in the once-a-second record.
     assert vision.client.spin_until(lambda: vision.occlusion[-1].occluded_frames >= 58, 2)
     log = vision.process.log()
     assert 'not seen by the camera: right_hand' in log
-    assert 'left_hand hidden for more than 1 s' in log
+    assert 'hidden for more than 1 s: head (judged from the rest of the part)' in log
     assert 'right_arm: none of its joints is seen' in log
     assert vision.process.alive()
 

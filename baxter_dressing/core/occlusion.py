@@ -6,12 +6,17 @@ The paper's main vision problem was "the robot arms occluded the field of view" 
 al., section 4.1). A tracker reports a joint it does not see with all three coordinates NaN
 (core/body.py ``split_tracked``). Vision then works from what is still seen:
 
-- a hidden joint is placed where it was last seen, for at most ``hold`` seconds, so the
-  body parts and the occupancy keep their shape;
-- a body part is judged still from its joints that are seen; a part none of whose joints is
-  seen, or with a joint hidden for longer than ``hold``, cannot be judged and counts as not
-  still, so the arm halts (the person might be moving behind the robot's arm);
+- a hidden joint is placed where it was last seen, so the body parts and the occupancy keep
+  their shape; one hidden for longer than ``hold`` is reported as stale (its place is old);
+- a body part is judged still from its joints that are seen: the head from the neck while
+  the hat over it hides the head joint, an arm from its shoulder and elbow while the
+  gripper hides the hand. A part none of whose joints is seen cannot be judged and counts
+  as not still, so the arm halts (the person might be moving behind the robot's arm);
 - a joint never seen since tracking began cannot be placed: the frame is rejected.
+
+Why a joint hidden for long still lets its part be judged: the robot's own gripper hides
+the head whenever it holds the hat over it, and a halted arm keeps hiding it; counting the
+head as moving then would halt the arm for good, with the person perfectly still.
 """
 
 from dataclasses import dataclass, field
@@ -28,6 +33,7 @@ class FilledFrame:
     joints: np.ndarray           # (15, 3): seen joints, and hidden ones where last seen
     tracked: np.ndarray          # (15,) bool
     hidden_joints: tuple = ()    # names of the joints not seen in this frame
+    stale_joints: tuple = ()     # of them, the ones hidden for longer than the hold
     unjudged_parts: tuple = ()   # parts whose stillness cannot be judged from this frame
     why: dict = field(default_factory=dict)  # unjudged part -> the reason
 
@@ -36,7 +42,7 @@ class OcclusionFiller:
     """Where each joint was last seen and when; fills the hidden joints of a frame."""
 
     def __init__(self, hold):
-        """Create a filler; a joint hidden for longer than ``hold`` s makes its part unjudged."""
+        """Create a filler; a joint hidden for longer than ``hold`` s is reported stale."""
         if not hold > 0.0:
             raise ValueError('hold must be positive')
         self.hold = float(hold)
@@ -62,19 +68,15 @@ class OcclusionFiller:
             raise SkeletonError(f'not tracked and not seen since tracking began: '
                                 f'{", ".join(never)}')
         filled = np.where(tracked[:, None], joints, self.last_seen)
+        stale = tuple(name for name in hidden
+                      if stamp - self.seen_at[JOINT_INDEX[name]] > self.hold)
         unjudged, why = [], {}
         for part in BODY_PARTS:
             indices = [JOINT_INDEX[name] for name in PART_JOINTS[part]]
             if not tracked[indices].any():
                 unjudged.append(part)
                 why[part] = 'none of its joints is seen'
-                continue
-            stale = [SKELETON_JOINTS[i] for i in indices
-                     if not tracked[i] and stamp - self.seen_at[i] > self.hold]
-            if stale:
-                unjudged.append(part)
-                why[part] = f'{", ".join(stale)} hidden for more than {self.hold:g} s'
-        return FilledFrame(filled, tracked, tuple(hidden), tuple(unjudged), why)
+        return FilledFrame(filled, tracked, tuple(hidden), stale, tuple(unjudged), why)
 
     def accept(self, stamp, frame):
         """Remember the seen joints of a frame that passed every check."""

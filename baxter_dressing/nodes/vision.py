@@ -14,7 +14,7 @@ the last); when the clock or the stamps jump back (a restarted simulator), the h
 cleared and the person must be seen still for gamma again.
 
 A joint the tracker does not see (all three coordinates NaN) is held where it was last seen
-(core/occlusion.py); a part that cannot be judged counts as moving. What is hidden is
+(core/occlusion.py); a part none of whose joints is seen counts as moving. What is hidden is
 published on /user/occlusion on every change and once a second.
 """
 
@@ -132,8 +132,8 @@ class Vision(GuardedNode):
                                   low=0.01, high=3600.0)
         occlusion_hold = declare(
             self, 'occlusion_hold', 1.0,
-            'Seconds a joint the tracker does not see (NaN) is held where it was last seen; '
-            'hidden longer, its body part counts as moving', low=0.05, high=10.0)
+            'Seconds after which a joint the tracker does not see (NaN), held where it was '
+            'last seen, is reported stale', low=0.05, high=10.0)
         if len(translation) != 3 or len(rpy) != 3:
             raise StartupError('kinect_translation and kinect_rpy need three numbers each')
         if min(gamma, epsilon, self.voxel_size, watch_rate, self.future_tolerance,
@@ -147,7 +147,7 @@ class Vision(GuardedNode):
                                      lost_timeout=self.lost_timeout)
         self.filler = OcclusionFiller(occlusion_hold)
         self.occluded_frames = 0
-        self.hidden = ((), ())  # (hidden joints, unjudged parts) of the last valid frame
+        self.hidden = ((), (), ())  # (hidden, unjudged parts, stale) of the last valid frame
         self.rejected = 0
         self.valid_frames = 0
         self.last_stamp = None
@@ -181,13 +181,13 @@ class Vision(GuardedNode):
 
     def publish_occlusion(self):
         """Publish what the camera does not see of the person, and the frame counts."""
-        hidden_joints, unjudged_parts = self.hidden
+        hidden_joints, unjudged_parts, stale_joints = self.hidden
         self.occlusion_publisher.publish(String(data=encode(OcclusionRecord(
             list(hidden_joints), list(unjudged_parts), self.valid_frames, self.occluded_frames,
-            max(self.now(), 0.0)))))
+            max(self.now(), 0.0), list(stale_joints)))))
 
     def _note_hidden(self, frame):
-        hidden = (frame.hidden_joints, frame.unjudged_parts)
+        hidden = (frame.hidden_joints, frame.unjudged_parts, frame.stale_joints)
         if frame.hidden_joints:
             self.occluded_frames += 1
         if hidden == self.hidden:
@@ -196,6 +196,10 @@ class Vision(GuardedNode):
             self._complaints.warn(
                 f'unjudged {frame.unjudged_parts}', 'cannot tell whether the person is still: '
                 + '; '.join(f'{part}: {frame.why[part]}' for part in frame.unjudged_parts))
+        elif frame.stale_joints:
+            self._complaints.warn(
+                f'stale {frame.stale_joints}', f'hidden for more than {self.filler.hold:g} s: '
+                f'{", ".join(frame.stale_joints)} (judged from the rest of the part)', 'info')
         elif frame.hidden_joints:
             self._complaints.warn(f'hidden {frame.hidden_joints}',
                                   f'not seen by the camera: {", ".join(frame.hidden_joints)}',
