@@ -202,7 +202,11 @@ def test_partial_skeletons_hidden_joints_held_a_hidden_part_halts(vision):
     assert vision.motion[-1] == 'stopped'
     assert vision.client.spin_until(
         lambda: vision.occlusion and vision.occlusion[-1].hidden_joints == ['right_hand'], 2)
-    vision.send(hidden(kinect_joints(1.2), 'right_shoulder', 'right_elbow', 'right_hand'))
+    for _ in range(6):  # head and neck behind the hat: judged on the torso, still stopped
+        vision.send(hidden(kinect_joints(1.2), 'head', 'neck'))
+    assert vision.motion[-1] == 'stopped'
+    vision.send(hidden(kinect_joints(1.2), 'right_shoulder', 'right_elbow', 'right_hand',
+                       'neck', 'torso', 'left_hip'))  # the arm and most of the torso gone
     assert vision.client.spin_until(lambda: vision.motion[-1] == 'moving', 0.2), \
         vision.process.log()[-3000:]
     vision.hold(1.2, 0.7)
@@ -212,12 +216,13 @@ def test_partial_skeletons_hidden_joints_held_a_hidden_part_halts(vision):
     assert vision.motion[-1] == 'stopped'  # judged from the neck: the hat hides the head
     assert vision.client.spin_until(lambda: vision.occlusion[-1].stale_joints == ['head'], 2)
     vision.send(hidden(kinect_joints(1.2), *SKELETON_JOINTS))  # all hidden: nobody tracked
-    # 12 + 1 + 45 frames with a joint hidden, counted in the once-a-second record.
-    assert vision.client.spin_until(lambda: vision.occlusion[-1].occluded_frames >= 58, 2)
+    # 12 + 6 + 1 + 45 frames with a joint hidden, counted in the once-a-second record.
+    assert vision.client.spin_until(lambda: vision.occlusion[-1].occluded_frames >= 64, 2)
     log = vision.process.log()
     assert 'not seen by the camera: right_hand' in log
     assert 'hidden for more than 1 s: head (judged from the rest of the part)' in log
-    assert 'right_arm: none of its joints is seen' in log
+    assert 'not seen by the camera: head (judged on the torso)' in log
+    assert 'right_arm: none of its joints is seen, and 2 of the torso' in log
     assert vision.process.alive()
 
 

@@ -10,13 +10,17 @@ al., section 4.1). A tracker reports a joint it does not see with all three coor
   their shape; one hidden for longer than ``hold`` is reported as stale (its place is old);
 - a body part is judged still from its joints that are seen: the head from the neck while
   the hat over it hides the head joint, an arm from its shoulder and elbow while the
-  gripper hides the hand. A part none of whose joints is seen cannot be judged and counts
-  as not still, so the arm halts (the person might be moving behind the robot's arm);
+  gripper hides the hand. A part none of whose joints is seen is judged on the torso, while
+  at least ``MIN_TORSO_SEEN`` of the torso's joints are seen (a seated person's head and neck
+  both vanish behind a hat held over them); with less of the body seen it cannot be judged
+  and counts as not still, so the arm halts;
 - a joint never seen since tracking began cannot be placed: the frame is rejected.
 
-Why a joint hidden for long still lets its part be judged: the robot's own gripper hides
-the head whenever it holds the hat over it, and a halted arm keeps hiding it; counting the
-head as moving then would halt the arm for good, with the person perfectly still.
+Why a hidden part is still judged: the robot's own gripper hides the head whenever it
+holds the hat over it, and a halted arm keeps hiding it; counting the head as moving then
+halted the arm for good, with the person perfectly still. The price: a head that moves on
+a still torso, unseen, is not noticed; the arm then comes on at its reduced speed (0.25 m/s
+at the gripper) with the hat first (docs/safety.md).
 """
 
 from dataclasses import dataclass, field
@@ -24,6 +28,9 @@ from dataclasses import dataclass, field
 from baxter_dressing.core.body import BODY_PARTS, JOINT_INDEX, PART_JOINTS, SKELETON_JOINTS
 from baxter_dressing.core.body import SkeletonError
 import numpy as np
+
+# Joints of the torso (of six) that must be seen for a wholly hidden part to be judged on it.
+MIN_TORSO_SEEN = 3
 
 
 @dataclass
@@ -35,7 +42,8 @@ class FilledFrame:
     hidden_joints: tuple = ()    # names of the joints not seen in this frame
     stale_joints: tuple = ()     # of them, the ones hidden for longer than the hold
     unjudged_parts: tuple = ()   # parts whose stillness cannot be judged from this frame
-    why: dict = field(default_factory=dict)  # unjudged part -> the reason
+    torso_judged_parts: tuple = ()  # parts wholly hidden, judged on the torso instead
+    why: dict = field(default_factory=dict)  # hidden part -> how it is judged, or why not
 
 
 class OcclusionFiller:
@@ -70,13 +78,22 @@ class OcclusionFiller:
         filled = np.where(tracked[:, None], joints, self.last_seen)
         stale = tuple(name for name in hidden
                       if stamp - self.seen_at[JOINT_INDEX[name]] > self.hold)
-        unjudged, why = [], {}
+        torso_seen = int(tracked[[JOINT_INDEX[name] for name in PART_JOINTS['torso']]].sum())
+        unjudged, on_torso, why = [], [], {}
         for part in BODY_PARTS:
             indices = [JOINT_INDEX[name] for name in PART_JOINTS[part]]
-            if not tracked[indices].any():
+            if tracked[indices].any():
+                continue
+            if part != 'torso' and torso_seen >= MIN_TORSO_SEEN:
+                on_torso.append(part)
+                why[part] = 'none of its joints is seen: judged on the torso'
+            else:
                 unjudged.append(part)
-                why[part] = 'none of its joints is seen'
-        return FilledFrame(filled, tracked, tuple(hidden), stale, tuple(unjudged), why)
+                why[part] = (f"none of its joints is seen, and {torso_seen} of the torso's "
+                             f'6 (fewer than {MIN_TORSO_SEEN})')
+        return FilledFrame(filled, tracked, hidden_joints=tuple(hidden), stale_joints=stale,
+                           unjudged_parts=tuple(unjudged), torso_judged_parts=tuple(on_torso),
+                           why=why)
 
     def accept(self, stamp, frame):
         """Remember the seen joints of a frame that passed every check."""
