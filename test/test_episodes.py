@@ -188,7 +188,7 @@ def assert_recording_reads_back(path):
             last[channel.topic] = message
     assert len(last['/skeleton'].poses) == 15
     assert '<robot' in last['/robot_description'].data
-    assert '"episode_report"' in last['/dressing/episode'].data
+    assert 'baxter_dressing/episode_report/1' in last['/dressing/episode'].data
     assert {m.ns for m in last['/sim/markers'].markers} >= {'robot_arm', 'person'}
 
 

@@ -61,21 +61,21 @@ def test_hidden_joints_are_held_where_last_seen():
     body_parts_from_skeleton(frame.joints)  # a whole skeleton again
 
 
-def test_a_wholly_hidden_part_is_judged_on_the_torso_while_enough_of_it_is_seen():
-    """Head and neck behind a hat: judged on the torso; with the torso gone too: unjudged."""
+def test_a_wholly_hidden_part_is_judged_on_the_rest_while_enough_is_seen():
+    """Head and neck behind a hat: judged on the rest; with 4 joints seen: unjudged."""
     filler = OcclusionFiller(hold=1.0)
     filler.accept(0.0, filler.fill(0.0, *split_tracked(person())))
     head = filler.fill(0.1, *split_tracked(hide(person(), 'head', 'neck')))
-    assert head.unjudged_parts == () and head.torso_judged_parts == ('head',)
-    arm = filler.fill(0.1, *split_tracked(
-        hide(person(), 'right_shoulder', 'right_elbow', 'right_hand', 'neck', 'torso',
-             'left_hip')))
-    assert arm.unjudged_parts == ('right_arm',)  # 2 of the torso's 6 seen
-    assert 'fewer than 3' in arm.why['right_arm']
-    torso = filler.fill(0.1, *split_tracked(
-        hide(person(), 'neck', 'torso', 'left_shoulder', 'right_shoulder', 'left_hip',
-             'right_hip')))
-    assert torso.unjudged_parts == ('torso',)
+    assert head.unjudged_parts == () and head.inferred_parts == ('head',)
+    side = filler.fill(0.1, *split_tracked(hide(
+        person(), 'neck', 'torso', 'left_shoulder', 'right_shoulder', 'left_hip', 'right_hip',
+        'left_elbow', 'left_hand', 'left_knee')))  # an arm halted in front of the person
+    assert side.inferred_parts == ('torso', 'left_arm') and side.unjudged_parts == ()
+    little = filler.fill(0.1, *split_tracked(hide(
+        person(), 'neck', 'torso', 'left_shoulder', 'right_shoulder', 'left_hip', 'right_hip',
+        'left_elbow', 'left_hand', 'left_knee', 'right_knee', 'right_foot')))
+    assert little.unjudged_parts == ('torso', 'left_arm')
+    assert 'fewer than 5' in little.why['torso']
     assert head.stale_joints == ()
     # The hat over the head hides the head joint for long: judged from the neck.
     long = filler.fill(1.5, *split_tracked(hide(person(), 'head')))

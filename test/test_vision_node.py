@@ -205,8 +205,7 @@ def test_partial_skeletons_hidden_joints_held_a_hidden_part_halts(vision):
     for _ in range(6):  # head and neck behind the hat: judged on the torso, still stopped
         vision.send(hidden(kinect_joints(1.2), 'head', 'neck'))
     assert vision.motion[-1] == 'stopped'
-    vision.send(hidden(kinect_joints(1.2), 'right_shoulder', 'right_elbow', 'right_hand',
-                       'neck', 'torso', 'left_hip'))  # the arm and most of the torso gone
+    vision.send(hidden(kinect_joints(1.2), *SKELETON_JOINTS[:12]))  # 3 joints seen
     assert vision.client.spin_until(lambda: vision.motion[-1] == 'moving', 0.2), \
         vision.process.log()[-3000:]
     vision.hold(1.2, 0.7)
@@ -221,8 +220,8 @@ def test_partial_skeletons_hidden_joints_held_a_hidden_part_halts(vision):
     log = vision.process.log()
     assert 'not seen by the camera: right_hand' in log
     assert 'hidden for more than 1 s: head (judged from the rest of the part)' in log
-    assert 'not seen by the camera: head (judged on the torso)' in log
-    assert 'right_arm: none of its joints is seen, and 2 of the torso' in log
+    assert 'not seen by the camera: head (judged on the rest of the body)' in log
+    assert 'none of its joints is seen, and 3 of 15 joints in all (fewer than 5)' in log
     assert vision.process.alive()
 
 

@@ -10,17 +10,18 @@ al., section 4.1). A tracker reports a joint it does not see with all three coor
   their shape; one hidden for longer than ``hold`` is reported as stale (its place is old);
 - a body part is judged still from its joints that are seen: the head from the neck while
   the hat over it hides the head joint, an arm from its shoulder and elbow while the
-  gripper hides the hand. A part none of whose joints is seen is judged on the torso, while
-  at least ``MIN_TORSO_SEEN`` of the torso's joints are seen (a seated person's head and neck
-  both vanish behind a hat held over them); with less of the body seen it cannot be judged
-  and counts as not still, so the arm halts;
+  gripper hides the hand. A part none of whose joints is seen is judged on the rest of the
+  body (a seated person's head and neck both vanish behind a hat held over them; an arm
+  halted in front of the person hides most of one side), while at least ``MIN_SEEN`` joints
+  are seen; with less of the body seen it cannot be judged and counts as not still, so the
+  arm halts;
 - a joint never seen since tracking began cannot be placed: the frame is rejected.
 
 Why a hidden part is still judged: the robot's own gripper hides the head whenever it
 holds the hat over it, and a halted arm keeps hiding it; counting the head as moving then
-halted the arm for good, with the person perfectly still. The price: a head that moves on
-a still torso, unseen, is not noticed; the arm then comes on at its reduced speed (0.25 m/s
-at the gripper) with the hat first (docs/safety.md).
+halted the arm for good, with the person perfectly still. The price: a part that moves on
+its own while the rest of the body is still, unseen, is not noticed; the arm then comes on
+at its reduced speed (0.25 m/s at the gripper) with the hat first (docs/safety.md).
 """
 
 from dataclasses import dataclass, field
@@ -29,8 +30,8 @@ from baxter_dressing.core.body import BODY_PARTS, JOINT_INDEX, PART_JOINTS, SKEL
 from baxter_dressing.core.body import SkeletonError
 import numpy as np
 
-# Joints of the torso (of six) that must be seen for a wholly hidden part to be judged on it.
-MIN_TORSO_SEEN = 3
+# Joints (of 15) that must be seen for a wholly hidden part to be judged on the rest.
+MIN_SEEN = 5
 
 
 @dataclass
@@ -42,7 +43,7 @@ class FilledFrame:
     hidden_joints: tuple = ()    # names of the joints not seen in this frame
     stale_joints: tuple = ()     # of them, the ones hidden for longer than the hold
     unjudged_parts: tuple = ()   # parts whose stillness cannot be judged from this frame
-    torso_judged_parts: tuple = ()  # parts wholly hidden, judged on the torso instead
+    inferred_parts: tuple = ()   # parts wholly hidden, judged on the rest of the body
     why: dict = field(default_factory=dict)  # hidden part -> how it is judged, or why not
 
 
@@ -78,21 +79,21 @@ class OcclusionFiller:
         filled = np.where(tracked[:, None], joints, self.last_seen)
         stale = tuple(name for name in hidden
                       if stamp - self.seen_at[JOINT_INDEX[name]] > self.hold)
-        torso_seen = int(tracked[[JOINT_INDEX[name] for name in PART_JOINTS['torso']]].sum())
-        unjudged, on_torso, why = [], [], {}
+        seen = int(tracked.sum())
+        unjudged, inferred, why = [], [], {}
         for part in BODY_PARTS:
             indices = [JOINT_INDEX[name] for name in PART_JOINTS[part]]
             if tracked[indices].any():
                 continue
-            if part != 'torso' and torso_seen >= MIN_TORSO_SEEN:
-                on_torso.append(part)
-                why[part] = 'none of its joints is seen: judged on the torso'
+            if seen >= MIN_SEEN:
+                inferred.append(part)
+                why[part] = f'none of its joints is seen: judged on the {seen} that are'
             else:
                 unjudged.append(part)
-                why[part] = (f"none of its joints is seen, and {torso_seen} of the torso's "
-                             f'6 (fewer than {MIN_TORSO_SEEN})')
+                why[part] = (f'none of its joints is seen, and {seen} of 15 joints in all '
+                             f'(fewer than {MIN_SEEN})')
         return FilledFrame(filled, tracked, hidden_joints=tuple(hidden), stale_joints=stale,
-                           unjudged_parts=tuple(unjudged), torso_judged_parts=tuple(on_torso),
+                           unjudged_parts=tuple(unjudged), inferred_parts=tuple(inferred),
                            why=why)
 
     def accept(self, stamp, frame):

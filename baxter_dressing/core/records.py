@@ -617,14 +617,14 @@ class OcclusionRecord:
               'unjudged_parts': _list_of(_choice(*BODY_PARTS), len(BODY_PARTS)),
               'frames': _count, 'occluded_frames': _count, 'stamp': _stamp,
               'stale_joints': _list_of(_choice(*SKELETON_JOINTS), len(SKELETON_JOINTS)),
-              'torso_judged_parts': _list_of(_choice(*BODY_PARTS), len(BODY_PARTS))}
+              'inferred_parts': _list_of(_choice(*BODY_PARTS), len(BODY_PARTS))}
     hidden_joints: list
     unjudged_parts: list
     frames: int = 0            # valid frames since vision started
     occluded_frames: int = 0   # of them, frames with at least one joint hidden
     stamp: float = 0.0
     stale_joints: list = field(default_factory=list)  # hidden for longer than the hold
-    torso_judged_parts: list = field(default_factory=list)  # wholly hidden, judged on the torso
+    inferred_parts: list = field(default_factory=list)  # wholly hidden, judged on the rest
 
 
 RECORD_TYPES = {cls.KIND: cls for cls in (

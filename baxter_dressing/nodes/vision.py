@@ -14,8 +14,8 @@ the last); when the clock or the stamps jump back (a restarted simulator), the h
 cleared and the person must be seen still for gamma again.
 
 A joint the tracker does not see (all three coordinates NaN) is held where it was last seen
-(core/occlusion.py); a part none of whose joints is seen is judged on the torso, and with
-too little of the torso seen counts as moving. What is hidden is
+(core/occlusion.py); a part none of whose joints is seen is judged on the rest of the
+body, and with too little of it seen counts as moving. What is hidden is
 published on /user/occlusion on every change and once a second.
 """
 
@@ -182,14 +182,14 @@ class Vision(GuardedNode):
 
     def publish_occlusion(self):
         """Publish what the camera does not see of the person, and the frame counts."""
-        hidden_joints, unjudged_parts, stale_joints, torso_judged = self.hidden
+        hidden_joints, unjudged_parts, stale_joints, inferred = self.hidden
         self.occlusion_publisher.publish(String(data=encode(OcclusionRecord(
             list(hidden_joints), list(unjudged_parts), self.valid_frames, self.occluded_frames,
-            max(self.now(), 0.0), list(stale_joints), list(torso_judged)))))
+            max(self.now(), 0.0), list(stale_joints), list(inferred)))))
 
     def _note_hidden(self, frame):
         hidden = (frame.hidden_joints, frame.unjudged_parts, frame.stale_joints,
-                  frame.torso_judged_parts)
+                  frame.inferred_parts)
         if frame.hidden_joints:
             self.occluded_frames += 1
         if hidden == self.hidden:
@@ -198,11 +198,11 @@ class Vision(GuardedNode):
             self._complaints.warn(
                 f'unjudged {frame.unjudged_parts}', 'cannot tell whether the person is still: '
                 + '; '.join(f'{part}: {frame.why[part]}' for part in frame.unjudged_parts))
-        elif frame.torso_judged_parts:
+        elif frame.inferred_parts:
             self._complaints.warn(
-                f'on torso {frame.torso_judged_parts}',
-                f'not seen by the camera: {", ".join(frame.torso_judged_parts)} (judged on the '
-                f'torso); hidden joints: {", ".join(frame.hidden_joints)}', 'info')
+                f'inferred {frame.inferred_parts}',
+                f'not seen by the camera: {", ".join(frame.inferred_parts)} (judged on the '
+                f'rest of the body); hidden joints: {", ".join(frame.hidden_joints)}', 'info')
         elif frame.stale_joints:
             self._complaints.warn(
                 f'stale {frame.stale_joints}', f'hidden for more than {self.filler.hold:g} s: '

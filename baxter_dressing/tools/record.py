@@ -48,7 +48,7 @@ class Recorder(Node):
         self.recording = recording
         self.wanted = set(topics)
         self.skipped = {}
-        self._subscriptions = {}
+        self._recorded = {}
         self.create_timer(DISCOVERY_PERIOD, self.discover)
         self.discover()
 
@@ -69,7 +69,7 @@ class Recorder(Node):
     def discover(self):
         """Subscribe to topics not yet recorded."""
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._subscriptions or topic in self.skipped:
+            if topic in self._recorded or topic in self.skipped:
                 continue
             if self.wanted and topic not in self.wanted:
                 continue
@@ -85,7 +85,7 @@ class Recorder(Node):
                 self.skipped[topic] = str(error)
                 self.get_logger().warning(f'not recording {topic} ({type_name}): {error}')
                 continue
-            self._subscriptions[topic] = self.create_subscription(
+            self._recorded[topic] = self.create_subscription(
                 kind, topic, lambda data, topic=topic: self.on_message(topic, data), qos,
                 raw=True)
             self.get_logger().info(f'recording {topic} ({type_name})')
