@@ -6,7 +6,8 @@ Numbers are those of the public baxter_description URDF (release 1.2.0) as liste
 project's facts. The URDF writer (``sim/baxter_urdf.py``), the planner, the simulated arm,
 the ros2_control bridge and the driver checker all read them from here, so no layer
 reaches into another for the robot. ``tip_position`` is the right gripper tip's forward
-kinematics in plain numpy (the same chain the URDF describes; a test compares the two).
+kinematics in plain numpy (the same chain the URDF describes; a test compares the two), and
+``arm_frames_batch`` the same for many joint vectors of either arm at once.
 """
 
 import math
@@ -37,6 +38,10 @@ ARM_CHAIN = (
 )
 HAND_OFFSET = (0.0, 0.0, 0.11355)
 HAND_MASS = 0.19125
+# The hand is a cylinder on the wrist's mounting plate; the gripper base (its fingers) a box
+# on top of it, each along the hand's z axis from its own frame's origin.
+HAND_RADIUS, HAND_LENGTH = 0.045, 0.025
+FINGERS_SIZE = (0.04, 0.11, 0.095)
 # Capsule radius of each link, from its joint to the next joint's origin.
 CAPSULE_RADIUS = {
     'upper_shoulder': 0.08, 'lower_shoulder': 0.08, 'upper_elbow': 0.08,
@@ -105,3 +110,39 @@ def right_arm_frames(positions):
 def tip_position(positions):
     """Return the right gripper tip (``right_gripper``) in ``base`` for 7 joint positions."""
     return right_arm_frames(positions)[-1][:3, 3].copy()
+
+
+def _mount(side):
+    sign = -1.0 if side == 'right' else 1.0
+    return _transform((MOUNT_XYZ[0], sign * MOUNT_XYZ[1], MOUNT_XYZ[2]),
+                      (0.0, 0.0, sign * MOUNT_YAW))
+
+
+def arm_frames_batch(positions, side='right'):
+    """
+    Return the (N, 8, 4, 4) transforms in ``base`` of each joint's link and of the hand.
+
+    ``positions`` is (N, 7): one joint vector a row. Frame i is the link of ARM_CHAIN[i]
+    (the joint turned), frame 7 the hand (``<side>_hand``, on the wrist's mounting plate).
+    """
+    positions = np.asarray(positions, dtype=float).reshape(-1, 7)
+    count = len(positions)
+    cosines, sines = np.cos(positions), np.sin(positions)
+    frames = np.empty((count, 8, 4, 4))
+    rotation = np.broadcast_to(_mount(side)[:3, :3], (count, 3, 3))
+    translation = np.broadcast_to(_mount(side)[:3, 3], (count, 3))
+    for index, origin in enumerate(_ORIGINS):
+        translation = translation + rotation @ origin[:3, 3]
+        fixed = rotation @ origin[:3, :3]
+        cosine, sine = cosines[:, index, None], sines[:, index, None]
+        # The joint turns about its own z: columns x and y mix, z stays.
+        rotation = np.stack([fixed[:, :, 0] * cosine + fixed[:, :, 1] * sine,
+                             fixed[:, :, 1] * cosine - fixed[:, :, 0] * sine,
+                             fixed[:, :, 2]], axis=2)
+        frames[:, index, :3, :3] = rotation
+        frames[:, index, :3, 3] = translation
+    frames[:, 7, :3, :3] = rotation
+    frames[:, 7, :3, 3] = translation + rotation @ np.asarray(HAND_OFFSET)
+    frames[:, :, 3, :3] = 0.0
+    frames[:, :, 3, 3] = 1.0
+    return frames

@@ -9,9 +9,15 @@ infeasible when no goal solution exists (``no_ik``), when the start itself is in
 (``start_invalid``) or when no path is found within the time budget (``no_path``). Paths
 are shortened, made dense, and timed within the joints' velocity limits and a gripper
 speed limit near the person (ISO 10218-1's 250 mm/s is the reference).
+
+With a batched collision backend (the scene's ``collision_backend`` 'numpy') OMPL checks
+each motion as one batch of its interpolated states (BatchMotionValidator), and the final
+path is checked by the backend and, with ``reference_recheck``, by pybullet once more.
+Each outcome carries the seconds spent in each stage (``stages``).
 """
 
 from dataclasses import dataclass, field
+import math
 import time
 
 from baxter_dressing.core.geometry import matrix_from_quaternion
@@ -36,6 +42,7 @@ class PlanOutcome:
     planning_time: float = 0.0
     checks: int = 0
     length: float = 0.0  # joint-space path length, rad
+    stages: dict = field(default_factory=dict)  # seconds: ik, approach, rrt, shorten, ...
 
 
 @dataclass
@@ -51,6 +58,7 @@ class PlannerConfig:
     max_joint_step: float = 0.05  # rad between timed waypoints
     tip_speed: float = 0.25  # m/s
     velocity_scale: float = 0.8  # of each joint's velocity limit
+    reference_recheck: bool = True  # a batched backend's final path is checked by pybullet too
 
 
 def seed_ompl(seed):
@@ -74,7 +82,34 @@ def time_path(scene, positions, config):
 
 def segment_valid(scene, a, b, step=0.02):
     """Return True when every state on the joint-space segment a-b is valid."""
-    return all(scene.valid(state) for state in interpolate([a, b], step))
+    return scene.first_invalid(interpolate([a, b], step)) < 0
+
+
+class BatchMotionValidator(ob.MotionValidator):
+    """
+    OMPL motion checks as one batch of the motion's states, for a batched backend.
+
+    The states are those OMPL's discrete validator would check (every state at the space's
+    longest valid segment length, the end included), and the start too: the backend stops
+    at the first invalid one.
+    """
+
+    def __init__(self, information, scene, dimension):
+        """Check motions of ``information``'s space with ``scene``."""
+        super().__init__(information)
+        # No reference to ``information`` is kept: it owns this validator, and a cycle
+        # through OMPL's shared pointers would never be freed.
+        self.scene = scene
+        self.dimension = dimension
+        self.step = information.getStateSpace().getLongestValidSegmentLength()
+
+    def checkMotion(self, start, end, *unused):  # noqa: N802 (OMPL's name)
+        """Return True when every state from ``start`` to ``end`` is valid."""
+        a = np.array([start[i] for i in range(self.dimension)])
+        b = np.array([end[i] for i in range(self.dimension)])
+        count = max(1, int(math.ceil(float(np.linalg.norm(b - a)) / self.step)))
+        fractions = np.linspace(0.0, 1.0, count + 1)[:, None]
+        return self.scene.first_invalid(a + (b - a) * fractions) < 0
 
 
 def approach_pairs(scene, goal, solutions, config, rng):
@@ -116,20 +151,30 @@ def plan(scene, start, goal, config, rng):
     """Plan from joint positions ``start`` to the PoseGoal ``goal``; return a PlanOutcome."""
     began = time.perf_counter()
     checks_before = scene.checks
+    stages = {}
+    clock = [began]
+
+    def lap(stage):
+        now = time.perf_counter()
+        stages[stage] = stages.get(stage, 0.0) + now - clock[0]
+        clock[0] = now
+
     start = np.asarray(start, dtype=float)
     scene.set_endpoints(start, goal.pose.position)
 
     def outcome(feasible, reason='', **extra):
         return PlanOutcome(feasible, reason, planning_time=time.perf_counter() - began,
-                           checks=scene.checks - checks_before, **extra)
+                           checks=scene.checks - checks_before, stages=stages, **extra)
 
     if not scene.valid(start):
         return outcome(False, 'start_invalid')
     solutions = scene.solve_ik(goal, rng, config.ik_attempts, config.ik_solutions,
                                seeds=[start])
+    lap('ik')
     if not solutions:
         return outcome(False, 'no_ik')
     approaches = approach_pairs(scene, goal, solutions, config, rng)
+    lap('approach')
     targets = [pre for pre, _ in approaches] or solutions
     dimension = len(start)
     space = ob.RealVectorStateSpace(dimension)
@@ -143,6 +188,10 @@ def plan(scene, start, goal, config, rng):
         lambda state: scene.valid([state[i] for i in range(dimension)], check_limits=False))
     information = setup.getSpaceInformation()
     information.setStateValidityCheckingResolution(config.resolution)
+    if scene.batch is not None:
+        information.setup()
+        validator = BatchMotionValidator(information, scene, dimension)
+        information.setMotionValidator(validator)
     start_state = space.allocState()
     for index in range(dimension):
         start_state[index] = float(start[index])
@@ -157,12 +206,14 @@ def plan(scene, start, goal, config, rng):
     planner = og.RRTConnect(information)
     planner.setRange(config.extension)
     setup.setPlanner(planner)
+    lap('setup')
     while True:
         remaining = config.time_budget - (time.perf_counter() - began)
         if remaining <= 0.0:
             return outcome(False, 'no_path')
         setup.clear()
         solved = setup.solve(max(0.02, remaining))
+        lap('rrt')
         if not solved or not setup.haveExactSolutionPath():
             return outcome(False, 'no_path')
         path = setup.getSolutionPath()
@@ -174,11 +225,18 @@ def plan(scene, start, goal, config, rng):
                 waypoints.append(np.asarray(final))
                 break
         dense = interpolate(waypoints, config.max_joint_step)
+        lap('shorten')
         # OMPL checks motions at ``resolution``; the timed path is checked once more, and a
         # path that fails it is planned again within the budget.
-        if all(scene.valid(state) for state in dense):
+        valid = scene.first_invalid(dense) < 0
+        lap('recheck')
+        if valid and scene.batch is not None and config.reference_recheck:
+            valid = all(scene.valid_reference(state) for state in dense)
+            lap('reference_recheck')
+        if valid:
             break
     length = float(sum(np.linalg.norm(b - a) for a, b in zip(waypoints[:-1], waypoints[1:])))
     times = time_path(scene, dense, config)
+    lap('timing')
     return outcome(True, positions=[list(map(float, p)) for p in dense], times=times,
                    length=length)

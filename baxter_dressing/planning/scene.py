@@ -11,6 +11,10 @@ grown by the clearance margin. Far from the goal the arm must clear the grown bo
 the gripper and hand may touch it (they carry the garment onto the person). The head is a
 sphere at vision's head position rather than voxels (see set_person_voxels), and near the
 goal the links behind the hand still keep ``head_clearance`` from it.
+
+With ``collision_backend='numpy'`` the same rules are checked by batch_collision.py, in
+closed form and for many states at once (``valid_batch``, ``first_invalid``); pybullet
+stays loaded as the reference (``valid_reference``) for IK and for re-checking paths.
 """
 
 import collections
@@ -22,6 +26,8 @@ from baxter_dressing.core.body import JOINT_INDEX
 from baxter_dressing.core.geometry import normalize, quaternion_multiply
 from baxter_dressing.core.occupancy import HEAD_RADIUS, occupancy_voxels
 from baxter_dressing.core.poses import Pose
+from baxter_dressing.planning.batch_collision import (  # noqa: F401 (merge_columns re-exported)
+    BatchCollision, merge_columns, person_columns)
 from baxter_dressing.planning.capsules import fuse_capsules
 from baxter_dressing.robot_model import ARM_JOINTS, NEUTRAL_POSITIONS
 from baxter_dressing.sim.collision_pairs import link_names, self_collision_pairs
@@ -33,6 +39,8 @@ COMPOUND_LIMIT = 16  # pybullet's most shapes in one compound collision shape
 ARM_GROUP, STATIC_GROUP, PERSON_GROUP = 1, 2, 4
 REMEMBERED_SOLUTIONS = 64  # recent IK solutions kept as seeds for the next goals
 REMEMBERED_SEEDS = 3  # of them tried first, the nearest to the new goal
+COLLISION_BACKENDS = ('numpy', 'pybullet')
+IK_BATCH = 8  # IK answers checked for collisions at once by a batched backend
 
 
 def _same(a, b):
@@ -40,51 +48,27 @@ def _same(a, b):
     return (a is None) == (b is None) and (a is None or np.array_equal(a, b))
 
 
-def merge_columns(centres, voxel_size):
-    """
-    Return [(centre, half extents)] boxes covering the voxels, merged along z.
-
-    Vertically adjacent voxels of one (x, y) column become one box, so a person of some
-    1,500 voxels becomes a few hundred boxes.
-    """
-    centres = np.asarray(centres, dtype=float).reshape(-1, 3)
-    if len(centres) == 0:
-        return []
-    cells = np.round(centres / voxel_size - 0.5).astype(int)
-    columns = {}
-    for i, j, k in cells:
-        columns.setdefault((i, j), []).append(k)
-    boxes = []
-    half = voxel_size / 2.0
-    for (i, j), ks in sorted(columns.items()):
-        ks = sorted(set(ks))
-        run_start = previous = ks[0]
-        for k in ks[1:] + [None]:
-            if k is not None and k == previous + 1:
-                previous = k
-                continue
-            low, high = run_start * voxel_size, (previous + 1) * voxel_size
-            boxes.append((((i + 0.5) * voxel_size, (j + 0.5) * voxel_size, (low + high) / 2),
-                          (half, half, (high - low) / 2.0)))
-            if k is not None:
-                run_start = previous = k
-    return boxes
-
-
 class PlanningScene:
     """Baxter's right arm and the person, for validity checks, FK and IK."""
 
     def __init__(self, urdf_path, arm='right', clearance=0.05, approach_radius=0.2,
-                 head_clearance=0.015):
+                 head_clearance=0.015, collision_backend='pybullet'):
         """
         Load the robot into a new DIRECT client; the other arm rests at neutral.
 
         ``head_clearance`` is what the links behind the hand keep from the head even on the
         final approach: the hat's approach passes the wrist just behind the head, and
-        vision's head position is off by millimetres.
+        vision's head position is off by millimetres. ``collision_backend`` is 'pybullet'
+        or 'numpy' (batch_collision.py: the same rules, batched).
         """
         if min(clearance, approach_radius, head_clearance) < 0.0:
             raise ValueError('clearance, approach_radius and head_clearance must be >= 0')
+        if collision_backend not in COLLISION_BACKENDS:
+            raise ValueError(f'collision_backend must be one of {", ".join(COLLISION_BACKENDS)}'
+                             f', not {collision_backend!r}')
+        self.collision_backend = collision_backend
+        self.batch = (BatchCollision(arm, clearance, approach_radius, head_clearance)
+                      if collision_backend == 'numpy' else None)
         self.client = pybullet.connect(pybullet.DIRECT)
         # This client never renders. pybullet's built-in software renderer would tessellate
         # every capsule made (about 0.15 ms each), most of the cost of setting the person.
@@ -216,14 +200,12 @@ class PlanningScene:
         for body in self.exact_bodies | self.grown_bodies:
             pybullet.removeBody(body, physicsClientId=self.client)
         self.voxel_size = float(voxel_size)
-        spheres = []
-        if head is not None and len(centres):
-            head = np.asarray(head, dtype=float)
-            near_head = np.linalg.norm(centres - head, axis=1) < HEAD_RADIUS + voxel_size
-            # Only the voxels above the neck: the head sphere does not cover the shoulders.
-            centres = centres[~(near_head & (centres[:, 2] > head[2] - HEAD_RADIUS / 2.0))]
-            spheres = [head]
-        boxes = merge_columns(centres, voxel_size)
+        # Only the head's voxels above the neck give way to the sphere: it does not cover the
+        # shoulders (person_columns).
+        boxes, head = person_columns(centres, voxel_size, head)
+        spheres = [] if head is None else [head]
+        if self.batch is not None:
+            self.batch.set_person_columns(boxes, voxel_size, head)
         # The "exact" head is grown by head_clearance: only the gripper may touch it, and the
         # gripper may touch anything near the goal, so the growth binds the other links only.
         self.head_body = (self._sphere(spheres[0], HEAD_RADIUS + self.head_clearance)
@@ -244,6 +226,8 @@ class PlanningScene:
         Creating the bodies costs milliseconds; moving them costs microseconds, so the
         reachability map moves one person from cell to cell.
         """
+        if self.batch is not None:
+            self.batch.move_person(offset)
         for body, position in self._placed.items():
             pybullet.resetBasePositionAndOrientation(
                 body, [float(a) + float(b) for a, b in zip(position, offset)], (0, 0, 0, 1),
@@ -251,6 +235,12 @@ class PlanningScene:
 
     def person_clear_of_robot(self):
         """Return True when the person overlaps none of the robot's fixed parts."""
+        if self.batch is not None:
+            return self.batch.person_clear_of_robot()
+        return self.person_clear_of_robot_reference()
+
+    def person_clear_of_robot_reference(self):
+        """Return person_clear_of_robot as pybullet sees it."""
         for body in self.exact_bodies:
             overlap = self.head_clearance if body == self.head_body else 0.0
             for point in pybullet.getClosestPoints(self.robot, body, 0.0,
@@ -293,6 +283,8 @@ class PlanningScene:
         self.start_position = (None if start_positions is None
                                else np.asarray(self.tip_pose(start_positions).position))
         self.goal_position = None if goal_position is None else np.asarray(goal_position)
+        if self.batch is not None:
+            self.batch.set_endpoints(self.start_position, self.goal_position)
 
     def _near_endpoint(self):
         tip = np.asarray(pybullet.getLinkState(self.robot, self.tip,
@@ -310,6 +302,35 @@ class PlanningScene:
         ``check_limits=False`` skips the joint-limit test, for callers (OMPL) whose states
         are inside the bounds by construction.
         """
+        if self.batch is not None:
+            self.checks += 1
+            return bool(self.batch.valid(positions, check_limits)[0])
+        return self.valid_reference(positions, check_limits)
+
+    def valid_batch(self, states, check_limits=True):
+        """Return (N,) validity of the states (N, 7), in one batch where the backend can."""
+        states = np.asarray(states, dtype=float).reshape(-1, len(self.joints))
+        if self.batch is not None:
+            self.checks += len(states)
+            return self.batch.valid(states, check_limits)
+        return np.array([self.valid_reference(state, check_limits) for state in states],
+                        dtype=bool)
+
+    def first_invalid(self, states):
+        """Return the index of the first invalid state of a sequence, or -1 when none is."""
+        states = np.asarray(states, dtype=float).reshape(-1, len(self.joints))
+        if self.batch is not None:
+            before = self.batch.checks
+            index = self.batch.first_invalid(states)
+            self.checks += self.batch.checks - before
+            return index
+        for index, state in enumerate(states):
+            if not self.valid_reference(state):
+                return index
+        return -1
+
+    def valid_reference(self, positions, check_limits=True):
+        """Return ``valid`` as pybullet sees it, whatever the backend."""
         self.checks += 1
         if check_limits and not self.within_limits(positions):
             return False
@@ -360,6 +381,8 @@ class PlanningScene:
                  for i in self.movable]
         ranges = [high - low for low, high in zip(lower, upper)]
         solutions = []
+        pending = []  # IK answers within tolerance, not yet checked for collisions
+        batch = IK_BATCH if self.batch is not None else 1
         tolerance = np.asarray(goal.tolerance)
         seeds = list(seeds) + self._nearest_remembered(goal.pose)
         for attempt in range(attempts):
@@ -379,17 +402,24 @@ class PlanningScene:
                 physicsClientId=c)
             candidate = np.array([result[self.movable.index(j)] for j in self.joints])
             candidate = np.clip(candidate, self.lower, self.upper)
-            if not goal.satisfied_by(self.tip_pose(candidate)):
-                continue
-            if not self.valid(candidate):
-                continue
-            if any(np.linalg.norm(candidate - other) < 0.1 for other in solutions):
+            tip = self.tip_pose(candidate)
+            if goal.satisfied_by(tip):
+                pending.append((candidate, tip))
+            if len(pending) >= batch or (pending and attempt == attempts - 1):
+                self._keep_valid(pending, solutions)
+                pending = []
+                if len(solutions) >= wanted:
+                    break
+        return solutions[:wanted]
+
+    def _keep_valid(self, candidates, solutions):
+        """Append the valid candidates [(joints, tip pose)] distinct from ``solutions``."""
+        valid = self.valid_batch([candidate for candidate, _ in candidates])
+        for (candidate, tip), ok in zip(candidates, valid):
+            if not ok or any(np.linalg.norm(candidate - other) < 0.1 for other in solutions):
                 continue
             solutions.append(candidate)
-            self.remembered.append((self.tip_pose(candidate), candidate))
-            if len(solutions) >= wanted:
-                break
-        return solutions
+            self.remembered.append((tip, candidate))
 
     def _nearest_remembered(self, pose):
         """Return the remembered solutions whose tip poses are nearest ``pose``."""

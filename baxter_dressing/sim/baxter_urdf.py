@@ -17,10 +17,10 @@ import pathlib
 import sys
 
 from baxter_dressing.robot_model import (  # noqa: F401 (re-exported for the writer's users)
-    ADJACENT_HOPS, ARM_CHAIN, ARM_JOINTS, CAPSULE_RADIUS, GRIPPER_TIP_OFFSET, HAND_MASS,
-    HAND_OFFSET, HEAD_MASS, HEAD_RADIUS, HEAD_SPHERES, LINKS_INSIDE_TORSO, MOUNT_XYZ,
-    MOUNT_YAW, NEUTRAL_POSITIONS, PEDESTAL_BOX, PEDESTAL_MASS, SCREEN_SIZE, SCREEN_XYZ,
-    TORSO_BOX, TORSO_MASS)
+    ADJACENT_HOPS, ARM_CHAIN, ARM_JOINTS, CAPSULE_RADIUS, FINGERS_SIZE, GRIPPER_TIP_OFFSET,
+    HAND_LENGTH, HAND_MASS, HAND_OFFSET, HAND_RADIUS, HEAD_MASS, HEAD_RADIUS, HEAD_SPHERES,
+    LINKS_INSIDE_TORSO, MOUNT_XYZ, MOUNT_YAW, NEUTRAL_POSITIONS, PEDESTAL_BOX, PEDESTAL_MASS,
+    SCREEN_SIZE, SCREEN_XYZ, TORSO_BOX, TORSO_MASS)
 import numpy as np
 
 
@@ -131,16 +131,18 @@ def _arm(side):
         parent = f'{side}_{child}'
     text += _joint(f'{side}_hand', 'fixed', f'{side}_wrist', f'{side}_hand', HAND_OFFSET,
                    (0, 0, 0))
-    hand_geometry = '<cylinder radius="0.045" length="0.025"/>'
+    hand_geometry = f'<cylinder radius="{HAND_RADIUS:g}" length="{HAND_LENGTH:g}"/>'
+    hand_centre = (0, 0, HAND_LENGTH / 2.0)
     text += (f'  <link name="{side}_hand">\n'
-             + _inertial(HAND_MASS, (0, 0, 0.0125), (0, 0, 0), (2e-4, 2e-4, 2e-4))
-             + _shapes((0, 0, 0.0125), (0, 0, 0), hand_geometry, 'grey') + '  </link>\n')
+             + _inertial(HAND_MASS, hand_centre, (0, 0, 0), (2e-4, 2e-4, 2e-4))
+             + _shapes(hand_centre, (0, 0, 0), hand_geometry, 'grey') + '  </link>\n')
     text += _joint(f'{side}_gripper_base', 'fixed', f'{side}_hand', f'{side}_gripper_base',
-                   (0, 0, 0.025), (0, 0, 0))
-    fingers = '<box size="0.04 0.11 0.095"/>'
+                   (0, 0, HAND_LENGTH), (0, 0, 0))
+    fingers = f'<box size="{_fmt(FINGERS_SIZE)}"/>'
+    fingers_centre = (0, 0, FINGERS_SIZE[2] / 2.0)
     text += (f'  <link name="{side}_gripper_base">\n'
-             + _inertial(0.3, (0, 0, 0.0475), (0, 0, 0), (3e-4, 3e-4, 3e-4))
-             + _shapes((0, 0, 0.0475), (0, 0, 0), fingers, 'grey') + '  </link>\n')
+             + _inertial(0.3, fingers_centre, (0, 0, 0), (3e-4, 3e-4, 3e-4))
+             + _shapes(fingers_centre, (0, 0, 0), fingers, 'grey') + '  </link>\n')
     text += _joint(f'{side}_gripper', 'fixed', f'{side}_hand', f'{side}_gripper',
                    (0, 0, GRIPPER_TIP_OFFSET), (0, 0, 0))
     text += _empty_link(f'{side}_gripper')
