@@ -71,6 +71,9 @@ LOWER_LIMITS = tuple(entry[4] for entry in ARM_CHAIN)
 UPPER_LIMITS = tuple(entry[5] for entry in ARM_CHAIN)
 VELOCITY_LIMITS = tuple(entry[6] for entry in ARM_CHAIN)
 MAX_TIP_SPEED = 0.25  # m/s at the gripper: ISO 10218-1 reduced speed
+# m: how far these kinematics' tip may stand from the URDF's, whose angles have six digits
+# (1.5708 for a right angle), as pybullet reads it.
+TIP_DISAGREEMENT = 3e-5
 
 
 def _transform(xyz, rpy):
@@ -136,13 +139,19 @@ def arm_frames_batch(positions, side='right'):
         fixed = rotation @ origin[:3, :3]
         cosine, sine = cosines[:, index, None], sines[:, index, None]
         # The joint turns about its own z: columns x and y mix, z stays.
-        rotation = np.stack([fixed[:, :, 0] * cosine + fixed[:, :, 1] * sine,
-                             fixed[:, :, 1] * cosine - fixed[:, :, 0] * sine,
-                             fixed[:, :, 2]], axis=2)
-        frames[:, index, :3, :3] = rotation
+        rotation = frames[:, index, :3, :3]
+        rotation[:, :, 0] = fixed[:, :, 0] * cosine + fixed[:, :, 1] * sine
+        rotation[:, :, 1] = fixed[:, :, 1] * cosine - fixed[:, :, 0] * sine
+        rotation[:, :, 2] = fixed[:, :, 2]
         frames[:, index, :3, 3] = translation
     frames[:, 7, :3, :3] = rotation
     frames[:, 7, :3, 3] = translation + rotation @ np.asarray(HAND_OFFSET)
     frames[:, :, 3, :3] = 0.0
     frames[:, :, 3, 3] = 1.0
     return frames
+
+
+def tip_positions_batch(positions, side='right'):
+    """Return the (N, 3) gripper tips (``<side>_gripper``) in ``base`` for (N, 7) positions."""
+    hands = arm_frames_batch(positions, side)[:, 7]
+    return hands[:, :3, 3] + hands[:, :3, 2] * GRIPPER_TIP_OFFSET

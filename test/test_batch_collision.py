@@ -5,11 +5,15 @@ import math
 
 from baxter_dressing.core.body import body_parts_from_skeleton
 from baxter_dressing.core.occupancy import occupancy_voxels
+from baxter_dressing.core.templates import instantiate, load_template
 from baxter_dressing.planning.batch_collision import (
     BatchCollision, link_pairs, MARGIN, segment_distances)
+from baxter_dressing.planning.planner import plan, PlannerConfig
 from baxter_dressing.planning.scene import PlanningScene
-from baxter_dressing.resources import urdf_path
-from baxter_dressing.robot_model import arm_frames_batch, LOWER_LIMITS, UPPER_LIMITS
+from baxter_dressing.resources import config_path, urdf_path
+from baxter_dressing.robot_model import (
+    arm_frames_batch, LOWER_LIMITS, NEUTRAL_POSITIONS, TIP_DISAGREEMENT, tip_positions_batch,
+    UPPER_LIMITS)
 from baxter_dressing.sim.collision_pairs import link_names, self_collision_pairs
 from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
 import numpy as np
@@ -92,6 +96,8 @@ def test_batched_kinematics_match_pybullet(side):
                 rotation = np.reshape(pybullet.getMatrixFromQuaternion(orientation), (3, 3))
                 assert np.allclose(expected[:3, 3], position, atol=1e-5)
                 assert np.allclose(expected[:3, :3], rotation, atol=1e-4)
+            tip = planning_scene.tip_pose(state).position
+            assert np.linalg.norm(tip_positions_batch([state], side)[0] - tip) < TIP_DISAGREEMENT
     finally:
         planning_scene.close()
 
@@ -195,3 +201,19 @@ def test_bad_settings_are_refused():
         BatchCollision(clearance=-0.1)
     with pytest.raises(ValueError):
         PlanningScene(urdf_path(), collision_backend='fcl')
+
+
+def test_a_plan_with_the_numpy_backend_is_valid_for_pybullet(scene):
+    """The hat goal planned on numpy checks: every timed state passes pybullet's check too."""
+    joints = person(0.9)
+    set_person(scene, joints)
+    (goal,) = instantiate(load_template(config_path('templates', 'hat.yaml')),
+                          body_parts_from_skeleton(joints))
+    outcome = plan(scene, NEUTRAL_POSITIONS, goal, PlannerConfig(time_budget=2.0),
+                   np.random.default_rng(1))
+    assert outcome.feasible, outcome.reason
+    assert 'reference_recheck' in outcome.stages
+    assert goal.satisfied_by(scene.tip_pose(outcome.positions[-1]))
+    scene.set_endpoints(outcome.positions[0], goal.pose.position)
+    assert all(scene.valid_reference(state) for state in outcome.positions)
+    assert scene.first_invalid(outcome.positions) == -1

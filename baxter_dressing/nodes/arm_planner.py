@@ -25,7 +25,7 @@ from baxter_dressing.nodes.conversions import cloud_to_points, pose_array_to_par
 from baxter_dressing.planning.planner import plan, PlannerConfig, seed_ompl
 from baxter_dressing.planning.reachability import (
     build_map, cache_key, Grid, load_cached, person_signature, save_cached)
-from baxter_dressing.planning.scene import PlanningScene
+from baxter_dressing.planning.scene import COLLISION_BACKENDS, PlanningScene
 from baxter_dressing.resources import config_path, named_config, urdf_path
 from baxter_dressing.storage.constraint_store import default_database_path
 from geometry_msgs.msg import PoseArray
@@ -83,6 +83,9 @@ class ArmPlanner(GuardedNode):
             self, 'head_clearance', 0.015,
             'Margin (m) the links behind the hand keep from the head, even at the goal',
             low=0.0, high=0.2)
+        backend = declare(self, 'collision_backend', 'pybullet',
+                          'Collision checks: pybullet, or numpy (the same rules batched)',
+                          choices=COLLISION_BACKENDS)
         self.config = PlannerConfig(
             time_budget=declare(self, 'time_budget', 1.0, 'Seconds to find a path',
                                 low=0.01, high=60.0),
@@ -92,7 +95,10 @@ class ArmPlanner(GuardedNode):
                               low=0.01, high=1.0),
             velocity_scale=declare(self, 'velocity_scale', 0.8,
                                    'Fraction of the joint velocity limits used',
-                                   low=0.01, high=1.0))
+                                   low=0.01, high=1.0),
+            reference_recheck=declare(self, 'reference_recheck', True,
+                                      'With the numpy backend, pybullet checks the final '
+                                      'path once more'))
         self.voxel_size = declare(self, 'voxel_size', 0.04, 'Edge (m) of /user/occupancy voxels',
                                   low=0.005, high=0.5)
         cache = declare(self, 'reachability_cache', '',
@@ -112,7 +118,8 @@ class ArmPlanner(GuardedNode):
         self.urdf = pathlib.Path(urdf) if urdf else urdf_path()
         try:
             seed_ompl(seed + 1)
-            self.scene = PlanningScene(self.urdf, arm, clearance, approach, head_clearance)
+            self.scene = PlanningScene(self.urdf, arm, clearance, approach, head_clearance,
+                                       backend)
         except ValueError as error:
             raise StartupError(f'arm planner not started: {error}') from None
         except Exception as error:  # pybullet raises plain errors for a bad URDF
@@ -137,7 +144,8 @@ class ArmPlanner(GuardedNode):
         self.create_subscription(String, 'arm_planner/reachability_request',
                                  self.on_reachability_request, RELIABLE,
                                  callback_group=planning)
-        self.get_logger().info(f'arm planner for the {arm} arm, {self.urdf}')
+        self.get_logger().info(f'arm planner for the {arm} arm, {self.urdf}, '
+                               f'{backend} collision checks')
 
     def destroy_node(self):
         """Disconnect pybullet with the node."""

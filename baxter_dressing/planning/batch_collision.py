@@ -39,6 +39,7 @@ MOTION_CHUNK = 64  # states checked at once along an edge, before looking for a 
 CAPSULE_LINKS = tuple(entry[1] for entry in ARM_CHAIN)
 GRIPPER_LINKS = ('hand', 'gripper_base')
 FAR = 1.0e3  # m: where padding columns stand
+_ZOOM_FRACTIONS = np.linspace(0.0, 1.0, ZOOM_SAMPLES)
 
 
 # ---------------------------------------------------------------------- link tree and pairs
@@ -95,8 +96,15 @@ def link_pairs():
 
 # ---------------------------------------------------------------------- distances
 
+# numpy's Python-level wrappers (einsum, clip, take_along_axis, broadcast_to) cost more than
+# the arithmetic on the small arrays of an RRT edge: the helpers below call ufuncs directly.
+
 def _dot(a, b):
-    return np.einsum('...i,...i->...', a, b)
+    return np.add.reduce(a * b, axis=-1)
+
+
+def _unit_clip(values):
+    return np.minimum(np.maximum(values, 0.0), 1.0)
 
 
 def segment_distances(p0, p1, q0, q1):
@@ -114,14 +122,14 @@ def segment_distances(p0, p1, q0, q1):
     a_safe, e_safe = np.where(point_p, 1.0, a), np.where(point_q, 1.0, e)
     denominator = a * e - b * b
     s = np.where(denominator > tiny * np.maximum(a * e, tiny),
-                 np.clip((b * f - c * e) / np.where(denominator > 0.0, denominator, 1.0),
-                         0.0, 1.0), 0.0)
+                 _unit_clip((b * f - c * e) / np.where(denominator > 0.0, denominator, 1.0)),
+                 0.0)
     t = (b * s + f) / e_safe
-    t_clamped = np.clip(t, 0.0, 1.0)
-    s = np.where(t == t_clamped, s, np.clip((b * t_clamped - c) / a_safe, 0.0, 1.0))
+    t_clamped = _unit_clip(t)
+    s = np.where(t == t_clamped, s, _unit_clip((b * t_clamped - c) / a_safe))
     t = t_clamped
-    s = np.where(point_p, 0.0, np.where(point_q, np.clip(-c / a_safe, 0.0, 1.0), s))
-    t = np.where(point_p, np.where(point_q, 0.0, np.clip(f / e_safe, 0.0, 1.0)),
+    s = np.where(point_p, 0.0, np.where(point_q, _unit_clip(-c / a_safe), s))
+    t = np.where(point_p, np.where(point_q, 0.0, _unit_clip(f / e_safe)),
                  np.where(point_q, 0.0, t))
     gap = (p0 + d1 * s[..., None]) - (q0 + d2 * t[..., None])
     return np.sqrt(_dot(gap, gap))
@@ -144,8 +152,8 @@ def cylinder_point_distances(points, centre, axis, radius, half_length):
     offset = points - centre[..., None, :]
     along = _dot(offset, axis[..., None, :])
     radial = np.sqrt(np.maximum(_dot(offset, offset) - along * along, 0.0))
-    out_radial = np.maximum(radial - radius[..., None], 0.0)
-    out_along = np.maximum(np.abs(along) - half_length[..., None], 0.0)
+    out_radial = np.maximum(radial - np.asarray(radius)[..., None], 0.0)
+    out_along = np.maximum(np.abs(along) - np.asarray(half_length)[..., None], 0.0)
     return np.hypot(out_radial, out_along)
 
 
@@ -162,17 +170,14 @@ def segment_shape_distances(p0, p1, point_distances):
     direction = p1 - p0
     low = np.zeros(direction.shape[:-1])
     width = np.ones_like(low)
-    fractions = np.linspace(0.0, 1.0, ZOOM_SAMPLES)
     for _ in range(ZOOM_ROUNDS):
-        t = low[..., None] + width[..., None] * fractions
+        t = low[..., None] + width[..., None] * _ZOOM_FRACTIONS
         distances = point_distances(p0[..., None, :] + t[..., None] * direction[..., None, :])
-        best = np.argmin(distances, axis=-1)
         spacing = width / (ZOOM_SAMPLES - 1)
-        centre = np.take_along_axis(t, best[..., None], axis=-1)[..., 0]
+        centre = low + np.argmin(distances, axis=-1) * spacing
         low = np.maximum(centre - spacing, 0.0)
         width = np.minimum(centre + spacing, 1.0) - low
-    best_distance = np.take_along_axis(distances, best[..., None], axis=-1)[..., 0]
-    return best_distance - np.sqrt(_dot(direction, direction)) * spacing
+    return distances.min(axis=-1) - np.sqrt(_dot(direction, direction)) * spacing
 
 
 # ---------------------------------------------------------------------- the person
@@ -288,6 +293,9 @@ class BatchCollision:
         self._segment_radii = np.concatenate([self._radii, [self.cover_radius],
                                               self.static_radii])
         self._pairs()
+        self._box_halves = np.vstack([self.box_halves, self.fingers_half])
+        self._cylinder_radius = np.full(len(self.cylinder_pairs), HAND_RADIUS)
+        self._cylinder_half_length = np.full(len(self.cylinder_pairs), HAND_LENGTH / 2.0)
         self.set_person_columns([], 0.04, None)
 
     # -------------------------------------------------------------- geometry of the arm
@@ -480,7 +488,8 @@ class BatchCollision:
             near = np.zeros(len(states), bool)
             for point in (self.goal_position, self.start_position):
                 if point is not None:
-                    near |= np.linalg.norm(tips - point, axis=1) <= self.approach_radius
+                    away = tips - point
+                    near |= _dot(away, away) <= self.approach_radius ** 2
             index = np.flatnonzero(free)
             free[index] = ~self._person_collision(
                 starts[index], ends[index], (hand[0][index], hand[1][index]),
@@ -496,27 +505,30 @@ class BatchCollision:
         that bound lets through are measured exactly.
         """
         count = len(starts)
-        starts = np.concatenate([starts, np.broadcast_to(
-            self.static_starts, (count,) + self.static_starts.shape)], axis=1)
-        ends = np.concatenate([ends, np.broadcast_to(
-            self.static_ends, (count,) + self.static_ends.shape)], axis=1)
+        moving = starts.shape[1]
+        all_starts = np.empty((count, moving + len(self.static_starts), 3))
+        all_ends = np.empty_like(all_starts)
+        all_starts[:, :moving], all_starts[:, moving:] = starts, self.static_starts
+        all_ends[:, :moving], all_ends[:, moving:] = ends, self.static_ends
+        starts, ends = all_starts, all_ends
         radii = self._segment_radii
         middles = (starts + ends) / 2.0
         reach = np.sqrt(_dot(ends - starts, ends - starts)) / 2.0 + radii
         hit = np.zeros(count, bool)
         i, j = self.capsule_pairs.T
-        gap = np.sqrt(_dot(middles[:, i] - middles[:, j], middles[:, i] - middles[:, j]))
+        between = middles[:, i] - middles[:, j]
+        gap = np.sqrt(_dot(between, between))
         state, pair = np.nonzero(gap - reach[:, i] - reach[:, j] < self.margin)
         if len(state):
             a, b = i[pair], j[pair]
             distances = segment_distances(starts[state, a], ends[state, a], starts[state, b],
                                           ends[state, b]) - radii[a] - radii[b]
             hit[state[distances < self.margin]] = True
-        centres = np.concatenate([np.broadcast_to(self.box_centres, (count, 3, 3)),
-                                  fingers[0][:, None]], axis=1)
-        rotations = np.concatenate([np.broadcast_to(self.box_rotations, (count, 3, 3, 3)),
-                                    fingers[1][:, None]], axis=1)
-        halves = np.vstack([self.box_halves, self.fingers_half])
+        centres = np.empty((count, 4, 3))
+        rotations = np.empty((count, 4, 3, 3))
+        centres[:, :3], centres[:, 3] = self.box_centres, fingers[0]
+        rotations[:, :3], rotations[:, 3] = self.box_rotations, fingers[1]
+        halves = self._box_halves
         i, j = self.box_pairs.T
         bound = box_point_distances(middles[:, i, None], centres[:, j], rotations[:, j],
                                     halves[j])[..., 0] - reach[:, i]
@@ -527,11 +539,12 @@ class BatchCollision:
                 starts[state, a], ends[state, a], lambda points: box_point_distances(
                     points, centres[state, b], rotations[state, b], halves[b])) - radii[a]
             hit[state[distances < self.margin]] = True
-        axes = np.stack([np.broadcast_to(self.other_hand[1], (count, 3)), hand[1]], axis=1)
-        centres = np.stack([np.broadcast_to(self.other_hand[0], (count, 3)), hand[0]], axis=1)
+        axes = np.empty((count, 2, 3))
+        centres = np.empty((count, 2, 3))
+        axes[:, 0], axes[:, 1] = self.other_hand[1], hand[1]
+        centres[:, 0], centres[:, 1] = self.other_hand[0], hand[0]
         i, j = self.cylinder_pairs.T
-        radius = np.full(len(i), HAND_RADIUS)
-        half_length = np.full(len(i), HAND_LENGTH / 2.0)
+        radius, half_length = self._cylinder_radius, self._cylinder_half_length
         bound = cylinder_point_distances(middles[:, i, None], centres[:, j], axes[:, j], radius,
                                          half_length)[..., 0] - reach[:, i]
         state, pair = np.nonzero(bound < self.margin)
@@ -539,8 +552,8 @@ class BatchCollision:
             a, b = i[pair], j[pair]
             distances = segment_shape_distances(
                 starts[state, a], ends[state, a], lambda points: cylinder_point_distances(
-                    points, centres[state, b], axes[state, b], radius[pair],
-                    half_length[pair])) - radii[a]
+                    points, centres[state, b], axes[state, b], HAND_RADIUS,
+                    HAND_LENGTH / 2.0)) - radii[a]
             hit[state[distances < self.margin]] = True
         return hit
 
@@ -560,11 +573,9 @@ class BatchCollision:
             heads[:, :7] = segment_distances(starts[:, :7], ends[:, :7], head, head) - (
                 self._radii)
             heads[:, 7] = cylinder_point_distances(
-                head[None, None], hand[0], hand[1], np.full(count, HAND_RADIUS),
-                np.full(count, HAND_LENGTH / 2.0))[:, 0]
+                head[None, None], hand[0], hand[1], HAND_RADIUS, HAND_LENGTH / 2.0)[:, 0]
             heads[:, 8] = box_point_distances(
-                head[None, None], fingers[0], fingers[1],
-                np.broadcast_to(self.fingers_half, (count, 3)))[:, 0]
+                head[None, None], fingers[0], fingers[1], self.fingers_half)[:, 0]
         clusters = self._clusters
         if not len(clusters.members):
             return columns, heads
@@ -604,14 +615,12 @@ class BatchCollision:
                 s = state[chosen][row]
                 if index == 7:
                     def point_distances(points):
-                        return cylinder_point_distances(
-                            points, hand[0][s], hand[1][s], np.full(len(s), HAND_RADIUS),
-                            np.full(len(s), HAND_LENGTH / 2.0))
+                        return cylinder_point_distances(points, hand[0][s], hand[1][s],
+                                                        HAND_RADIUS, HAND_LENGTH / 2.0)
                 else:
                     def point_distances(points):
                         return box_point_distances(points, fingers[0][s], fingers[1][s],
-                                                   np.broadcast_to(self.fingers_half,
-                                                                   (len(s), 3)))
+                                                   self.fingers_half)
                 exact[row, column] = segment_shape_distances(
                     bottoms[chosen][row, column], tops[chosen][row, column], point_distances)
             distances[chosen] = exact.min(axis=1)

@@ -23,6 +23,7 @@ import time
 from baxter_dressing.core.geometry import matrix_from_quaternion
 from baxter_dressing.core.poses import PoseGoal
 from baxter_dressing.planning.scene import interpolate
+from baxter_dressing.robot_model import TIP_DISAGREEMENT, tip_positions_batch
 import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
@@ -68,16 +69,16 @@ def seed_ompl(seed):
 
 def time_path(scene, positions, config):
     """Return the time (s) of each waypoint under the joint and gripper speed limits."""
-    times = [0.0]
-    tip = np.asarray(scene.tip_pose(positions[0]).position)
+    positions = np.asarray(positions, dtype=float)
+    # The tips by robot_model's kinematics, all at once; each step is lengthened by what the
+    # two ends may differ from the URDF's tips, so the speed holds for pybullet's too.
+    tips = tip_positions_batch(positions, scene.arm)
     velocity = scene.velocity * config.velocity_scale
-    for a, b in zip(positions[:-1], positions[1:]):
-        next_tip = np.asarray(scene.tip_pose(b).position)
-        joint_time = float(np.max(np.abs(np.asarray(b) - np.asarray(a)) / velocity))
-        tip_time = float(np.linalg.norm(next_tip - tip)) / config.tip_speed
-        times.append(times[-1] + max(joint_time, tip_time, 1e-3))
-        tip = next_tip
-    return times
+    joint_times = np.max(np.abs(np.diff(positions, axis=0)) / velocity, axis=1)
+    tip_times = (np.linalg.norm(np.diff(tips, axis=0), axis=1)
+                 + 2.0 * TIP_DISAGREEMENT) / config.tip_speed
+    steps = np.maximum(np.maximum(joint_times, tip_times), 1e-3)
+    return [0.0] + np.cumsum(steps).tolist()
 
 
 def segment_valid(scene, a, b, step=0.02):

@@ -40,7 +40,6 @@ ARM_GROUP, STATIC_GROUP, PERSON_GROUP = 1, 2, 4
 REMEMBERED_SOLUTIONS = 64  # recent IK solutions kept as seeds for the next goals
 REMEMBERED_SEEDS = 3  # of them tried first, the nearest to the new goal
 COLLISION_BACKENDS = ('numpy', 'pybullet')
-IK_BATCH = 8  # IK answers checked for collisions at once by a batched backend
 
 
 def _same(a, b):
@@ -136,7 +135,11 @@ class PlanningScene:
 
     def goal_settings(self):
         """Return the settings that decide whether a goal is valid, for map cache keys."""
-        return {'head_clearance': self.head_clearance}
+        settings = {'head_clearance': self.head_clearance}
+        if self.batch is not None:
+            # The numpy check is the stricter by up to its margins: its own maps.
+            settings['collision_backend'] = self.collision_backend
+        return settings
 
     def close(self):
         """Disconnect the client."""
@@ -382,7 +385,6 @@ class PlanningScene:
         ranges = [high - low for low, high in zip(lower, upper)]
         solutions = []
         pending = []  # IK answers within tolerance, not yet checked for collisions
-        batch = IK_BATCH if self.batch is not None else 1
         tolerance = np.asarray(goal.tolerance)
         seeds = list(seeds) + self._nearest_remembered(goal.pose)
         for attempt in range(attempts):
@@ -405,7 +407,9 @@ class PlanningScene:
             tip = self.tip_pose(candidate)
             if goal.satisfied_by(tip):
                 pending.append((candidate, tip))
-            if len(pending) >= batch or (pending and attempt == attempts - 1):
+            # A batched backend checks as many answers at once as solutions are missing.
+            missing = wanted - len(solutions) if self.batch is not None else 1
+            if len(pending) >= missing or (pending and attempt == attempts - 1):
                 self._keep_valid(pending, solutions)
                 pending = []
                 if len(solutions) >= wanted:

@@ -61,7 +61,8 @@ def build(args):
     scene = PlanningScene(urdf, parameters.get('arm', 'right'),
                           float(parameters.get('clearance', 0.05)),
                           float(parameters.get('approach_radius', 0.2)),
-                          float(parameters.get('head_clearance', 0.015)))
+                          float(parameters.get('head_clearance', 0.015)),
+                          str(parameters.get('collision_backend', 'pybullet')))
     try:
         grid = Grid(resolution=float(parameters.get('reachability_resolution', 0.05)))
         signature = person_signature(parts, voxels, template.anchor_part)
