@@ -155,3 +155,27 @@ def tip_positions_batch(positions, side='right'):
     """Return the (N, 3) gripper tips (``<side>_gripper``) in ``base`` for (N, 7) positions."""
     hands = arm_frames_batch(positions, side)[:, 7]
     return hands[:, :3, 3] + hands[:, :3, 2] * GRIPPER_TIP_OFFSET
+
+
+# m: the longest the chain from the s1 joint to the gripper tip can stretch (each offset at
+# full length, in a line), so the tip never stands further than this from the s1 joint.
+REACH_FROM_S1 = (sum(float(np.linalg.norm(entry[2])) for entry in ARM_CHAIN[2:])
+                 + HAND_OFFSET[2] + GRIPPER_TIP_OFFSET)
+
+
+def tip_can_reach(position, slack=0.0, side='right'):
+    """
+    Return False when no joint positions put the gripper tip within ``slack`` of ``position``.
+
+    The s1 joint turns with s0 on a circle about s0's axis; the tip stands within
+    REACH_FROM_S1 of it. A necessary condition, not a sufficient one (joint limits and
+    orientation are not considered): IK is spared goals plainly out of reach.
+    """
+    mount = _mount(side)
+    local = mount[:3, :3].T @ (np.asarray(position, dtype=float) - mount[:3, 3])
+    s0_origin, s1_offset = np.asarray(ARM_CHAIN[0][2]), np.asarray(ARM_CHAIN[1][2])
+    relative = local - s0_origin
+    circle_radius = math.hypot(s1_offset[0], s1_offset[1])
+    radial = math.hypot(relative[0], relative[1])
+    to_circle = math.hypot(radial - circle_radius, relative[2] - s1_offset[2])
+    return to_circle <= REACH_FROM_S1 + slack

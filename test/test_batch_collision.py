@@ -12,8 +12,8 @@ from baxter_dressing.planning.planner import plan, PlannerConfig
 from baxter_dressing.planning.scene import PlanningScene
 from baxter_dressing.resources import config_path, urdf_path
 from baxter_dressing.robot_model import (
-    arm_frames_batch, LOWER_LIMITS, NEUTRAL_POSITIONS, TIP_DISAGREEMENT, tip_positions_batch,
-    UPPER_LIMITS)
+    arm_frames_batch, LOWER_LIMITS, NEUTRAL_POSITIONS, tip_can_reach, TIP_DISAGREEMENT,
+    tip_positions_batch, UPPER_LIMITS)
 from baxter_dressing.sim.collision_pairs import link_names, self_collision_pairs
 from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
 import numpy as np
@@ -217,3 +217,14 @@ def test_a_plan_with_the_numpy_backend_is_valid_for_pybullet(scene):
     scene.set_endpoints(outcome.positions[0], goal.pose.position)
     assert all(scene.valid_reference(state) for state in outcome.positions)
     assert scene.first_invalid(outcome.positions) == -1
+
+
+@pytest.mark.parametrize('side', ['right', 'left'])
+def test_reach_bound_holds_for_every_tip(side):
+    """Every tip of 20,000 random joint vectors is within reach; a point 1.5 m out is not."""
+    states = np.random.default_rng(6).uniform(LOWER_LIMITS, UPPER_LIMITS, size=(20000, 7))
+    tips = tip_positions_batch(states, side)
+    assert all(tip_can_reach(tip, 0.0, side) for tip in tips)
+    sign = -1.0 if side == 'right' else 1.0
+    assert not tip_can_reach((1.5, sign * 0.2, 0.6), 0.05, side)
+    assert tip_can_reach((0.8, sign * 0.2, 0.6), 0.0, side)

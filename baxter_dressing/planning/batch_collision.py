@@ -100,7 +100,8 @@ def link_pairs():
 # the arithmetic on the small arrays of an RRT edge: the helpers below call ufuncs directly.
 
 def _dot(a, b):
-    return np.add.reduce(a * b, axis=-1)
+    # Component by component: a reduction over a last axis of three is numpy's slowest.
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
 def _unit_clip(values):
@@ -586,8 +587,9 @@ class BatchCollision:
         # The hand and fingers are boxed by their cover (segment 7), measured exactly below.
         shape_low = np.concatenate([shape_low, shape_low[:, 7:8]], axis=1)
         shape_high = np.concatenate([shape_high, shape_high[:, 7:8]], axis=1)
-        overlap = np.all((shape_low[:, :, None] <= clusters.high + reach)
-                         & (shape_high[:, :, None] >= clusters.low - reach), axis=3)
+        inside = ((shape_low[:, :, None] <= clusters.high + reach)
+                  & (shape_high[:, :, None] >= clusters.low - reach))
+        overlap = inside[..., 0] & inside[..., 1] & inside[..., 2]
         state, shape, cluster = np.nonzero(overlap)
         if not len(state):
             return columns, heads

@@ -29,7 +29,7 @@ from baxter_dressing.core.poses import Pose
 from baxter_dressing.planning.batch_collision import (  # noqa: F401 (merge_columns re-exported)
     BatchCollision, merge_columns, person_columns)
 from baxter_dressing.planning.capsules import fuse_capsules
-from baxter_dressing.robot_model import ARM_JOINTS, NEUTRAL_POSITIONS
+from baxter_dressing.robot_model import ARM_JOINTS, NEUTRAL_POSITIONS, tip_can_reach
 from baxter_dressing.sim.collision_pairs import link_names, self_collision_pairs
 import numpy as np
 import pybullet
@@ -374,8 +374,13 @@ class PlanningScene:
         Target poses are sampled inside the goal's tolerances; each IK run starts from one
         of ``seeds`` (e.g. the current arm), then from the remembered solutions of the
         nearest earlier goals (goals come in runs: the same garment on a person who moved a
-        little), then from random configurations.
+        little), then from random configurations. A goal beyond any reach of the arm
+        (robot_model.tip_can_reach) has none, found at once.
         """
+        tolerance = np.asarray(goal.tolerance)
+        if not tip_can_reach(goal.pose.position, float(np.linalg.norm(tolerance[:3])),
+                             self.arm):
+            return []
         c = self.client
         n = len(self.movable)
         lower = [pybullet.getJointInfo(self.robot, i, physicsClientId=c)[8]
@@ -385,7 +390,6 @@ class PlanningScene:
         ranges = [high - low for low, high in zip(lower, upper)]
         solutions = []
         pending = []  # IK answers within tolerance, not yet checked for collisions
-        tolerance = np.asarray(goal.tolerance)
         seeds = list(seeds) + self._nearest_remembered(goal.pose)
         for attempt in range(attempts):
             seed = (np.asarray(seeds[attempt]) if attempt < len(seeds)
