@@ -185,8 +185,12 @@ def plan(scene, start, goal, config, rng):
         bounds.setHigh(index, float(scene.upper[index]))
     space.setBounds(bounds)
     setup = og.SimpleSetup(space)
+    # OMPL asks about single states only before a motion check that covers them too (the
+    # batch validator checks a motion's start as well), so with a batched backend pybullet,
+    # quicker for one state, answers those: every state of a path passes both.
+    single = scene.valid_reference if scene.batch is not None else scene.valid
     setup.setStateValidityChecker(
-        lambda state: scene.valid([state[i] for i in range(dimension)], check_limits=False))
+        lambda state: single([state[i] for i in range(dimension)], check_limits=False))
     information = setup.getSpaceInformation()
     information.setStateValidityCheckingResolution(config.resolution)
     if scene.batch is not None:
