@@ -89,3 +89,12 @@ def test_a_bad_start_up_value_stops_the_node_with_the_reason(tmp_path):
         assert node.process.wait(timeout=20) == 2
         assert f'parameter {expected}' in node.log(), node.log()
         node.stop()
+
+
+def test_an_unknown_collision_backend_stops_the_planner_with_the_reason(tmp_path):
+    """arm_planner's collision_backend must be pybullet or numpy."""
+    node = NodeProcess('arm_planner', {'collision_backend': 'fcl',
+                                       'reachability_cache': str(tmp_path / 'maps')}, tmp_path)
+    assert node.process.wait(timeout=60) == 2
+    assert 'parameter collision_backend' in node.log(), node.log()
+    node.stop()

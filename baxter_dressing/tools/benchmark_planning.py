@@ -16,6 +16,7 @@ ms, >= 500,000 state checks per second in batches, the 1.62 m person's map in < 
 import argparse
 import json
 import math
+import os
 import sys
 import time
 
@@ -168,7 +169,10 @@ def main(argv=None):
     args = parser.parse_args(argv)
     backends = COLLISION_BACKENDS if args.backend == 'both' else (args.backend,)
     seed_ompl(args.seed + 1)  # once: OMPL's generator cannot be seeded again
+    # On shared cores the figures depend on what else runs: the load is printed with them.
+    load_before = os.getloadavg()[0]
     figures = {backend: run_backend(backend, args.seed, args.repeats) for backend in backends}
+    load_after = os.getloadavg()[0]
     table = {backend: rows(values) for backend, values in figures.items()}
     names = [name for name, _ in table[backends[0]]]
     width = max(len(name) for name in names)
@@ -176,9 +180,12 @@ def main(argv=None):
     for index, name in enumerate(names):
         print(f'{name:<{width}}  ' + '  '.join(
             f'{table[backend][index][1]:>28}' for backend in backends))
+    print(f'load average (1 min) at the start and the end: {load_before:.1f}, '
+          f'{load_after:.1f} on {os.cpu_count()} cores')
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as stream:
-            json.dump(figures, stream, indent=2)
+            json.dump({**figures, 'load_average': [load_before, load_after]}, stream,
+                      indent=2)
     return 0
 
 
