@@ -6,7 +6,8 @@ Numbers are those of the public baxter_description URDF (release 1.2.0) as liste
 project's facts. The URDF writer (``sim/baxter_urdf.py``), the planner, the simulated arm,
 the ros2_control bridge and the driver checker all read them from here, so no layer
 reaches into another for the robot. ``tip_position`` is the right gripper tip's forward
-kinematics in plain numpy (the same chain the URDF describes; a test compares the two).
+kinematics in plain numpy (the same chain the URDF describes; a test compares the two), and
+``arm_frames_batch`` the same for many joint vectors of either arm at once.
 """
 
 import math
@@ -37,6 +38,10 @@ ARM_CHAIN = (
 )
 HAND_OFFSET = (0.0, 0.0, 0.11355)
 HAND_MASS = 0.19125
+# The hand is a cylinder on the wrist's mounting plate; the gripper base (its fingers) a box
+# on top of it, each along the hand's z axis from its own frame's origin.
+HAND_RADIUS, HAND_LENGTH = 0.045, 0.025
+FINGERS_SIZE = (0.04, 0.11, 0.095)
 # Capsule radius of each link, from its joint to the next joint's origin.
 CAPSULE_RADIUS = {
     'upper_shoulder': 0.08, 'lower_shoulder': 0.08, 'upper_elbow': 0.08,
@@ -66,6 +71,9 @@ LOWER_LIMITS = tuple(entry[4] for entry in ARM_CHAIN)
 UPPER_LIMITS = tuple(entry[5] for entry in ARM_CHAIN)
 VELOCITY_LIMITS = tuple(entry[6] for entry in ARM_CHAIN)
 MAX_TIP_SPEED = 0.25  # m/s at the gripper: ISO 10218-1 reduced speed
+# m: how far these kinematics' tip may stand from the URDF's, whose angles have six digits
+# (1.5708 for a right angle), as pybullet reads it.
+TIP_DISAGREEMENT = 3e-5
 
 
 def _transform(xyz, rpy):
@@ -117,3 +125,69 @@ def right_arm_capsules(positions):
     radii = [CAPSULE_RADIUS[entry[1]] for entry in ARM_CHAIN] + [GRIPPER_RADIUS]
     return [(origins[i], origins[i + 1], radii[i]) for i in range(len(origins) - 1)
             if np.linalg.norm(origins[i + 1] - origins[i]) > 1e-6]
+
+
+def _mount(side):
+    sign = -1.0 if side == 'right' else 1.0
+    return _transform((MOUNT_XYZ[0], sign * MOUNT_XYZ[1], MOUNT_XYZ[2]),
+                      (0.0, 0.0, sign * MOUNT_YAW))
+
+
+def arm_frames_batch(positions, side='right'):
+    """
+    Return the (N, 8, 4, 4) transforms in ``base`` of each joint's link and of the hand.
+
+    ``positions`` is (N, 7): one joint vector a row. Frame i is the link of ARM_CHAIN[i]
+    (the joint turned), frame 7 the hand (``<side>_hand``, on the wrist's mounting plate).
+    """
+    positions = np.asarray(positions, dtype=float).reshape(-1, 7)
+    count = len(positions)
+    cosines, sines = np.cos(positions), np.sin(positions)
+    frames = np.empty((count, 8, 4, 4))
+    rotation = np.broadcast_to(_mount(side)[:3, :3], (count, 3, 3))
+    translation = np.broadcast_to(_mount(side)[:3, 3], (count, 3))
+    for index, origin in enumerate(_ORIGINS):
+        translation = translation + rotation @ origin[:3, 3]
+        fixed = rotation @ origin[:3, :3]
+        cosine, sine = cosines[:, index, None], sines[:, index, None]
+        # The joint turns about its own z: columns x and y mix, z stays.
+        rotation = frames[:, index, :3, :3]
+        rotation[:, :, 0] = fixed[:, :, 0] * cosine + fixed[:, :, 1] * sine
+        rotation[:, :, 1] = fixed[:, :, 1] * cosine - fixed[:, :, 0] * sine
+        rotation[:, :, 2] = fixed[:, :, 2]
+        frames[:, index, :3, 3] = translation
+    frames[:, 7, :3, :3] = rotation
+    frames[:, 7, :3, 3] = translation + rotation @ np.asarray(HAND_OFFSET)
+    frames[:, :, 3, :3] = 0.0
+    frames[:, :, 3, 3] = 1.0
+    return frames
+
+
+def tip_positions_batch(positions, side='right'):
+    """Return the (N, 3) gripper tips (``<side>_gripper``) in ``base`` for (N, 7) positions."""
+    hands = arm_frames_batch(positions, side)[:, 7]
+    return hands[:, :3, 3] + hands[:, :3, 2] * GRIPPER_TIP_OFFSET
+
+
+# m: the longest the chain from the s1 joint to the gripper tip can stretch (each offset at
+# full length, in a line), so the tip never stands further than this from the s1 joint.
+REACH_FROM_S1 = (sum(float(np.linalg.norm(entry[2])) for entry in ARM_CHAIN[2:])
+                 + HAND_OFFSET[2] + GRIPPER_TIP_OFFSET)
+
+
+def tip_can_reach(position, slack=0.0, side='right'):
+    """
+    Return False when no joint positions put the gripper tip within ``slack`` of ``position``.
+
+    The s1 joint turns with s0 on a circle about s0's axis; the tip stands within
+    REACH_FROM_S1 of it. A necessary condition, not a sufficient one (joint limits and
+    orientation are not considered): IK is spared goals plainly out of reach.
+    """
+    mount = _mount(side)
+    local = mount[:3, :3].T @ (np.asarray(position, dtype=float) - mount[:3, 3])
+    s0_origin, s1_offset = np.asarray(ARM_CHAIN[0][2]), np.asarray(ARM_CHAIN[1][2])
+    relative = local - s0_origin
+    circle_radius = math.hypot(s1_offset[0], s1_offset[1])
+    radial = math.hypot(relative[0], relative[1])
+    to_circle = math.hypot(radial - circle_radius, relative[2] - s1_offset[2])
+    return to_circle <= REACH_FROM_S1 + slack
