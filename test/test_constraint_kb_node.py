@@ -5,9 +5,10 @@ import json
 import sqlite3
 import time
 
-from baxter_dressing.core.constraints import Evidence
+from baxter_dressing.core.constraints import Constraint, Evidence
 from baxter_dressing.core.records import (
-    ConstraintSetRecord, decode, encode, EvidenceRecord)
+    CaregiverEditRecord, ConstraintSetRecord, decode, EditResultRecord, encode,
+    EvidenceRecord, PeopleRecord)
 from baxter_dressing.nodes.common import LATCHED, RELIABLE
 from baxter_dressing.storage.constraint_store import ConstraintStore
 import pytest
@@ -113,6 +114,44 @@ def test_user_switching_and_reset(kb):
     assert kb.client.spin_until(lambda: kb.latest().constraints == [])
     with ConstraintStore(kb.db, read_only=True) as store:
         assert len(store.constraints('alice')) == 1
+
+
+def test_caregiver_edits_change_constraints_and_history(kb):
+    """Set, delete and reset through ~/edit: answered, published, recorded with who."""
+    node = kb.client.node
+    results, people = [], []
+    node.create_subscription(String, 'constraint_kb/edit/result',
+                             lambda m: results.append(decode(m.data, EditResultRecord)),
+                             RELIABLE)
+    node.create_subscription(String, 'constraint_kb/people',
+                             lambda m: people.append(decode(m.data, PeopleRecord)), LATCHED)
+    edits = node.create_publisher(String, 'constraint_kb/edit', RELIABLE)
+    assert kb.client.spin_until(lambda: edits.get_subscription_count() > 0 and people)
+
+    def edit(identifier, action, constraint=None, user='alice'):
+        edits.publish(String(data=encode(CaregiverEditRecord(
+            identifier, user, action, 'nurse Ann', constraint))))
+        assert kb.client.spin_until(lambda: any(r.id == identifier for r in results))
+        return next(r for r in results if r.id == identifier)
+
+    known = Constraint('head', 'x', '>', 0.9, 1, 0)
+    assert edit('e1', 'set', known).success
+    assert kb.client.spin_until(lambda: kb.latest().constraints == [known])
+    assert not edit('e2', 'delete', Constraint('head', 'y', '<', 0.0)).success
+    assert edit('e3', 'set', Constraint('torso', 'y', '<', 0.3), user='carol').success
+    assert kb.latest().constraints == [known]  # carol is not the current user
+    assert edit('e4', 'delete', known).success
+    assert kb.client.spin_until(lambda: kb.latest().constraints == [])
+    assert edit('e5', 'reset', user='carol').success
+    assert not edit('e6', 'reset', user='nobody').success
+    edits.publish(String(data='{"schema": "baxter_dressing/caregiver_edit/1"}'))
+    assert kb.client.spin_until(
+        lambda: {p['user_id'] for p in people[-1].people} == {'alice', 'carol'}
+        and len(people[-1].people[1]['edits']) == 2)
+    alice = people[-1].people[0]
+    assert [(e['who'], e['action'], e['detail']) for e in alice['edits']] == [
+        ('nurse Ann', 'set', 'head.x > 0.900 m'), ('nurse Ann', 'delete', 'head.x >')]
+    assert 'rejected caregiver edit' in kb.process.log()
 
 
 def test_export_service_writes_a_private_json_file(kb):

@@ -64,6 +64,26 @@ def test_edit_delete_reset_export_import(tmp_path):
         assert store.episodes('alice2')[0]['outcome'] == 'success'
 
 
+def test_caregiver_edits_are_recorded_with_who(tmp_path):
+    """set, delete and reset with ``who`` land in the user's history; evidence does not."""
+    with ConstraintStore(tmp_path / 'c.db') as store:
+        store.apply('bob', 'ev-1', SHORT, 1.0)
+        store.set_constraint('bob', Constraint('head', 'x', '>', 0.9, 1, 0), who='nurse Ann')
+        assert store.delete_constraint('bob', ('head', 'x', '>'), who='nurse Ann')
+        assert not store.delete_constraint('bob', ('head', 'x', '>'), who='nurse Ann')
+        store.set_constraint('bob', Constraint('head', 'y', '<', 0.2), who='Dr <b>')
+        assert store.reset('bob', who='nurse Ann') == 1
+        edits = store.edits('bob')
+        assert [(e['who'], e['action']) for e in edits] == [
+            ('nurse Ann', 'set'), ('nurse Ann', 'delete'), ('Dr <b>', 'set'),
+            ('nurse Ann', 'reset')]
+        assert edits[0]['detail'] == 'head.x > 0.900 m'
+        assert [e['action'] for e in store.edits('bob', limit=2)] == ['set', 'reset']
+        (person,) = store.people()
+        assert person['user_id'] == 'bob' and person['constraints'] == []
+        assert len(person['edits']) == 4 and person['episodes'] == []
+
+
 def test_migration_from_version_1_keeps_data(tmp_path):
     """A version-1 database is migrated to the current schema with its rows."""
     path = tmp_path / 'old.db'

@@ -605,10 +605,104 @@ class GarmentRecord:
     held: bool = None  # the gripper holds the garment, ready for an episode
 
 
+CAREGIVER_ACTIONS = ('set', 'delete', 'reset')
+MAX_PEOPLE = 256
+MAX_HISTORY_ITEMS = 200   # episodes and edits per person in the people record
+
+
+def _constraint_key(value, where):
+    _object(value, where, ('body_part', 'dimension', 'relation'))
+    return {'body_part': _choice(*BODY_PARTS)(value['body_part'], f'{where}.body_part'),
+            'dimension': _choice(*CONSTRAINT_DIMENSIONS)(value['dimension'],
+                                                         f'{where}.dimension'),
+            'relation': _choice(*RELATIONS)(value['relation'], f'{where}.relation')}
+
+
+@dataclass
+class CaregiverEditRecord:
+    """
+    A caregiver's change to a person's constraints (topic /constraint_kb/edit).
+
+    ``set`` inserts or replaces ``constraint`` (a constraint the caregiver knows of; its
+    counts say how sure they are), ``delete`` removes the constraint with the key of
+    ``constraint`` (its value is ignored), ``reset`` removes every constraint of the user.
+    ``who`` is the caregiver, recorded in the user's history.
+    """
+
+    KIND = 'caregiver_edit'
+    FIELDS = {'id': _identifier, 'user_id': check_user_id,
+              'action': _choice(*CAREGIVER_ACTIONS), 'who': _text(64),
+              'constraint': _optional(_constraint)}
+    id: str  # noqa: A003 (the wire field is "id")
+    user_id: str
+    action: str
+    who: str
+    constraint: Constraint = None
+
+    def check(self):
+        """Refuse a set or delete without a constraint, and an edit by nobody."""
+        if self.action in ('set', 'delete') and self.constraint is None:
+            raise RecordError(f'caregiver_edit: {self.action} needs a constraint')
+        if not self.who.strip():
+            raise RecordError('caregiver_edit.who: say who made the change')
+
+
+@dataclass
+class EditResultRecord:
+    """The knowledge base's answer to a caregiver edit (topic /constraint_kb/edit/result)."""
+
+    KIND = 'edit_result'
+    FIELDS = {'id': _identifier, 'success': _boolean, 'message': _string}
+    id: str  # noqa: A003 (the wire field is "id")
+    success: bool
+    message: str
+
+
+def _episode_entry(value, where):
+    _object(value, where, ('episode_id', 'recorded', 'template', 'outcome', 'duration',
+                           'interactions'))
+    return {'episode_id': _identifier(value['episode_id'], f'{where}.episode_id'),
+            'recorded': _stamp(value['recorded'], f'{where}.recorded'),
+            'template': _identifier(value['template'], f'{where}.template'),
+            'outcome': _string(value['outcome'], f'{where}.outcome'),
+            'duration': _seconds(value['duration'], f'{where}.duration'),
+            'interactions': _count(value['interactions'], f'{where}.interactions')}
+
+
+def _edit_entry(value, where):
+    _object(value, where, ('recorded', 'who', 'action', 'detail'))
+    return {'recorded': _stamp(value['recorded'], f'{where}.recorded'),
+            'who': _text(64)(value['who'], f'{where}.who'),
+            'action': _choice(*CAREGIVER_ACTIONS)(value['action'], f'{where}.action'),
+            'detail': _string(value['detail'], f'{where}.detail')}
+
+
+def _person(value, where):
+    _object(value, where, ('user_id', 'constraints', 'episodes', 'edits'))
+    return {'user_id': check_user_id(value['user_id'], f'{where}.user_id'),
+            'constraints': _list_of(_constraint, 256)(value['constraints'],
+                                                      f'{where}.constraints'),
+            'episodes': _list_of(_episode_entry, MAX_HISTORY_ITEMS)(value['episodes'],
+                                                                    f'{where}.episodes'),
+            'edits': _list_of(_edit_entry, MAX_HISTORY_ITEMS)(value['edits'],
+                                                              f'{where}.edits')}
+
+
+@dataclass
+class PeopleRecord:
+    """Every user of the knowledge base with constraints and history (/constraint_kb/people)."""
+
+    KIND = 'people'
+    FIELDS = {'current_user': check_user_id, 'people': _list_of(_person, MAX_PEOPLE)}
+    current_user: str
+    people: list
+
+
 RECORD_TYPES = {cls.KIND: cls for cls in (
     RequestRecord, ExpectationRecord, VerdictRecord, ConstraintSetRecord, EvidenceRecord,
     EpisodeReportRecord, PlanRequestRecord, PlanResultRecord, ReachabilityRequestRecord,
-    ReachabilityRecord, TrajectoryStatusRecord, SafetyRecord, HatRecord, GarmentRecord)}
+    ReachabilityRecord, TrajectoryStatusRecord, SafetyRecord, HatRecord, GarmentRecord,
+    CaregiverEditRecord, EditResultRecord, PeopleRecord)}
 SCHEMA_VERSION = 1
 
 

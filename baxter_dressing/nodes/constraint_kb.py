@@ -8,6 +8,12 @@ transaction (the paper's rules, from baxter_dressing.core.constraints) and ackno
 published latched on /constraints and as RViz markers. Episode reports are logged in each
 user's history and acknowledged on the same topic with their episode id; the report topic
 is subscribed transient local, so a knowledge base that starts late still gets the last one.
+
+Caregivers change what it holds only through it (the database has one writer): a
+``caregiver_edit`` record on /constraint_kb/edit sets, deletes or resets a person's
+constraints, is recorded in their history with who made it, and is answered on
+/constraint_kb/edit/result. Every user with constraints and history is published latched
+on /constraint_kb/people after every change.
 """
 
 from dataclasses import asdict
@@ -17,8 +23,8 @@ import pathlib
 import time
 
 from baxter_dressing.core.records import (
-    check_user_id, ConstraintSetRecord, decode, encode, EpisodeReportRecord, EvidenceRecord,
-    RecordError)
+    CaregiverEditRecord, check_user_id, ConstraintSetRecord, decode, EditResultRecord, encode,
+    EpisodeReportRecord, EvidenceRecord, MAX_RECORD_BYTES, PeopleRecord, RecordError)
 from baxter_dressing.nodes.common import (
     declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, StartupError)
 from baxter_dressing.storage.constraint_store import (
@@ -35,6 +41,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 # Half-extent (m) of a constraint's slab across the axes it does not limit.
 SLAB_HALF_WIDTH = 0.6
 SLAB_THICKNESS = 0.01
+PEOPLE_HISTORY = 50  # newest episodes and edits per person on /constraint_kb/people
 
 
 def constraint_markers(constraints, frame_id, stamp, centre=(0.9, 0.0, 0.3)):
@@ -118,10 +125,14 @@ class ConstraintKnowledgeBase(GuardedNode):
         self.ack_publisher = self.create_publisher(String, 'constraints/evidence/ack', RELIABLE)
         self.create_subscription(String, 'constraints/evidence', self.on_evidence, RELIABLE)
         self.create_subscription(String, 'dressing/episode', self.on_episode, LATCHED)
+        self.people_publisher = self.create_publisher(String, '~/people', LATCHED)
+        self.edit_result_publisher = self.create_publisher(String, '~/edit/result', RELIABLE)
+        self.create_subscription(String, '~/edit', self.on_edit, RELIABLE)
         self.create_service(Trigger, '~/reset', self.on_reset)
         self.create_service(Trigger, '~/export', self.on_export)
         self.add_on_set_parameters_callback(self.on_parameters)
         self.publish_constraints()
+        self.publish_people()
         self.get_logger().info(
             f'constraint knowledge base at {self.database_path}, user {self.user_id!r} with '
             f'{len(self.store.constraints(self.user_id))} constraints')
@@ -152,6 +163,48 @@ class ConstraintKnowledgeBase(GuardedNode):
         self.markers_publisher.publish(constraint_markers(
             constraints, self.frame_id, self.get_clock().now().to_msg()))
 
+    def publish_people(self):
+        """Publish every user with constraints and history, latched."""
+        text = encode(PeopleRecord(self.user_id, self.store.people(PEOPLE_HISTORY)))
+        if len(text) > MAX_RECORD_BYTES:  # many people: the newest few of each history
+            text = encode(PeopleRecord(self.user_id, self.store.people(3)))
+        self.people_publisher.publish(String(data=text))
+
+    def on_edit(self, message):
+        """Apply a caregiver's edit in one transaction, record who made it, answer it."""
+        try:
+            record = decode(message.data, CaregiverEditRecord)
+        except RecordError as error:
+            self._reject('caregiver edit', str(error))
+            return
+        success, text = self._apply_edit(record)
+        self.edit_result_publisher.publish(String(data=encode(
+            EditResultRecord(record.id, success, text[:1000]))))
+        if not success:
+            return
+        self.get_logger().info(f'caregiver edit {record.id} by {record.who!r}: {text}')
+        if record.user_id == self.user_id:
+            self.publish_constraints()
+        self.publish_people()
+
+    def _apply_edit(self, record):
+        """Return (success, message) of applying one caregiver edit."""
+        user, who = record.user_id, record.who
+        try:
+            if record.action == 'set':
+                self.store.set_constraint(user, record.constraint, who=who)
+                return True, f'{user}: set {record.constraint.describe()}'
+            if record.action == 'delete':
+                key = record.constraint.key
+                if not self.store.delete_constraint(user, key, who=who):
+                    return False, f'{user} has no constraint {key[0]}.{key[1]} {key[2]}'
+                return True, f'{user}: deleted {key[0]}.{key[1]} {key[2]}'
+            if user not in self.store.users():
+                return False, f'no user {user} in the knowledge base'
+            return True, f'{user}: deleted {self.store.reset(user, who=who)} constraints'
+        except (StoreError, ValueError) as error:
+            return False, f'not changed: {error}'
+
     def on_evidence(self, message):
         """Apply one evidence record in one transaction, then acknowledge it."""
         try:
@@ -175,6 +228,8 @@ class ConstraintKnowledgeBase(GuardedNode):
                                    f'for user {record.user_id!r}')
         if record.user_id == self.user_id:
             self.publish_constraints()
+        if new:
+            self.publish_people()
 
     def on_episode(self, message):
         """Log a finished episode in the user's history, then acknowledge it."""
@@ -193,15 +248,17 @@ class ConstraintKnowledgeBase(GuardedNode):
             self.get_logger().error(f'episode {record.episode_id} not logged: {error}')
             return
         self.ack_publisher.publish(String(data=record.episode_id))
+        self.publish_people()
 
     def on_reset(self, request, response):
         """Delete every constraint of the current user."""
         try:
-            count = self.store.reset(self.user_id)
+            count = self.store.reset(self.user_id, who='~/reset service')
         except StoreError as error:
             response.success, response.message = False, str(error)
             return response
         self.publish_constraints()
+        self.publish_people()
         response.success = True
         response.message = f'deleted {count} constraints of user {self.user_id!r}'
         self.get_logger().info(response.message)
@@ -242,6 +299,7 @@ class ConstraintKnowledgeBase(GuardedNode):
                 self.user_id = parameter.value
                 self.get_logger().info(f'switched to user {self.user_id!r}')
                 self.publish_constraints()
+                self.publish_people()
             elif parameter.name == 'initial_confidence':
                 self.initial_confidence = parameter.value
         return SetParametersResult(successful=True)

@@ -63,6 +63,16 @@ MIGRATIONS = (
         applied REAL NOT NULL
     );
     """,
+    """
+    CREATE TABLE edits (
+        user_id TEXT NOT NULL REFERENCES users(user_id) ON DELETE CASCADE,
+        recorded REAL NOT NULL,
+        who TEXT NOT NULL,
+        action TEXT NOT NULL,
+        detail TEXT NOT NULL
+    );
+    CREATE INDEX edits_by_user ON edits (user_id, recorded);
+    """,
 )
 SCHEMA_VERSION = len(MIGRATIONS)
 BUSY_TIMEOUT_MS = 5000
@@ -232,6 +242,24 @@ class ConstraintStore:
         keys = ('episode_id', 'recorded', 'template', 'outcome', 'duration', 'interactions')
         return [dict(zip(keys, row)) for row in rows]
 
+    def edits(self, user_id, limit=None):
+        """Return the caregiver edits of the user, oldest first (the newest ``limit``)."""
+        rows = self._connection.execute(
+            'SELECT recorded, who, action, detail FROM edits WHERE user_id = ? '
+            'ORDER BY recorded DESC, rowid DESC LIMIT ?',
+            (user_id, -1 if limit is None else int(limit))).fetchall()
+        keys = ('recorded', 'who', 'action', 'detail')
+        return [dict(zip(keys, row)) for row in reversed(rows)]
+
+    def people(self, history=50):
+        """Return every user with constraints, the newest ``history`` episodes and edits."""
+        people = []
+        for user_id in self.users():
+            episodes = self.episodes(user_id)[-history:]
+            people.append({'user_id': user_id, 'constraints': self.constraints(user_id),
+                           'episodes': episodes, 'edits': self.edits(user_id, history)})
+        return people
+
     def evidence_applied(self, evidence_id):
         """Return True when the evidence record with this id has been committed."""
         row = self._connection.execute(
@@ -291,26 +319,45 @@ class ConstraintStore:
                 (evidence_id, user_id, time.time()))
         return constraints, True
 
-    def set_constraint(self, user_id, constraint):
-        """Insert or replace one constraint (caregiver edit)."""
+    @staticmethod
+    def _record_edit(connection, user_id, who, action, detail):
+        if who is not None:
+            connection.execute(
+                'INSERT INTO edits (user_id, recorded, who, action, detail) '
+                'VALUES (?, ?, ?, ?, ?)', (user_id, time.time(), str(who)[:64], action,
+                                           str(detail)[:1000]))
+
+    def set_constraint(self, user_id, constraint, who=None):
+        """Insert or replace one constraint (caregiver edit, recorded with ``who``)."""
         with self._transaction() as connection:
             self._ensure_user(connection, user_id)
             others = [c for c in self.constraints(user_id) if c.key != constraint.key]
             self._write_constraints(connection, user_id, others + [constraint])
+            self._record_edit(connection, user_id, who, 'set', constraint.describe())
 
-    def delete_constraint(self, user_id, key):
+    def delete_constraint(self, user_id, key, who=None):
         """Delete the constraint with ``key`` (part, dimension, relation); return if it existed."""
         with self._transaction() as connection:
             cursor = connection.execute(
                 'DELETE FROM constraints WHERE user_id = ? AND body_part = ? AND dimension = ? '
                 'AND relation = ?', (user_id, *key))
-            return cursor.rowcount > 0
+            existed = cursor.rowcount > 0
+            if existed:
+                self._record_edit(connection, user_id, who, 'delete',
+                                  f'{key[0]}.{key[1]} {key[2]}')
+            return existed
 
-    def reset(self, user_id):
+    def reset(self, user_id, who=None):
         """Delete every constraint of the user; return how many there were."""
         with self._transaction() as connection:
             cursor = connection.execute('DELETE FROM constraints WHERE user_id = ?', (user_id,))
-            return cursor.rowcount
+            count = cursor.rowcount
+            exists = connection.execute('SELECT 1 FROM users WHERE user_id = ?',
+                                        (user_id,)).fetchone()
+            if exists:
+                self._record_edit(connection, user_id, who, 'reset',
+                                  f'deleted {count} constraints')
+            return count
 
     def add_episode(self, user_id, report):
         """Log an episode report (an EpisodeReportRecord as a dict); ValueError if too big."""

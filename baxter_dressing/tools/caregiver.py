@@ -16,6 +16,8 @@ from baxter_dressing.storage.constraint_store import (
     ConstraintStore, default_database_path, StoreError)
 from baxter_dressing.storage.private_files import PRIVATE_UMASK, write_private_path
 
+WHO = 'dressing_kb (command line)'  # who made a change, in the user's history
+
 
 def _parse_target(text):
     """Split ``head.x`` into ('head', 'x')."""
@@ -88,16 +90,17 @@ def run_command(args, out=sys.stdout):
                 part, dimension = args.target
                 store.set_constraint(args.user, Constraint(
                     part, dimension, args.relation, args.value,
-                    initial_confidence=args.confidence))
+                    initial_confidence=args.confidence), who=WHO)
                 _show(store, args.user, out)
             elif args.command == 'delete':
                 part, dimension = args.target
-                if not store.delete_constraint(args.user, (part, dimension, args.relation)):
+                if not store.delete_constraint(args.user, (part, dimension, args.relation),
+                                               who=WHO):
                     print(f'{args.user} has no constraint {part}.{dimension} {args.relation}',
                           file=sys.stderr)
                     return 1
             elif args.command == 'reset':
-                print(f'deleted {store.reset(args.user)} constraints', file=out)
+                print(f'deleted {store.reset(args.user, who=WHO)} constraints', file=out)
             elif args.command == 'export':
                 text = json.dumps(store.export_user(args.user), indent=2)
                 if args.file == '-':
