@@ -43,11 +43,13 @@ def test_resource_marker_and_setup_cfg():
 ROSDEP_KEYS = {
     'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
     'PIL': 'python3-pil', 'psutil': 'python3-psutil', 'pytest': 'python3-pytest',
-    'lxml': 'python3-lxml'}
+    'lxml': 'python3-lxml', 'aiohttp': 'python3-aiohttp'}
 PIP_ONLY = {'pybullet', 'ompl', 'yourdfpy', 'setuptools'}  # requirements.txt; no rosdep keys
-NOT_IMPORTED = {'ros2launch'}  # provides the `ros2 launch` command the launch file is for
+# ros2launch provides the `ros2 launch` command the launch file is for; espeak-ng is the
+# program the speech node runs.
+NOT_IMPORTED = {'ros2launch', 'espeak-ng'}
 OWN = {'baxter_dressing', 'helpers', 'ros_harness', 'system_harness', 'bad_inputs',
-       'test_executive', 'jtc_standin', 'contract_driver', 'contract_skeleton'}
+       'test_executive', 'jtc_standin', 'contract_driver', 'contract_skeleton', 'cdp'}
 
 
 def imported(paths):
