@@ -17,6 +17,8 @@ NODES = {
     'arm_sim': 'baxter_dressing.nodes.arm_sim:main',
     'executive': 'baxter_dressing.nodes.executive:main',
     'ros2_control_bridge': 'baxter_dressing.nodes.ros2_control_bridge:main',
+    'caregiver_web': 'baxter_dressing.nodes.caregiver_web:main',
+    'speech': 'baxter_dressing.nodes.speech:main',
 }
 TOOLS = {
     'dressing_kb': 'baxter_dressing.tools.caregiver:main',

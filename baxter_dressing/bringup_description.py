@@ -25,6 +25,7 @@ class NodeSpec:
     parameter_files: tuple
     clock_source: bool = False
     simulation: bool = False  # stands in for hardware: left out on a real robot
+    switch: str = ''  # started only while this switch is on (see load_switches)
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,7 @@ def _node(entry, folder, path):
     if missing:
         raise DescriptionError(f'{path}: parameter files not found: {missing}')
     return NodeSpec(str(entry['name']), files, bool(entry.get('clock_source')),
-                    bool(entry.get('simulation')))
+                    bool(entry.get('simulation')), str(entry.get('switch') or ''))
 
 
 def load_description(path):
@@ -78,6 +79,27 @@ def load_description(path):
             raise DescriptionError(f'{path}: argument {argument} names unknown nodes {unknown}')
         arguments[str(argument)] = pairs
     return nodes, arguments
+
+
+def load_switches(path):
+    """Return {switch: (default, description)}: the nodes that can be left out."""
+    path, data = _read(path)
+    switches = {}
+    for name, entry in (data.get('switches') or {}).items():
+        if (not isinstance(entry, list) or len(entry) != 2
+                or not isinstance(entry[0], bool)):
+            raise DescriptionError(f'{path}: switch {name} needs [true or false, description]')
+        switches[str(name)] = (entry[0], str(entry[1]))
+    nodes, _ = load_description(path)
+    unknown = sorted({node.switch for node in nodes if node.switch} - set(switches))
+    if unknown:
+        raise DescriptionError(f'{path}: nodes name undeclared switches {unknown}')
+    return switches
+
+
+def switched_on(nodes, on):
+    """Return the nodes without a switch and those whose switch is in ``on``."""
+    return [node for node in nodes if not node.switch or node.switch in on]
 
 
 def load_bridge(path):

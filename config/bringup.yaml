@@ -17,6 +17,18 @@ nodes:
     parameters: [arm_planner.yaml]
   - name: executive
     parameters: [executive.yaml]
+  - name: caregiver_web      # the caregiver's page: http://127.0.0.1:8080/
+    parameters: [caregiver_web.yaml]
+    switch: web
+  - name: speech             # every request and announcement spoken (or written as WAVs)
+    parameters: [speech.yaml]
+    switch: speech
+
+# Nodes behind a switch: [default, what it is for]. dressing_episode leaves one out with
+# --no-<switch>, the launch file with <switch>:=false.
+switches:
+  web: [true, 'the caregiver web page (caregiver_web)']
+  speech: [true, 'speak every request and announcement with espeak-ng (speech)']
 
 # Started on real hardware when asked (bridge:=true, --bridge): the driver contract in front
 # of a ros2_control joint_trajectory_controller.
@@ -39,6 +51,11 @@ arguments:
   reachability_cache: [[arm_planner, reachability_cache]]
   tracking_loss_after_motion: [[skeleton_publisher, tracking_loss_after_motion]]
   auto_start: [[executive, auto_start]]   # ros2 launch: start once the person is seen
+  web_port: [[caregiver_web, port]]
+  web_host: [[caregiver_web, host]]
+  web_token: [[caregiver_web, token]]
+  language: [[speech, language]]
+  speech_output: [[speech, output_directory]]
 
 # The type of each argument (string, integer, double, bool) and what it is for. Launch
 # arguments are text; they are converted to these types, never guessed from the text, so
@@ -58,3 +75,8 @@ argument_types:
   reachability_cache: [string, 'folder of cached reachability maps']
   tracking_loss_after_motion: [double, 'lose tracking this long after the arm first moves']
   auto_start: [bool, 'start an episode as soon as the person is seen']
+  web_port: [integer, 'TCP port of the caregiver page']
+  web_host: [string, 'address of the caregiver page (not localhost: needs web_token)']
+  web_token: [string, 'secret the caregiver page asks for (required off localhost)']
+  language: [string, 'espeak-ng voice of the person (en, de, fr, ...)']
+  speech_output: [string, 'folder for the WAVs when there is no audio device']

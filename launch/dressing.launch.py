@@ -9,16 +9,18 @@ e.g. profile:=wheelchair_175 template:=hat real_time_factor:=2.0 user_id:=42.
 
 sim:=false is a real robot: arm_sim and skeleton_publisher are left out, every node runs
 on the wall clock, and bridge:=true adds ros2_control_bridge in front of a ros2_control
-joint_trajectory_controller. When a node exits with an error (a bad parameter, a database
-that cannot be opened), the whole launch ends, saying which node and why.
+joint_trajectory_controller. web:=false leaves out the caregiver page and speech:=false the
+voice (both on by default, as in config/bringup.yaml). When a node exits with an error (a
+bad parameter, a database that cannot be opened), the whole launch ends, saying which node
+and why.
 """
 
 import pathlib
 
 from ament_index_python.packages import get_package_share_directory
 from baxter_dressing.bringup_description import (
-    argument_specs, default_text, load_bridge, load_description, node_overrides,
-    typed_value)
+    argument_specs, default_text, load_bridge, load_description, load_switches,
+    node_overrides, switched_on, typed_value)
 from launch import LaunchDescription
 from launch.actions import (
     DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction, RegisterEventHandler)
@@ -57,7 +59,8 @@ def _nodes(context, description, specs):
     values = {name: typed_value(spec, LaunchConfiguration(name).perform(context))
               for name, spec in specs.items()}
     overrides = node_overrides(arguments, values)
-    chosen = [node for node in nodes if sim or not node.simulation]
+    on = {name for name in load_switches(description) if _switch(context, name)}
+    chosen = [node for node in switched_on(nodes, on) if sim or not node.simulation]
     if not sim and _switch(context, 'bridge'):
         chosen.append(load_bridge(description))
     actions = []
@@ -79,6 +82,9 @@ def generate_launch_description():
     specs = argument_specs(description)
     declared = [DeclareLaunchArgument(name, default_value=default, description=text)
                 for name, (default, text) in SWITCHES.items()]
+    declared += [DeclareLaunchArgument(name, default_value='true' if default else 'false',
+                                       description=f'true: start {text}')
+                 for name, (default, text) in load_switches(description).items()]
     declared += [DeclareLaunchArgument(name, default_value=default_text(spec),
                                        description=f'{spec.description} ({spec.kind})')
                  for name, spec in specs.items()]

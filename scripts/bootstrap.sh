@@ -26,6 +26,26 @@ if ! "$BD_PYTHON" -c 'import venv, ensurepip' >/dev/null 2>&1; then
   fi
 fi
 
+# Programs the nodes and tests run: espeak-ng (the speech node) and sox (checking WAVs)
+# always; Debian's chromium only for the tests (run_tests.sh sets BD_FOR_TESTS=1), which
+# drive the caregiver page with it headless.
+bd_programs=(espeak-ng:espeak-ng sox:sox)
+[ "${BD_FOR_TESTS:-0}" = 1 ] && bd_programs+=(chromium:chromium)
+bd_missing=()
+for entry in "${bd_programs[@]}"; do
+  command -v "${entry%%:*}" >/dev/null 2>&1 || bd_missing+=("${entry##*:}")
+done
+if [ "${#bd_missing[@]}" -gt 0 ]; then
+  if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
+    echo "bootstrap: installing ${bd_missing[*]} with apt-get"
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+      --no-install-recommends "${bd_missing[@]}"
+  else
+    echo "bootstrap: missing ${bd_missing[*]}: sudo apt-get install ${bd_missing[*]}" >&2
+    exit 1
+  fi
+fi
+
 stamp="$BD_VENV/.baxter_dressing-installed"
 want="$(cat "$BD_ROOT/requirements.txt" "$BD_ROOT/constraints.txt" "$BD_ROOT/setup.py" \
   | sha256sum | cut -d' ' -f1)"

@@ -6,7 +6,7 @@ import pathlib
 import signal
 import time
 
-from baxter_dressing.bringup_description import load_description, node_overrides
+from baxter_dressing.bringup_description import load_description, node_overrides, switched_on
 from baxter_dressing.core.records import decode, EpisodeReportRecord, RecordError
 from baxter_dressing.nodes.common import LATCHED, RELIABLE, SENSOR_IN
 from baxter_dressing.resources import config_path
@@ -23,11 +23,17 @@ from std_srvs.srv import Trigger
 class System:
     """The six nodes of config/bringup.yaml, started, killed and restarted one by one."""
 
-    def __init__(self, folder, maps, **values):
-        """Start every node; ``values`` are bringup arguments (profile, start, limits...)."""
+    def __init__(self, folder, maps, switches=(), **values):
+        """
+        Start every node; ``values`` are bringup arguments (profile, start, limits...).
+
+        Nodes behind a switch (the caregiver page, the voice) are started only when named in
+        ``switches``: most tests need neither.
+        """
         self.folder = pathlib.Path(folder)
         (self.folder / 'logs').mkdir(parents=True, exist_ok=True)
-        self.nodes, arguments = load_description(config_path('bringup.yaml'))
+        nodes, arguments = load_description(config_path('bringup.yaml'))
+        self.nodes = switched_on(nodes, set(switches))
         database = str(self.folder / 'constraints.db')
         defaults = {'profile': 'standing_162', 'user_id': 'standing_162', 'database': database,
                     'outbox': f'{database}.outbox.json', 'reachability_cache': str(maps),

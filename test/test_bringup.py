@@ -6,18 +6,18 @@ import pathlib
 
 from baxter_dressing.bringup_description import (
     argument_specs, default_text, DescriptionError, load_bridge, load_description,
-    node_overrides, typed_value)
+    load_switches, node_overrides, switched_on, typed_value)
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def test_description_names_every_node_with_existing_parameter_files():
-    """Six nodes, each with its parameter file, and arm_sim is the clock."""
+    """Eight nodes, each with its parameter file, and arm_sim is the clock."""
     nodes, arguments = load_description(ROOT / 'config' / 'bringup.yaml')
     names = [node.name for node in nodes]
     assert names == ['arm_sim', 'skeleton_publisher', 'vision', 'constraint_kb',
-                     'arm_planner', 'executive']
+                     'arm_planner', 'executive', 'caregiver_web', 'speech']
     assert [node.name for node in nodes if node.clock_source] == ['arm_sim']
     for node in nodes:
         assert (ROOT / 'baxter_dressing' / 'nodes' / f'{node.name}.py').is_file()
@@ -107,3 +107,23 @@ def test_launch_file_has_the_switches_and_ends_on_a_failed_node():
     for text in ("'sim'", "'bridge'", 'argument_specs', 'typed_value', 'OnProcessExit',
                  'Shutdown', 'use_sim_time', 'load_bridge'):
         assert text in source, text
+
+
+def test_the_page_and_the_voice_are_behind_switches_that_default_on(tmp_path):
+    """caregiver_web and speech have switches, on by default; switched off they are left out."""
+    description = ROOT / 'config' / 'bringup.yaml'
+    nodes, _ = load_description(description)
+    switches = load_switches(description)
+    defaults = {name: default for name, (default, _) in switches.items()}
+    assert defaults == {'web': True, 'speech': True}
+    assert {node.name: node.switch for node in nodes if node.switch} == {
+        'caregiver_web': 'web', 'speech': 'speech'}
+    chosen = [node.name for node in switched_on(nodes, {'speech'})]
+    assert chosen[-2:] == ['executive', 'speech']
+    assert len(switched_on(nodes, set())) == 6
+    source = (ROOT / 'launch' / 'dressing.launch.py').read_text()
+    assert 'load_switches' in source and 'switched_on' in source
+    bad = tmp_path / 'bringup.yaml'
+    bad.write_text('nodes:\n  - name: vision\n    switch: radio\n')
+    with pytest.raises(DescriptionError, match='undeclared switches'):
+        load_switches(bad)

@@ -67,6 +67,7 @@ def test_an_outsiders_driver_and_skeleton_source_dress_the_person(tmp_path):
         completed = subprocess.run(
             [sys.executable, '-m', 'baxter_dressing.tools.episode', '--hardware',
              '--output', str(output), '--user-id', 'outsider', '--quiet', '--timeout', '150',
+             '--no-web',
              '--reachability-cache', str(tmp_path / 'maps')],
             cwd=ROOT, capture_output=True, text=True, timeout=200)
         logs = completed.stdout + completed.stderr + ''.join(

@@ -8,9 +8,11 @@ a person moving while the arm moves, a person lost from tracking, a person who n
 
 import json
 import pathlib
+import re
 import subprocess
 import sys
 
+from baxter_dressing.caregiver.voice import expected_seconds, wav_seconds
 from baxter_dressing.storage.constraint_store import ConstraintStore
 import pytest
 import yaml
@@ -30,7 +32,7 @@ def episode(tmp_path, maps, *arguments, timeout=240):
     output = tmp_path / 'episode'
     command = [sys.executable, '-m', 'baxter_dressing.tools.episode', '--output', str(output),
                '--reachability-cache', str(maps), '--quiet', '--timeout', str(timeout - 30),
-               *arguments]
+               '--no-web', *arguments]  # the page has its own tests (test_caregiver_page)
     completed = subprocess.run(command, cwd=ROOT, capture_output=True, text=True,
                                timeout=timeout)
     report_path = output / 'report.json'
@@ -79,6 +81,23 @@ def test_case_b_repositioned(tmp_path, maps):
                                    '--limits', 'none')
     assert_dressed_without_contact(code, report, output)
     assert report['interactions'] >= 1 and report['failed_requests'] == 0
+    assert_every_request_was_spoken(report, output)
+
+
+def assert_every_request_was_spoken(report, output):
+    """Each request of the transcript has its WAV, listed in the report, of a fitting length."""
+    requests = [match.group(1) for match in (
+        re.fullmatch(r'Request [0-9]+: "(.*)"', line) for line in report['transcript'])
+        if match]
+    assert requests, report['transcript']
+    spoken = [entry for entry in report['speech'] if entry['kind'] == 'request']
+    assert [entry['text'] for entry in spoken] == requests
+    assert {'moving', 'closing'} <= {entry['kind'] for entry in report['speech']}
+    for entry in report['speech']:
+        seconds = wav_seconds(output / entry['file'])
+        assert seconds == pytest.approx(entry['seconds'], abs=0.01)
+        ratio = seconds / expected_seconds(entry['text'])
+        assert 0.5 < ratio < 1.6, (entry, seconds)
 
 
 TRUTH = {('head', 'x', '>'): 0.9, ('head', 'y', '>'): -0.2}
@@ -192,7 +211,8 @@ def test_a_node_that_cannot_start_ends_the_bringup_with_the_reason(tmp_path, map
     output = tmp_path / 'episode'
     completed = subprocess.run(
         [sys.executable, '-m', 'baxter_dressing.tools.episode', '--output', str(output),
-         '--reachability-cache', str(maps), '--quiet', '--profile', 'nobody_at_all'],
+         '--reachability-cache', str(maps), '--quiet', '--no-web', '--profile',
+         'nobody_at_all'],
         cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert completed.returncode == 2, completed.stdout + completed.stderr
     assert 'skeleton_publisher' in completed.stderr and 'code 2' in completed.stderr, (

@@ -164,11 +164,19 @@ class ConstraintKnowledgeBase(GuardedNode):
             constraints, self.frame_id, self.get_clock().now().to_msg()))
 
     def publish_people(self):
-        """Publish every user with constraints and history, latched."""
-        text = encode(PeopleRecord(self.user_id, self.store.people(PEOPLE_HISTORY)))
+        """Publish every user with constraints and history, latched (the current one too)."""
+        text = encode(PeopleRecord(self.user_id, self._people(PEOPLE_HISTORY)))
         if len(text) > MAX_RECORD_BYTES:  # many people: the newest few of each history
-            text = encode(PeopleRecord(self.user_id, self.store.people(3)))
+            text = encode(PeopleRecord(self.user_id, self._people(3)))
         self.people_publisher.publish(String(data=text))
+
+    def _people(self, history):
+        """Return the store's people, with the current user even before they are stored."""
+        people = self.store.people(history)
+        if all(person['user_id'] != self.user_id for person in people):
+            people.append({'user_id': self.user_id, 'constraints': [], 'episodes': [],
+                           'edits': []})
+        return sorted(people, key=lambda person: person['user_id'])
 
     def on_edit(self, message):
         """Apply a caregiver's edit in one transaction, record who made it, answer it."""

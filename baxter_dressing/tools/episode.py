@@ -18,7 +18,8 @@ import subprocess
 import sys
 import time
 
-from baxter_dressing.bringup_description import load_bridge, load_description, node_overrides
+from baxter_dressing.bringup_description import (
+    load_bridge, load_description, load_switches, node_overrides, switched_on)
 from baxter_dressing.core.records import encode
 from baxter_dressing.resources import config_path, named_config
 from baxter_dressing.storage.private_files import (
@@ -317,6 +318,17 @@ def build_parser():
     parser.add_argument('--bridge', action='store_true',
                         help='with --hardware: start ros2_control_bridge in front of a '
                              'ros2_control joint_trajectory_controller')
+    for name, (default, text) in load_switches(config_path('bringup.yaml')).items():
+        if default:
+            parser.add_argument(f'--no-{name}', dest=f'switch_{name}', action='store_false',
+                                help=f'leave out {text}')
+        else:
+            parser.add_argument(f'--{name}', dest=f'switch_{name}', action='store_true',
+                                help=f'start {text}')
+    parser.add_argument('--web-port', type=int, default=None,
+                        help='port of the caregiver page (default 8080, 0: any free port)')
+    parser.add_argument('--language', default='',
+                        help='espeak-ng voice of the person (default en)')
     return parser
 
 
@@ -326,6 +338,8 @@ def run(args):
     private_directory(output / 'logs')
     description = config_path('bringup.yaml')
     nodes, arguments = load_description(description)
+    nodes = switched_on(nodes, {name for name in load_switches(description)
+                                if getattr(args, f'switch_{name}')})
     sim_time = not args.hardware
     if args.hardware:
         nodes = [node for node in nodes if not node.simulation]
@@ -346,6 +360,10 @@ def run(args):
         'seed': args.seed, 'reachability_cache': args.reachability_cache,
         'tracking_loss_after_motion': (args.tracking_loss_after_motion
                                        if args.tracking_loss_after_motion >= 0 else ''),
+        'web_port': '' if args.web_port is None else args.web_port,
+        'language': args.language,
+        # Without an audio device every utterance is a WAV beside the report.
+        'speech_output': str(output / 'speech'),
     }
     env = dict(os.environ)
     env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
@@ -401,6 +419,8 @@ def run(args):
                      f'{"success" if report.success else "failure"}, '
                      f'{report.duration:.1f} s, {report.interactions} requests')
         data = json.loads(encode(report))
+        if any(node.name == 'speech' for node in nodes):
+            data['speech'] = spoken(output / 'speech', observer)
         data['wall_time'] = time.monotonic() - began
         data['peak_memory_mb'] = memory.peaks()
         write_private_file(output, 'report.json', json.dumps(data, indent=2), replace=True)
@@ -411,6 +431,34 @@ def run(args):
         if observer is not None:
             observer.close()
         stop_nodes(processes)
+
+
+def spoken(folder, observer, settle=3.0):
+    """
+    Return what the speech node said this episode: [{file, text, kind, seconds}, ...].
+
+    Read from its manifest (``utterances.jsonl``) once the closing announcement is in, or
+    after ``settle`` seconds; files are relative to the output folder.
+    """
+    manifest = pathlib.Path(folder) / 'utterances.jsonl'
+
+    def read():
+        try:
+            lines = manifest.read_text(encoding='utf-8').splitlines()
+        except OSError:
+            return []
+        entries = []
+        for line in lines:
+            try:
+                entries.append(json.loads(line))
+            except ValueError:
+                continue  # a line being written
+        return entries
+
+    observer.spin_until(lambda: any(entry.get('kind') == 'closing' for entry in read()),
+                        settle)
+    return [dict(entry, file=f'speech/{entry["file"]}') for entry in read()
+            if isinstance(entry, dict) and 'file' in entry]
 
 
 def print_report(data):
@@ -430,6 +478,8 @@ def print_report(data):
     print('\nEpisode report')
     for name, value in rows:
         print(f'  {name:<22} {value}')
+    for entry in data.get('speech', []):
+        print(f'  {"spoken":<22} {entry["file"]} ({entry["seconds"]:.1f} s): {entry["text"]}')
 
 
 def _terminate(signum, frame):
