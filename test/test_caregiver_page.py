@@ -32,7 +32,8 @@ pytestmark = [pytest.mark.ros, pytest.mark.skipif(
                                     'installs it with apt-get)')]
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 USER = 'wheelchair_175'
-KNOWN = 0.1  # the caregiver knows the head cannot go further left (-y) than y = 0.1
+START = '1.45,0.3'  # hips of the person, 0.3 m to the robot's left of the centre line
+KNOWN = 0.15  # the caregiver knows the head cannot go further to the person's left (-y)
 
 
 def free_port():
@@ -56,22 +57,27 @@ class Session:
         """Start the nodes and the browser; open the page."""
         self.port = free_port()
         self.system = System(folder, folder / 'maps', switches=('web', 'speech'),
-                             profile=USER, user_id=USER, web_port=self.port,
+                             profile=USER, user_id=USER, start=START, web_port=self.port,
                              speech_output=str(folder / 'speech'))
         self.browser = None
-        self.lines, self.joints = [], []
-        node = self.system.client.node
-        node.create_subscription(String, 'dressing/transcript', lambda m: self.lines.append(
-            (time.monotonic(), m.data)), RELIABLE)
-        node.create_subscription(JointState, 'robot/joint_states', self._on_joints, SENSOR_IN)
-        self.browser = Browser(1280, 900)
-        self.url = f'http://127.0.0.1:{self.port}/'
-        ready = self.client.spin_until(lambda: _answers(self.url), 60)
-        assert ready, self.system.logs()
-        self.browser.navigate(self.url)
-        assert self.browser.wait_for(
-            f'document.querySelector(\'.person[data-user="{USER}"]\') !== null', 30), \
-            self.system.logs()
+        try:
+            self.lines, self.joints = [], []
+            node = self.system.client.node
+            node.create_subscription(String, 'dressing/transcript', lambda m: self.lines.append(
+                (time.monotonic(), m.data)), RELIABLE)
+            node.create_subscription(JointState, 'robot/joint_states', self._on_joints,
+                                     SENSOR_IN)
+            self.browser = Browser(1280, 900)
+            self.url = f'http://127.0.0.1:{self.port}/'
+            ready = self.client.spin_until(lambda: _answers(self.url), 60)
+            assert ready, self.system.logs()
+            self.browser.navigate(self.url)
+            assert self.browser.wait_for(
+                f'document.querySelector(\'.person[data-user="{USER}"]\') !== null', 30), \
+                self.system.logs()
+        except BaseException:
+            self.close()
+            raise
 
     @property
     def client(self):
@@ -128,7 +134,7 @@ TRANSCRIPT = 'Array.from(document.querySelectorAll("#transcript li"), li => li.t
 
 def test_a_known_limit_set_on_the_page_changes_the_pose_and_lines_show_within_a_second(
         session, tmp_path):
-    """Set head.y > 0.1 as a caregiver; start; each line shows within 1 s; the pose keeps it."""
+    """Set head.y > 0.15 as a caregiver; start; each line shows within 1 s; the pose keeps it."""
     who = 'Nurse <b>Ann</b>'
     session.page(f'document.getElementById("who").value = {json.dumps(who)}')
     session.page(f"""(() => {{
@@ -142,13 +148,16 @@ def test_a_known_limit_set_on_the_page_changes_the_pose_and_lines_show_within_a_
         return true; }})()""")
     assert session.wait_page(
         f'document.querySelector(\'.person[data-user="{USER}"] table\').textContent'
-        f'.includes("head.y > 0.100 m")', 15), session.page('document.body.innerText')
-    assert 'set head.y > 0.100 m' in session.page('document.getElementById("notice").textContent')
+        f'.includes("head.y > 0.150 m")', 15), session.page('document.body.innerText')
+    assert 'set head.y > 0.150 m' in session.page('document.getElementById("notice").textContent')
     # The caregiver's name is shown as text, never as markup.
     assert session.page('document.querySelector("#users b") === null')
     assert who in session.page('document.getElementById("users").textContent')
 
     session.page('document.getElementById("start").click()')
+    assert session.wait_page('document.getElementById("notice").textContent'
+                             '.includes("starting")', 10), session.page(
+        'document.getElementById("notice").textContent')
     shown = {}  # line index -> when the page first showed it
     deadline = time.monotonic() + 150
     while time.monotonic() < deadline and not session.client.reports:
@@ -168,7 +177,8 @@ def test_a_known_limit_set_on_the_page_changes_the_pose_and_lines_show_within_a_
     poses = [re.search(r'New pose for the head: \(([-0-9.]+), ([-0-9.]+), ([-0-9.]+)\)', text)
              for _, text in session.lines]
     poses = [tuple(float(v) for v in match.groups()) for match in poses if match]
-    # Without the caregiver's limit this person is asked to (1.15, 0.00, 0.35).
+    # Without the caregiver's limit this person is asked to (1.10, 0.10, 0.35)
+    # (dressing_episode --profile wheelchair_175 --start 1.45,0.3).
     assert poses and all(pose[1] >= KNOWN - 1e-6 for pose in poses), poses
     assert report.success, (report.reason, report.transcript)
     assert session.wait_page('document.getElementById("report").textContent'
@@ -181,6 +191,8 @@ def test_a_known_limit_set_on_the_page_changes_the_pose_and_lines_show_within_a_
         'BAXTER_DRESSING_UPDATE_IMAGES') == '1' else tmp_path
     session.page('document.querySelector(".person details").open = true')
     desktop, phone = folder / 'caregiver_desktop.png', folder / 'caregiver_phone.png'
+    session.browser.resize(1280, 900)
+    time.sleep(0.3)
     session.browser.screenshot(desktop)
     session.browser.resize(390, 844, mobile=True)
     time.sleep(0.3)
@@ -198,9 +210,18 @@ def test_the_stop_button_halts_the_arm(session):
     assert session.client.call('arm_sim/reset_garment').success
     session.joints.clear()
     reports = len(session.client.reports)
-    session.page('document.getElementById("start").click()')
+    # The executive hears the new hat on /sim/garment a moment after the reset answers; until
+    # then it refuses to start (the gripper holds no hat), and the caregiver presses again.
+    notice = 'document.getElementById("notice").textContent'
+    for _ in range(10):
+        session.page(f'{notice} = ""; document.getElementById("start").click()')
+        assert session.wait_page(f'{notice} !== ""', 10)
+        if 'starting' in session.page(notice):
+            break
+        session.client.spin_for(1.0)
+    assert 'starting' in session.page(notice), session.page(notice)
     assert session.wait_page('document.getElementById("state").textContent === "executing"',
-                             90), session.system.logs()
+                             60), session.system.logs()
 
     def moving():
         recent = [q for t, q in session.joints if t > time.monotonic() - 0.3]
@@ -227,9 +248,10 @@ def test_bound_elsewhere_the_node_needs_a_token(tmp_path):
     refused = NodeProcess('caregiver_web', {'host': '127.0.0.2', 'port': port}, tmp_path)
     try:
         refused.process.wait(timeout=30)
+        log = refused.log()
     finally:
         refused.stop()
-    assert refused.process.returncode == 2 and 'needs a token' in refused.log()
+    assert refused.process.returncode == 2 and 'needs a token' in log, log
     node = NodeProcess('caregiver_web', {'host': '127.0.0.2', 'port': port,
                                          'token': 'k3y-for-the-test'}, tmp_path)
     import urllib.error
@@ -250,6 +272,7 @@ def test_bound_elsewhere_the_node_needs_a_token(tmp_path):
                     statuses.clear()
                     time.sleep(0.2)
                     break
+        log = node.log()
     finally:
         node.stop()
-    assert statuses == {'none': 401, 'token': 200}, node.log()
+    assert statuses == {'none': 401, 'token': 200}, log

@@ -138,14 +138,16 @@ def test_security_headers_and_no_inline_script():
 
 
 def test_hub_keeps_the_episode_and_pushes_changes():
-    """A new episode clears the transcript; lines, requests and people reach every listener."""
+    """A new episode clears the request; lines, requests and people reach every listener."""
     hub = Hub()
     events = asyncio.Queue()
     hub.listeners.add(events)
-    hub.apply('state', 'idle')
+    hub.apply('state', 'failed')
     hub.apply('transcript', 'old line')
+    hub.apply('request', ('Please move 0.10 m to your left.', 'r0'))
     hub.apply('state', 'planning')
-    assert hub.episode['transcript'] == [] and hub.episode['state'] == 'planning'
+    assert hub.episode['transcript'] == ['old line'] and hub.episode['request'] == ''
+    assert hub.episode['state'] == 'planning'
     hub.apply('transcript', 'Request 1: <b>move</b>')
     hub.apply('request', ('Please move 0.29 m closer to me.', 'r1'))
     hub.apply('people', {'current_user': 'ann', 'people': []})

@@ -31,7 +31,7 @@ _HTML = """<!DOCTYPE html>
 <main>
   <section id="episode" aria-labelledby="episode-title">
     <h2 id="episode-title">The episode now</h2>
-    <div class="request-box"><span class="label">the robot asks</span>
+    <div class="request-box"><span class="label" id="request-label">the robot asks</span>
       <p id="request" aria-live="assertive"></p></div>
     <dl class="figures">
       <dt>arm-body distance (last motion)</dt><dd id="distance">-</dd>
@@ -102,6 +102,8 @@ function showEpisode(episode) {
   $('state').textContent = episode.state;
   document.body.dataset.state = episode.state;
   $('request').textContent = episode.request || '';
+  $('request-label').textContent = episode.state === 'requesting' ? 'the robot asks'
+      : 'the last request';
   $('distance').textContent = metres(episode.distance);
   $('gripper').textContent = metres(episode.gripper_to_head);
   const report = episode.report;

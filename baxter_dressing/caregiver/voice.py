@@ -87,11 +87,11 @@ def check_language(language):
     """Return ``language`` if espeak-ng has that voice; raise SpeechError otherwise."""
     if shutil.which(ESPEAK) is None:
         raise SpeechError(f'{ESPEAK} is not installed: apt-get install espeak-ng')
-    voices = subprocess.run([ESPEAK, '--voices'], capture_output=True, text=True,
-                            timeout=SYNTHESIS_TIMEOUT).stdout.split('\n')[1:]
-    known = {line.split()[1] for line in voices if len(line.split()) > 1}
-    known |= {line.split()[3] for line in voices if len(line.split()) > 3}
-    if language not in known:
+    # espeak-ng falls back to its default voice for a name it does not know, silently;
+    # --voices=<language> lists the voices of a language (only a header when it has none).
+    listed = subprocess.run([ESPEAK, f'--voices={language}'], capture_output=True,
+                            text=True, timeout=SYNTHESIS_TIMEOUT).stdout.strip().splitlines()
+    if not language or len(listed) < 2:
         raise SpeechError(f'espeak-ng has no voice {language!r} (espeak-ng --voices lists '
                           f'them)')
     return language

@@ -48,6 +48,7 @@ SECURITY_HEADERS = {
     'Cache-Control': 'no-store',
 }
 EDIT_ACTIONS = ('set', 'delete', 'reset')
+FINAL_STATES = ('idle', 'succeeded', 'failed')
 
 
 def is_loopback(host):
@@ -94,12 +95,11 @@ class Hub:
         """Take one change (from the node) and push it to every page."""
         episode = self.episode
         if kind == 'state':
-            if data not in ('idle', 'succeeded', 'failed') and episode['state'] in (
-                    'idle', 'succeeded', 'failed', 'unknown') and episode['transcript']:
-                episode['transcript'] = []  # a new episode
-                episode['request'], episode['request_id'] = '', ''
+            # The transcript runs on across episodes (its lines and the state come on two
+            # topics, in no fixed order, so a state change cannot say which line is first).
+            if data not in FINAL_STATES and episode['state'] in FINAL_STATES + ('unknown',):
+                episode['request'], episode['request_id'] = '', ''  # a new episode
                 episode['distance'], episode['report'] = None, None
-                self._send('episode', episode)
             episode['state'] = data
         elif kind == 'transcript':
             episode['transcript'] = (episode['transcript'] + [data])[-MAX_TRANSCRIPT:]

@@ -16,6 +16,7 @@ import concurrent.futures
 import json
 import math
 import queue
+import time
 
 from baxter_dressing.caregiver.web import is_loopback, make_app, WebServer
 from baxter_dressing.core.records import (
@@ -26,11 +27,13 @@ from baxter_dressing.nodes.common import (
 from baxter_dressing.nodes.conversions import pose_array_to_parts
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseArray, PoseStamped
+from rclpy.clock import Clock, ClockType
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 CALL_TIMEOUT = 3.0   # s the page waits for a service or the knowledge base to answer
 DISTANCE_PERIOD = 0.2  # s between pushes of the live gripper-to-head distance
+RETRY_PERIOD = 0.1   # s between looks for a service not yet discovered
 
 
 class CaregiverWeb(GuardedNode):
@@ -73,7 +76,7 @@ class CaregiverWeb(GuardedNode):
         self.create_subscription(PoseStamped, 'robot/right_gripper/pose', self.on_tip,
                                  SENSOR_IN)
         self.create_subscription(PoseArray, 'user/body_parts', self.on_body_parts, SENSOR_IN)
-        self.clients = {name: self.create_client(Trigger, service) for name, service in (
+        self.trigger_clients = {name: self.create_client(Trigger, service) for name, service in (
             ('halt', 'robot/limb/right/halt'), ('abort', 'executive/abort'),
             ('start', 'executive/start'))}
         self.wake = self.create_guard_condition(self._guard(self.on_jobs, 'page requests'))
@@ -220,15 +223,12 @@ class CaregiverWeb(GuardedNode):
         self.edit_publisher.publish(String(data=encode(record)))
         self.get_logger().info(f'caregiver edit {record.id} by {record.who!r}: '
                                f'{record.action} for {record.user_id}')
-        timer = None
 
         def expire():
-            timer.cancel()
-            self.destroy_timer(timer)
             if self.waiting.pop(record.id, None) is not None:
                 _resolve(future, EditResultRecord(
                     record.id, False, 'constraint_kb did not answer: is it running?'))
-        timer = self.create_timer(CALL_TIMEOUT, expire)
+        self._after(CALL_TIMEOUT, expire)
 
     def _call_all(self, future, names):
         """Call Trigger services at once; resolve ``future`` with {name: answer}."""
@@ -239,15 +239,32 @@ class CaregiverWeb(GuardedNode):
             if len(answers) == len(names):
                 _resolve(future, answers)
 
+        deadline = time.monotonic() + CALL_TIMEOUT
         for name in names:
-            client = self.clients[name]
-            if not client.service_is_ready():
-                answered(name, {'success': False,
-                                'message': f'{client.srv_name} is not available'})
-                continue
-            call = client.call_async(Trigger.Request())
-            call.add_done_callback(lambda done, name=name: answered(name, _answer(done)))
+            self._call_when_ready(self.trigger_clients[name],
+                                  lambda answer, name=name: answered(name, answer), deadline)
         self.get_logger().info(f'page asked for {", ".join(names)}')
+
+    def _call_when_ready(self, client, answered, deadline):
+        """Call ``client`` now if its service is there, else retry until ``deadline``."""
+        if client.service_is_ready():
+            call = client.call_async(Trigger.Request())
+            call.add_done_callback(lambda done: answered(_answer(done)))
+            return
+        if time.monotonic() >= deadline:
+            answered({'success': False, 'message': f'{client.srv_name} is not available'})
+            return
+        self._after(RETRY_PERIOD, lambda: self._call_when_ready(client, answered, deadline))
+
+    def _after(self, seconds, callback):
+        """Run ``callback`` once, ``seconds`` of wall time from now (whatever the ROS clock)."""
+        timer = None
+
+        def once():
+            timer.cancel()
+            self.destroy_timer(timer)
+            callback()
+        timer = self.create_timer(seconds, once, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 def _answer(done):
