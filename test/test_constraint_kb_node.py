@@ -151,7 +151,7 @@ def test_caregiver_edits_change_constraints_and_history(kb):
     alice = people[-1].people[0]
     assert [(e['who'], e['action'], e['detail']) for e in alice['edits']] == [
         ('nurse Ann', 'set', 'head.x > 0.900 m'), ('nurse Ann', 'delete', 'head.x >')]
-    assert 'rejected caregiver edit' in kb.process.log()
+    assert kb.client.spin_until(lambda: 'rejected caregiver edit' in kb.process.log(), 5)
 
 
 def test_export_service_writes_a_private_json_file(kb):

@@ -10,14 +10,16 @@ from ros_harness import NodeProcess
 
 pytestmark = pytest.mark.ros
 NODES = ('vision', 'constraint_kb', 'executive', 'arm_planner', 'skeleton_publisher',
-         'arm_sim', 'ros2_control_bridge')
+         'arm_sim', 'ros2_control_bridge', 'caregiver_web', 'speech')
 
 
 def parameters(name, tmp_path):
     """Return the parameters each node needs to start on its own."""
     extra = {'constraint_kb': {'database_path': str(tmp_path / 'kb.db')},
              'executive': {'outbox_path': str(tmp_path / 'outbox.json')},
-             'arm_planner': {'reachability_cache': str(tmp_path / 'maps')}}.get(name, {})
+             'arm_planner': {'reachability_cache': str(tmp_path / 'maps')},
+             'caregiver_web': {'port': 0},
+             'speech': {'output_directory': str(tmp_path / 'speech')}}.get(name, {})
     # Simulated time with nobody publishing /clock: its timers never fire, and the node
     # must still notice the signal.
     return {**extra, 'use_sim_time': name != 'arm_sim'}
