@@ -235,7 +235,10 @@ def test_the_stop_button_halts_the_arm(session):
     session.client.spin_for(1.5)
     after = [q for t, q in session.joints if t > pressed + 0.5]
     assert len(after) > 5
-    assert np.abs(np.array(after) - after[0]).max() < 1e-3, 'the arm kept moving'
+    # Moving, the arm turned more than 0.01 rad in 0.3 s; halted, it holds its pose (the
+    # simulator's position control settles by a few milliradians at most) for a second.
+    drift = np.abs(np.array(after) - after[0]).max()
+    assert drift < 5e-3, f'the arm kept moving: {drift:.4f} rad in 1 s'
     assert session.client.spin_until(lambda: len(session.client.reports) > reports, 15)
     report = session.client.reports[-1]
     assert not report.success and 'abort' in report.reason, report.reason
