@@ -15,7 +15,8 @@ that cannot be opened), the whole launch ends, saying which node and why.
 rviz:=true opens RViz with the package's rviz/dressing.rviz (fixed frame base), with
 robot_state_publisher (the URDF on /robot_description, TF from /robot/joint_states) and
 the static transform base -> kinect from config/kinect.yaml, each where it is installed.
-record:=PATH records every topic with ros2 bag (MCAP) into PATH.
+record:=PATH records every topic with ros2 bag (MCAP) into PATH. web:=false leaves out the
+caregiver page and speech:=false the voice (both on by default, as in config/bringup.yaml).
 """
 
 import pathlib
@@ -23,8 +24,8 @@ import pathlib
 from ament_index_python.packages import (
     get_package_prefix, get_package_share_directory, PackageNotFoundError)
 from baxter_dressing.bringup_description import (
-    argument_specs, camera_pose, default_text, load_bridge, load_description, node_overrides,
-    typed_value)
+    argument_specs, camera_pose, default_text, load_bridge, load_description, load_switches,
+    node_overrides, switched_on, typed_value)
 from launch import LaunchDescription
 from launch.actions import (
     DeclareLaunchArgument, EmitEvent, ExecuteProcess, LogInfo, OpaqueFunction,
@@ -75,7 +76,8 @@ def _nodes(context, description, specs):
     values = {name: typed_value(spec, LaunchConfiguration(name).perform(context))
               for name, spec in specs.items()}
     overrides = node_overrides(arguments, values)
-    chosen = [node for node in nodes if sim or not node.simulation]
+    on = {name for name in load_switches(description) if _switch(context, name)}
+    chosen = [node for node in switched_on(nodes, on) if sim or not node.simulation]
     if not sim and _switch(context, 'bridge'):
         chosen.append(load_bridge(description))
     actions = []
@@ -133,6 +135,9 @@ def generate_launch_description():
                 for name, (default, text) in SWITCHES.items()]
     declared.append(DeclareLaunchArgument('record', default_value=RECORD[0],
                                           description=RECORD[1]))
+    declared += [DeclareLaunchArgument(name, default_value='true' if default else 'false',
+                                       description=f'true: start {text}')
+                 for name, (default, text) in load_switches(description).items()]
     declared += [DeclareLaunchArgument(name, default_value=default_text(spec),
                                        description=f'{spec.description} ({spec.kind})')
                  for name, spec in specs.items()]
