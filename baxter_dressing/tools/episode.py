@@ -14,6 +14,7 @@ import os
 import pathlib
 import random
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -335,6 +336,34 @@ def build_parser():
     return parser
 
 
+DEFAULT_WEB_PORT = 8080
+
+
+def _port_taken(port):
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        try:
+            probe.bind(('127.0.0.1', port))
+        except OSError:
+            return True
+    return False
+
+
+def web_port(args):
+    """
+    Return the caregiver page's port parameter ('' for the parameter file's 8080).
+
+    Without --web-port and with 8080 taken (another episode running, say), any free port:
+    the episode must not fail for want of its page; the page's log line names the port.
+    """
+    if args.web_port is not None:
+        return args.web_port
+    if getattr(args, 'switch_web', False) and _port_taken(DEFAULT_WEB_PORT):
+        print(f'dressing_episode: port {DEFAULT_WEB_PORT} is taken; the caregiver page takes '
+              f'a free port (logs/caregiver_web.log says which)', file=sys.stderr)
+        return 0
+    return ''
+
+
 def run(args):
     """Run one episode; return (exit code, report dict or None)."""
     output = private_directory(args.output)  # logs, pictures, the report: a person's data
@@ -363,7 +392,7 @@ def run(args):
         'seed': args.seed, 'reachability_cache': args.reachability_cache,
         'tracking_loss_after_motion': (args.tracking_loss_after_motion
                                        if args.tracking_loss_after_motion >= 0 else ''),
-        'web_port': '' if args.web_port is None else args.web_port,
+        'web_port': web_port(args),
         'language': args.language,
         # Without an audio device every utterance is a WAV beside the report.
         'speech_output': str(output / 'speech'),

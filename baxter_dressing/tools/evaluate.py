@@ -56,7 +56,9 @@ def one_episode(output, user, extra, seed, database, cache, real_time_factor):
     """Run one episode quietly; return its report dict (success False if it did not run)."""
     arguments = ['--profile', user, '--seed', str(seed), '--output', str(output),
                  '--database', str(database), '--reachability-cache', str(cache),
-                 '--real-time-factor', str(real_time_factor), '--quiet', *extra]
+                 '--real-time-factor', str(real_time_factor), '--quiet',
+                 # Neither the page nor the voice changes an outcome; both cost CPU.
+                 '--no-web', '--no-speech', *extra]
     with contextlib.redirect_stdout(io.StringIO()):
         code, report = run_episode(episode_parser().parse_args(arguments))
     if report is None:
