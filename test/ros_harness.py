@@ -27,7 +27,8 @@ class NodeProcess:
         self._log = open(self.log_path, 'w')
         self.process = subprocess.Popen(args, cwd=ROOT, stdout=self._log,
                                         stderr=subprocess.STDOUT, start_new_session=True,
-                                        env=dict(os.environ, PYTHONUNBUFFERED='1'))
+                                        env=dict(os.environ, PYTHONUNBUFFERED='1',
+                                                 BAXTER_DRESSING_EXIT_WITH_PARENT='1'))
 
     def log(self):
         """Return what the node printed so far."""

@@ -275,8 +275,17 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+# Set by a bringup (dressing_episode, the tests) that starts the node: the node stops when
+# that process is gone (killed outright, it could not stop its nodes), so none is left
+# behind holding a DDS domain, a port or the arm.
+EXIT_WITH_PARENT = 'BAXTER_DRESSING_EXIT_WITH_PARENT'
+_parent = []  # the pid of the process to exit with, when asked
+
+
 def _wake():
-    """Do nothing: the executor's wait returned, so pending signals are handled."""
+    """Stop when the starting process is gone; else nothing (pending signals are handled)."""
+    if _parent and os.getppid() != _parent[0] and not _signalled:
+        os.kill(os.getpid(), signal.SIGTERM)  # the clean stop of a SIGTERM
 
 
 def run(node_class, args=None, executor_class=None):
@@ -291,6 +300,8 @@ def run(node_class, args=None, executor_class=None):
     exits 0 without a traceback, also on a second Ctrl-C.
     """
     os.umask(PRIVATE_UMASK)
+    if os.environ.get(EXIT_WITH_PARENT) == '1':
+        _parent.append(os.getppid())
     exit_code = 0
     node = None
     try:

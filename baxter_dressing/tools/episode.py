@@ -58,7 +58,8 @@ def start_nodes(nodes, overrides, log_dir, env, sim_time=True):
         log = open(log_dir / f'{node.name}.log', 'a')
         processes[node.name] = (subprocess.Popen(
             args, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-            env=dict(env, PYTHONUNBUFFERED='1')), log)
+            # nodes/common.py EXIT_WITH_PARENT: a node outlives no killed bringup.
+            env=dict(env, PYTHONUNBUFFERED='1', BAXTER_DRESSING_EXIT_WITH_PARENT='1')), log)
     return processes
 
 
