@@ -194,7 +194,7 @@ def hidden(joints, *names):
 
 
 def test_partial_skeletons_hidden_joints_held_a_hidden_part_halts(vision):
-    """A hand behind the arm: still stopped, reported; a whole arm hidden: moving at once."""
+    """A hand or the head hidden: still stopped, reported; most of the body hidden: lost."""
     vision.hold(1.2, 0.6)
     assert vision.client.spin_until(lambda: vision.motion[-1] == 'stopped', 2)
     for _ in range(12):  # 0.4 s, within the hold
@@ -205,8 +205,9 @@ def test_partial_skeletons_hidden_joints_held_a_hidden_part_halts(vision):
     for _ in range(6):  # head and neck behind the hat: judged on the torso, still stopped
         vision.send(hidden(kinect_joints(1.2), 'head', 'neck'))
     assert vision.motion[-1] == 'stopped'
-    vision.send(hidden(kinect_joints(1.2), *SKELETON_JOINTS[:12]))  # 3 joints seen
-    assert vision.client.spin_until(lambda: vision.motion[-1] == 'moving', 0.2), \
+    for _ in range(5):  # 3 joints seen: too little to judge, as good as not tracked
+        vision.send(hidden(kinect_joints(1.2), *SKELETON_JOINTS[:12]))
+    assert vision.client.spin_until(lambda: vision.motion[-1] == 'lost', 0.2), \
         vision.process.log()[-3000:]
     vision.hold(1.2, 0.7)
     assert vision.client.spin_until(lambda: vision.motion[-1] == 'stopped', 2)
@@ -215,12 +216,13 @@ def test_partial_skeletons_hidden_joints_held_a_hidden_part_halts(vision):
     assert vision.motion[-1] == 'stopped'  # judged from the neck: the hat hides the head
     assert vision.client.spin_until(lambda: vision.occlusion[-1].stale_joints == ['head'], 2)
     vision.send(hidden(kinect_joints(1.2), *SKELETON_JOINTS))  # all hidden: nobody tracked
-    # 12 + 6 + 1 + 45 frames with a joint hidden, counted in the once-a-second record.
-    assert vision.client.spin_until(lambda: vision.occlusion[-1].occluded_frames >= 64, 2)
+    # 12 + 6 + 45 valid frames with a joint hidden, counted in the once-a-second record.
+    assert vision.client.spin_until(lambda: vision.occlusion[-1].occluded_frames >= 63, 2)
     log = vision.process.log()
     assert 'not seen by the camera: right_hand' in log
     assert 'hidden for more than 1 s: head (judged from the rest of the part)' in log
     assert 'not seen by the camera: head (judged on the rest of the body)' in log
+    assert 'too little of the person seen' in log
     assert 'none of its joints is seen, and 3 of 15 joints in all (fewer than 5)' in log
     assert vision.process.alive()
 

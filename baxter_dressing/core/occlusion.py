@@ -13,8 +13,8 @@ al., section 4.1). A tracker reports a joint it does not see with all three coor
   gripper hides the hand. A part none of whose joints is seen is judged on the rest of the
   body (a seated person's head and neck both vanish behind a hat held over them; an arm
   halted in front of the person hides most of one side), while at least ``MIN_SEEN`` joints
-  are seen; with less of the body seen it cannot be judged and counts as not still, so the
-  arm halts;
+  are seen; with less of the body seen it cannot be judged (vision then takes the frame
+  as one without a person: lost, and the arm halts);
 - a joint never seen since tracking began cannot be placed: the frame is rejected.
 
 Why a hidden part is still judged: the robot's own gripper hides the head whenever it

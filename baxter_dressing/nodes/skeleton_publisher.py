@@ -68,7 +68,7 @@ class SkeletonPublisher(GuardedNode):
             'occluding the Kinect, as in the paper); < 0: never')
         self.loss_duration = declare(self, 'tracking_loss_duration', 2.0,
                                      'How long tracking stays lost (s)', low=0.0, high=3600.0)
-        self.occlusion = declare(self, 'occlusion', True,
+        self.occlusion = declare(self, 'occlusion', False,
                                  "Hide the joints behind the robot's arm, as a depth camera "
                                  'would (reported NaN)')
         try:

@@ -15,7 +15,8 @@ cleared and the person must be seen still for gamma again.
 
 A joint the tracker does not see (all three coordinates NaN) is held where it was last seen
 (core/occlusion.py); a part none of whose joints is seen is judged on the rest of the
-body, and with too little of it seen counts as moving. What is hidden is
+body; with too little of it seen the frame counts as one without a person (lost after
+``lost_after_frames``). What is hidden is
 published on /user/occlusion on every change and once a second.
 """
 
@@ -307,6 +308,12 @@ class Vision(GuardedNode):
             parts = body_parts_from_skeleton(joints_base)
         except (SkeletonError, ValueError) as error:
             self._reject(f'joints {str(error)[:30]}', f'joints: {error}')
+            return
+        if frame.unjudged_parts:
+            # Too little of the person in view to judge them: as good as not tracked.
+            self._note_hidden(frame)
+            self._reject('too little seen', 'too little of the person seen: ' + '; '.join(
+                f'{part}: {frame.why[part]}' for part in frame.unjudged_parts))
             return
         self.filler.accept(stamp, frame)
         self.last_stamp = stamp
