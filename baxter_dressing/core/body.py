@@ -58,8 +58,8 @@ BONES = (('head', 'neck'), ('neck', 'torso'), ('left_shoulder', 'left_elbow'),
 MIN_BONE = 0.001  # m
 
 
-def validate_skeleton(joints):
-    """Return the joints as a (15, 3) float array, or raise SkeletonError saying what is wrong."""
+def _joint_array(joints):
+    """Return the joints as a (15, 3) float array, or raise SkeletonError for another shape."""
     try:
         array = np.asarray(joints, dtype=float)
     except (TypeError, ValueError) as error:
@@ -67,6 +67,12 @@ def validate_skeleton(joints):
     if array.shape != (len(SKELETON_JOINTS), 3):
         raise SkeletonError(
             f'expected {len(SKELETON_JOINTS)} joints of 3 coordinates, got shape {array.shape}')
+    return array
+
+
+def validate_skeleton(joints):
+    """Return the joints as a (15, 3) float array, or raise SkeletonError saying what is wrong."""
+    array = _joint_array(joints)
     bad = [SKELETON_JOINTS[i] for i in range(len(array)) if not np.all(np.isfinite(array[i]))]
     if bad:
         raise SkeletonError(f'NaN or infinite coordinates in joints: {", ".join(bad)}')
@@ -90,13 +96,7 @@ def split_tracked(joints):
     A joint the tracker does not see (occluded, low confidence) has all three coordinates
     NaN; any other non-finite coordinate is a malformed frame (SkeletonError).
     """
-    try:
-        array = np.asarray(joints, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise SkeletonError(f'joints are not numbers: {error}') from None
-    if array.shape != (len(SKELETON_JOINTS), 3):
-        raise SkeletonError(
-            f'expected {len(SKELETON_JOINTS)} joints of 3 coordinates, got shape {array.shape}')
+    array = _joint_array(joints)
     finite = np.isfinite(array)
     untracked = np.all(np.isnan(array), axis=1)
     bad = [SKELETON_JOINTS[i] for i in range(len(array))
