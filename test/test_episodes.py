@@ -180,7 +180,10 @@ def test_person_lost_from_tracking(tmp_path, maps):
                                    '--start', '0.9,0.0', '--limits', 'none',
                                    '--tracking-loss-after-motion', '1.0')
     assert_dressed_without_contact(code, report, output)
-    assert report['pauses'] >= 1
+    # Which hears of it first decides how it is counted: the executive (a pause) or the
+    # arm, halting by itself on /user/motion (a trajectory stopped, planned again).
+    assert report['pauses'] + report['replans'] >= 1, report['transcript']
+    assert any('lost' in line for line in report['transcript']), report['transcript']
 
 
 def test_person_who_never_responds(tmp_path, maps):
