@@ -56,6 +56,10 @@ class Perception:
     def ask(self, request_id, request):
         """Send the expectation to vision and the request to the person."""
         parts = self.current_parts()
+        # A message published before its subscriber is matched is lost (volatile): wait.
+        assert self.client.spin_until(
+            lambda: self.requests.get_subscription_count() > 0
+            and self.expectations.get_subscription_count() > 0, 20), self.logs()
         expected = [{'body_part': e.body_part, 'pose': e.goal.pose,
                      'tolerance': e.goal.tolerance}
                     for e in expectations_for(request, parts, 0.06, 0.35)]
