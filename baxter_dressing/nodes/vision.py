@@ -191,8 +191,6 @@ class Vision(GuardedNode):
     def _note_hidden(self, frame):
         hidden = (frame.hidden_joints, frame.unjudged_parts, frame.stale_joints,
                   frame.inferred_parts)
-        if frame.hidden_joints:
-            self.occluded_frames += 1
         if hidden == self.hidden:
             return
         if frame.unjudged_parts:
@@ -320,6 +318,8 @@ class Vision(GuardedNode):
         self.last_valid_arrival = now
         self.parts = parts
         self.valid_frames += 1
+        if frame.hidden_joints:
+            self.occluded_frames += 1  # of the valid frames, as the record says
         self._note_hidden(frame)
         update = self.monitor.update(stamp, parts, joints_base, frame.unjudged_parts)
         self._apply(update)
