@@ -20,5 +20,5 @@ skeleton_publisher:
     tracking_loss_after_motion: -1.0
     # Hide the joints behind the robot's arm (sent NaN), as a depth camera would. Off by
     # default: from the head-mounted camera the arm, halted in front of the person, hides up
-    # to 11 of the 15 joints, and the episode then waits until it times out (README).
+    # to 11 of the 15 joints, and the episode then waits until it times out (docs/interfaces.md).
     occlusion: false

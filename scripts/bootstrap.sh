@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: Apache-2.0
-# Sourced by the README's commands: makes .venv with every pinned dependency, once.
+# Sourced by the README's two commands: makes .venv with every pinned dependency, once.
 # Needs Debian or Ubuntu with Python 3.11+; installs python3-venv with apt if it is missing.
 set -euo pipefail
 
@@ -75,6 +75,11 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "$want" > "$stamp"
 fi
 
+# setup.cfg installs the package's executables into lib/baxter_dressing, where ros2 run looks
+# for them; the command-line tools also go on the venv's PATH, for `source .venv/bin/activate`.
+for tool in "$BD_VENV"/lib/baxter_dressing/dressing_*; do
+  [ -e "$tool" ] && ln -sfn "../lib/baxter_dressing/${tool##*/}" "$BD_VENV/bin/${tool##*/}"
+done
 export PATH="$BD_VENV/bin:$PATH"
 # ament_index lookups (share/baxter_dressing) need the environment's prefix.
 export AMENT_PREFIX_PATH="$BD_VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"

@@ -124,12 +124,12 @@ def test_the_camera_pose_is_set_in_one_place():
 
 
 def test_the_rviz_view_shows_topics_the_package_publishes():
-    """rviz/dressing.rviz: fixed frame base; every topic it names is in the README's tables."""
+    """rviz/dressing.rviz: fixed frame base; every topic it names is in docs/interfaces.md."""
     import yaml
     view = yaml.safe_load((ROOT / 'rviz' / 'dressing.rviz').read_text())
     manager = view['Visualization Manager']
     assert manager['Global Options']['Fixed Frame'] == 'base'
-    readme = (ROOT / 'README.md').read_text()
+    readme = (ROOT / 'docs' / 'interfaces.md').read_text()
     topics = []
     for display in manager['Displays']:
         for key in ('Topic', 'Description Topic'):

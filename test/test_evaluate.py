@@ -1,9 +1,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """dressing_evaluate's results file: written, read back with its types, replotted."""
 
+import argparse
 import csv
+import os
+import time
 
 from baxter_dressing.tools import evaluate
+import pytest
 
 
 def report(duration, interactions, failed=0, success=True):
@@ -13,7 +17,7 @@ def report(duration, interactions, failed=0, success=True):
             'failed_requests': failed, 'pauses': 0, 'replans': 1, 'planning_time': 0.04,
             'min_arm_body_distance': 0.02 if success else None,
             'constraints_learned': ['head.x > 0.9'] if failed else [],
-            'peak_memory_mb': {'all': 512.0}}
+            'peak_memory_mb': {'all': 512.0}, 'achieved_real_time_factor': 2.0}
 
 
 def write(path, rows):
@@ -57,3 +61,85 @@ def test_a_file_that_is_not_results_is_refused(tmp_path, capsys):
     assert code == 2
     assert 'not a dressing_evaluate results.csv' in capsys.readouterr().err
     assert not (tmp_path / 'out').exists()
+
+
+def paper_arguments(**changes):
+    """Return dressing_evaluate's arguments for the paper's experiments, with ``changes``."""
+    values = {'users': 'standing_162,standing_183', 'cases': 'ABCD', 'trials': 3,
+              'learned_trials': 2, 'curve': 3}
+    values.update(changes)
+    return argparse.Namespace(**values)
+
+
+def test_shards_split_the_episodes_and_keep_a_shared_database_together(tmp_path):
+    """Every unit is in exactly one shard; trials on one database stay one unit, in order."""
+    units = evaluate.paper_units(paper_arguments(), tmp_path)
+    assert len(units) == 4 * 2 * 3 + 2 + 1
+    learned = [unit for unit in units if unit.episodes[0]['experiment'] == 'learned']
+    assert [len(unit.episodes) for unit in learned] == [2, 2]
+    assert all(unit.teach for unit in learned)
+    curve, = [unit for unit in units if unit.episodes[0]['experiment'] == 'curve']
+    assert [episode['trial'] for episode in curve.episodes] == [0, 1, 2]
+    assert len({episode['database'] for episode in curve.episodes}) == 1
+    for n in (1, 2, 3, 7, 40):
+        shards = [evaluate.shard_of(units, (k, n)) for k in range(1, n + 1)]
+        indices = sorted(unit.index for shard in shards for unit in shard)
+        assert indices == list(range(len(units)))
+        assert max(map(len, shards)) - min(map(len, shards)) <= 1
+
+
+@pytest.mark.parametrize('text', ['0/3', '4/3', '1', 'a/b', '-1/2', ''])
+def test_a_bad_shard_is_refused(text):
+    """--shard is K/N with 1 <= K <= N."""
+    with pytest.raises(argparse.ArgumentTypeError):
+        evaluate.parse_shard(text)
+
+
+def fake_runner(unit, cache, real_time_factor):
+    """Stand in for an episode: say which process and ROS domain ran the unit."""
+    time.sleep(0.3 if unit.index % 2 else 0.1)
+    unit.rows = [{'index': unit.index, 'pid': os.getpid(),
+                  'domain': os.environ.get('ROS_DOMAIN_ID'),
+                  'range': os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')}]
+    return unit
+
+
+def test_jobs_run_in_processes_of_their_own_domains_and_keep_the_order(tmp_path, monkeypatch):
+    """--jobs 2: two workers, each with one ROS domain for all its episodes; rows in order."""
+    monkeypatch.setenv('ROS_DOMAIN_ID', '40')
+    units = evaluate.paper_units(paper_arguments(cases='AB', trials=2, learned_trials=0,
+                                                 curve=0), tmp_path)
+    rows = evaluate.run_units(units, 2, tmp_path, 3.0, runner=fake_runner)
+    assert [r['index'] for r in rows] == list(range(len(units)))
+    domains = {}
+    for r in rows:
+        domains.setdefault(r['pid'], set()).add(r['domain'])
+    assert len(domains) == 2 and all(len(d) == 1 for d in domains.values())
+    assert set.union(*domains.values()) == {'40', '41'}
+    assert {r['range'] for r in rows} == {'LOCALHOST'}
+
+
+def test_from_csv_merges_the_shards(tmp_path, capsys):
+    """Shards' results files become one results.csv in the experiments' order."""
+    rows = [evaluate.row('table1', case, 'standing_162', trial, report(10.0 + trial, 1))
+            for case in 'AB' for trial in range(4)]
+    write(tmp_path / 'results-shard-1-of-2.csv', rows[1::2])
+    write(tmp_path / 'results-shard-2-of-2.csv', rows[0::2])
+    code = evaluate.main(['--from-csv', str(tmp_path / 'results-shard-1-of-2.csv'),
+                          str(tmp_path / 'results-shard-2-of-2.csv'),
+                          '--output', str(tmp_path / 'merged')])
+    assert code == 0
+    assert 'merged 8 episodes of 2 files' in capsys.readouterr().out
+    assert evaluate.read_rows(tmp_path / 'merged' / 'results.csv') == rows
+    assert evaluate.results_name('results', (2, 5)) == 'results-shard-2-of-5.csv'
+
+
+def test_an_older_results_file_without_the_real_time_factor_reads(tmp_path):
+    """A results.csv written before achieved_real_time_factor existed still reads."""
+    rows = [evaluate.row('table1', 'A', 'standing_162', 0, report(10.0, 0))]
+    fields = [name for name in evaluate.FIELDS if name != 'achieved_real_time_factor']
+    with open(tmp_path / 'old.csv', 'w', newline='', encoding='utf-8') as stream:
+        writer = csv.DictWriter(stream, fieldnames=fields, extrasaction='ignore')
+        writer.writeheader()
+        writer.writerows(rows)
+    assert evaluate.read_rows(tmp_path / 'old.csv')[0]['achieved_real_time_factor'] is None

@@ -47,3 +47,26 @@ def test_every_node_stops_cleanly(tmp_path, signals):
     finally:
         for process in processes.values():
             process.stop()
+
+
+@pytest.mark.parametrize('name', ['constraint_kb', 'arm_sim', 'executive'])
+def test_a_ctrl_c_while_the_node_starts_ends_it_cleanly(tmp_path, name):
+    """
+    Ctrl-C as soon as the node logs its first line, while it is still being built.
+
+    A signal inside a constructor used to leave a half-built executor whose destructor
+    printed 'Exception ignored ... AttributeError' (found by the docs' workspace test).
+    """
+    for attempt in range(3):
+        process = NodeProcess(name, parameters(name, tmp_path), tmp_path)
+        try:
+            deadline = time.monotonic() + 30.0
+            while time.monotonic() < deadline and '[INFO]' not in process.log():
+                time.sleep(0.002)
+            os.killpg(process.process.pid, signal.SIGINT)
+            code = process.process.wait(timeout=10.0)
+            log = process.log()
+            assert code == 0, (attempt, code, log[-2000:])
+            assert 'Traceback' not in log and 'Exception ignored' not in log, log[-2000:]
+        finally:
+            process.stop()

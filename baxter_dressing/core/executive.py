@@ -82,31 +82,55 @@ class ExecutiveConfig:
     supervised_nodes: tuple = ()
     seed: int = 0
 
+    POSITIVE = ('position_tolerance', 'orientation_tolerance', 'shortfall_threshold',
+                'watchdog_timeout', 'supervision_timeout', 'respond_within',
+                'request_timeout', 'still_timeout',
+                'plan_timeout', 'accept_timeout', 'release_timeout', 'clock_jump')
+    NON_NEGATIVE = ('relax_margin', 'min_move', 'execution_margin', 'verdict_margin',
+                    'retry_delay')
+    COUNTS = ('max_requests', 'max_unanswered', 'max_replans', 'max_selection_attempts',
+              'plan_attempts', 'driver_attempts')
+    STRATEGIES = ('nearest', 'uniform')
+
+    @classmethod
+    def bounds(cls, name):
+        """
+        Return ``(low, high, choices)`` of a tunable, as its parameter descriptor gives them.
+
+        The descriptor's range is inclusive (ROS), so a positive tunable's range starts at
+        0 and ``__post_init__`` refuses 0 itself, with the reason.
+        """
+        if name in cls.POSITIVE or name in cls.NON_NEGATIVE:
+            return 0.0, 1e6, ()
+        if name in cls.COUNTS:
+            return 1, 1000, ()
+        if name == 'initial_confidence':
+            return 0.0, 1.0, ()
+        if name == 'selection_strategy':
+            return None, None, cls.STRATEGIES
+        if name == 'seed':
+            return 0, 2 ** 32 - 1, ()
+        return None, None, ()
+
     def __post_init__(self):
         """Refuse values that cannot work, saying which and why."""
-        positive = ('position_tolerance', 'orientation_tolerance', 'shortfall_threshold',
-                    'watchdog_timeout', 'supervision_timeout', 'respond_within',
-                    'request_timeout', 'still_timeout',
-                    'plan_timeout', 'accept_timeout', 'release_timeout', 'clock_jump')
-        for name in positive:
+        for name in self.POSITIVE:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not 0.0 < value < 1e6:
                 raise ValueError(f'{name} must be a positive number of seconds or metres, '
                                  f'got {value!r}')
-        for name in ('relax_margin', 'min_move', 'execution_margin', 'verdict_margin',
-                     'retry_delay'):
+        for name in self.NON_NEGATIVE:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not 0.0 <= value < 1e6:
                 raise ValueError(f'{name} must be >= 0, got {value!r}')
-        for name in ('max_requests', 'max_unanswered', 'max_replans', 'max_selection_attempts',
-                     'plan_attempts', 'driver_attempts'):
+        for name in self.COUNTS:
             value = getattr(self, name)
             if not isinstance(value, int) or not 1 <= value <= 1000:
                 raise ValueError(f'{name} must be an integer from 1 to 1000, got {value!r}')
         if not 0.0 <= self.initial_confidence <= 1.0:
             raise ValueError(f'initial_confidence must be in [0, 1], got '
                              f'{self.initial_confidence!r}')
-        if self.selection_strategy not in ('nearest', 'uniform'):
+        if self.selection_strategy not in self.STRATEGIES:
             raise ValueError(f'selection_strategy must be nearest or uniform, got '
                              f'{self.selection_strategy!r}')
 

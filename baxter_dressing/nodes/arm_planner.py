@@ -107,7 +107,8 @@ class ArmPlanner(GuardedNode):
                              low=0.01, high=0.5)
         self.map_ik_attempts = declare(self, 'reachability_ik_attempts', 10,
                                        'IK tries per map cell', low=1, high=1000)
-        seed = declare(self, 'seed', 0, 'Seed of IK sampling and of OMPL')
+        seed = declare(self, 'seed', 0, 'Seed of IK sampling and of OMPL', low=0,
+                       high=2 ** 31 - 1)
         extra_template = declare(self, 'template', '',
                                  'A template (name or YAML path) to know besides those in '
                                  'config/templates; read at start-up only', read_only=True)

@@ -4,7 +4,7 @@ arm_sim: pybullet standing in for Baxter, and the clock of a simulated episode.
 
 Follows trajectory_msgs/JointTrajectory on /robot/limb/right/joint_trajectory (an empty
 trajectory halts, as with ros2_control's trajectory controller) and publishes
-/robot/joint_states. It keeps the duties the README's driver contract gives every arm
+/robot/joint_states. It keeps the duties docs/driver_contract.md gives every arm
 driver: it refuses trajectories outside the joint limits or badly formed, caps the joints
 at their velocity limits and the gripper at ``max_tip_speed`` whatever the timing asks,
 and moves only while it holds fresh permission from vision (``/user/motion`` says

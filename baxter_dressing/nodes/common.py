@@ -268,11 +268,16 @@ class GuardedNode(Node):
 
 
 _signalled = []  # set once Ctrl-C or SIGTERM arrived
+_starting = []  # set while rclpy, the node and its executor are being built
 
 
 def _interrupt(signum, frame):
     _signalled.append(signum)
-    raise KeyboardInterrupt
+    # A stop that lands inside a constructor would leave a half-built object whose
+    # destructor complains ('Exception ignored in ... Executor.__del__'): during start-up
+    # the first one waits for the node to be whole (a second one stops at once).
+    if not _starting or len(_signalled) > 1:
+        raise KeyboardInterrupt
 
 
 # Set by a bringup (dressing_episode, the tests) that starts the node: the node stops when
@@ -305,12 +310,16 @@ def run(node_class, args=None, executor_class=None):
     exit_code = 0
     node = None
     try:
+        _starting.append(True)
         signal.signal(signal.SIGTERM, _interrupt)
         signal.signal(signal.SIGINT, _interrupt)
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = node_class()
         executor = (executor_class or SingleThreadedExecutor)()
         executor.add_node(node)
+        _starting.clear()
+        if _signalled:
+            raise KeyboardInterrupt  # a stop asked for while the node was being built
         # Every GuardedNode has a wall-clock timer, so the wait returns often enough for a
         # Ctrl-C or SIGTERM to be seen within WAKE_PERIOD.
         executor.spin()

@@ -150,8 +150,10 @@ class ExecutiveNode(GuardedNode):
         # Applied while the node runs (validated as a whole by ExecutiveConfig), but for the
         # seed, whose draws begin at start-up.
         for name, description in descriptions.items():
+            low, high, choices = ExecutiveConfig.bounds(name)
             config[name] = declare(self, name, getattr(defaults, name), description,
-                                   read_only=name == 'seed')
+                                   read_only=name == 'seed', low=low, high=high,
+                                   choices=choices)
         config['supervised_nodes'] = tuple(declare(
             self, 'supervised_nodes', ['arm_planner', 'constraint_kb'],
             'Nodes whose /dressing/alive heartbeat must be fresh for the arm to move '

@@ -45,7 +45,8 @@ class SkeletonPublisher(GuardedNode):
         limits_override = declare(self, 'limits_override', '',
                                   'Hidden limits instead of the profile ones, ";"-separated '
                                   '(e.g. "head.x > 0.9; head.y > -0.2"), or "none"')
-        seed = declare(self, 'seed', 0, 'Seed of the randomness of the person and the Kinect')
+        seed = declare(self, 'seed', 0, 'Seed of the randomness of the person and the Kinect',
+                       low=0, high=2 ** 32 - 1)
         rate = declare(self, 'rate', 30.0, 'Skeleton frames per second (the Kinect runs 30)',
                        low=1.0, high=240.0)
         translation = declare(self, 'kinect_translation', [0.10, 0.0, 0.80],
@@ -61,11 +62,12 @@ class SkeletonPublisher(GuardedNode):
                                     'Probability that a frame has nobody tracked',
                                     low=0.0, high=1.0)
         self.loss_start = declare(self, 'tracking_loss_start', -1.0,
-                                  'Seconds after start when tracking is lost; < 0: never')
+                                  'Seconds after start when tracking is lost; < 0: never',
+                                  low=-1.0, high=1e6)
         self.loss_after_motion = declare(
             self, 'tracking_loss_after_motion', -1.0,
             'Seconds after the first arm motion starts when tracking is lost (the arm '
-            'occluding the Kinect, as in the paper); < 0: never')
+            'occluding the Kinect, as in the paper); < 0: never', low=-1.0, high=1e6)
         self.loss_duration = declare(self, 'tracking_loss_duration', 2.0,
                                      'How long tracking stays lost (s)', low=0.0, high=3600.0)
         self.occlusion = declare(self, 'occlusion', False,

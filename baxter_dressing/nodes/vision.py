@@ -2,10 +2,10 @@
 """
 vision: skeletons in, body parts, motion state, occupancy and expectation verdicts out.
 
-A real Kinect tracker can replace the simulated one by publishing /skeleton as the README
-describes (15 OpenNI joints in a fixed order, frame ``kinect``, empty when nobody is
-tracked). Everything the tracker publishes is validated; a bad frame is rejected with a
-rate-limited log line and counts as a frame without a person.
+A real Kinect tracker can replace the simulated one by publishing /skeleton as
+docs/driver_contract.md describes (15 OpenNI joints in a fixed order, frame ``kinect``,
+empty when nobody is tracked). Everything the tracker publishes is validated; a bad frame
+is rejected with a rate-limited log line and counts as a frame without a person.
 
 /user/motion is a stream: the person's state is published at ``watchdog_rate`` and at once
 on every change, so an arm driver that stops hearing it knows vision is gone. Stamps are

@@ -79,16 +79,42 @@ def stop_nodes(processes, timeout=5.0):
 
 
 class MemorySampler:
-    """Peak resident memory of every node process, sampled at most twice a second."""
+    """
+    Peak resident memory of every node process, sampled at most twice a second.
+
+    It also keeps each process's CPU time (user and system) from the episode's start to
+    its last sample: where an episode's time goes when it falls short of its real-time
+    factor.
+    """
 
     def __init__(self, processes):
-        """Watch the processes of start_nodes."""
+        """Watch the processes of start_nodes (and this process, the observer)."""
         import psutil
         self.handles = {name: psutil.Process(process.pid)
                         for name, (process, _) in processes.items()}
+        self.handles['dressing_episode'] = psutil.Process()
         self.peak = dict.fromkeys(self.handles, 0)
         self.total = 0
         self.last = 0.0
+        self.cpu_first = {name: self._cpu(handle) for name, handle in self.handles.items()}
+        self.cpu_last = dict(self.cpu_first)
+
+    @staticmethod
+    def _cpu(handle):
+        try:
+            times = handle.cpu_times()
+        except Exception:  # the process ended: psutil raises its own errors
+            return None
+        return times.user + times.system + getattr(times, 'children_user', 0.0) + getattr(
+            times, 'children_system', 0.0)
+
+    def cpu_seconds(self):
+        """Return {node: CPU seconds used since the start, 'all': their sum}."""
+        used = {name: round(self.cpu_last[name] - self.cpu_first[name], 2)
+                for name in self.handles
+                if self.cpu_first[name] is not None and self.cpu_last[name] is not None}
+        used['all'] = round(sum(used.values()), 2)
+        return used
 
     def sample(self):
         """Record the current resident set sizes."""
@@ -102,6 +128,7 @@ class MemorySampler:
                 rss = handle.memory_info().rss
             except Exception:  # the process ended: psutil raises its own errors
                 continue
+            self.cpu_last[name] = self._cpu(handle) or self.cpu_last[name]
             self.peak[name] = max(self.peak[name], rss)
             total += rss
         self.total = max(self.total, total)
@@ -168,11 +195,13 @@ class Observer:
         self.executor.add_node(self.node)
         self.transcript, self.requests, self.heads, self.verdicts = [], [], [], []
         self.report = None
+        self.report_arrived = None  # wall clock (monotonic) of the report's arrival
         self.constraints = []
         self.feasible = []
 
         def on_report(message):
             self.report = decode(message.data)
+            self.report_arrived = time.monotonic()
 
         def on_parts(message):
             try:
@@ -427,6 +456,7 @@ def run(args):
                   f'stopped nodes: {", ".join(dead) or "none"}; logs in {output / "logs"}',
                   file=sys.stderr)
             return EXIT_ERROR, None
+        episode_began = time.monotonic()
         remaining = args.timeout - (time.monotonic() - began)
         memory = MemorySampler(processes)
 
@@ -456,7 +486,12 @@ def run(args):
         if any(node.name == 'speech' for node in nodes):
             data['speech'] = spoken(output / 'speech', observer)
         data['wall_time'] = time.monotonic() - began
+        data.update(real_time_figures(report.duration, observer.report_arrived - episode_began,
+                                      args.real_time_factor if sim_time else None))
+        memory.last = 0.0
+        memory.sample()
         data['peak_memory_mb'] = memory.peaks()
+        data['cpu_seconds'] = memory.cpu_seconds()
         if recorder is not None:
             data['recording'] = str(output / 'episode.mcap')
         write_private_file(output, 'report.json', json.dumps(data, indent=2), replace=True)
@@ -512,6 +547,20 @@ def spoken(folder, observer, settle=3.0):
             if isinstance(entry, dict) and 'file' in entry]
 
 
+def real_time_figures(simulated, wall, asked):
+    """
+    Return the episode's real-time figures for its report.
+
+    ``simulated`` seconds of the episode (start to report) took ``wall`` seconds; ``asked``
+    is the factor asked of arm_sim (None on the wall clock, where the factor is 1 by
+    definition). The factor achieved is their ratio: a busy machine lowers it, since
+    arm_sim waits for lagging nodes rather than let supervision see false silences.
+    """
+    achieved = round(simulated / wall, 2) if wall > 0 else None
+    return {'episode_wall_time': round(wall, 2), 'asked_real_time_factor': asked,
+            'achieved_real_time_factor': achieved}
+
+
 def print_report(data):
     """Print the report's figures."""
     rows = [('success', data['success']), ('reason', data['reason']),
@@ -519,12 +568,19 @@ def print_report(data):
             ('garment on (simulator)', data.get('garment_worn')),
             ('simulated time', f'{data["duration"]:.1f} s'),
             ('wall time', f'{data["wall_time"]:.1f} s'),
+            ('real-time factor', 'n/a' if data.get('achieved_real_time_factor') is None
+             else f'{data["achieved_real_time_factor"]:.2f} achieved of '
+                  f'{data.get("asked_real_time_factor") or 1:g} asked'),
             ('requests', data['interactions']), ('failed requests', data['failed_requests']),
             ('unanswered requests', data['unanswered_requests']),
             ('pauses', data['pauses']), ('replans', data['replans']),
             ('planning time', f'{data["planning_time"]:.2f} s'),
             ('min arm-body distance', 'n/a' if data['min_arm_body_distance'] is None
              else f'{data["min_arm_body_distance"]:.3f} m'),
+            ('CPU time', ', '.join(
+                f'{name} {seconds:.1f} s' for name, seconds in sorted(
+                    data.get('cpu_seconds', {}).items(), key=lambda item: -item[1])[:5])
+             or 'n/a'),
             ('frames, joints hidden', 'n/a' if data.get('frames') is None
              else f'{data["occluded_frames"]} of {data["frames"]}'),
             ('constraints learned', ', '.join(data['constraints_learned']) or 'none')]

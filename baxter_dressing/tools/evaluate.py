@@ -13,14 +13,25 @@ beside the paper's, writes them as CSV and the plots as PNG.
 (sim/population.py: stature, seated or standing, arm postures, headings, speeds, reaction
 times, compliance errors, hidden limitations) through a hat episode each, and the standing
 ones through the backpack too, and breaks the results down by group.
+
+Throughput: ``--jobs N`` runs N episodes at once, each in its own ROS domain (its nodes,
+its clock), and ``--shard K/N`` runs only the K-th of N interleaved shares of the episodes,
+so that a sweep runs as an array job on a cluster's batch scheduler; ``--from-csv`` with
+the shards' CSV files merges them into one results file and its tables. Episodes that
+share a knowledge base (the trials with a taught model, the learning curve) stay together
+in one share, in order.
 """
 
 import argparse
 import contextlib
 import csv
+from dataclasses import dataclass, field
 import io
+import multiprocessing
 import os
 import pathlib
+import random
+import re
 import signal
 import statistics
 import sys
@@ -49,7 +60,10 @@ PAPER_LEARNED = {'standing_162': (34.2, 29.4), 'standing_183': (36.5, 8.5)}
 PAPER_LEARNED_INTERACTIONS = 2.6
 FIELDS = ('experiment', 'case', 'user', 'trial', 'success', 'hat_on_head', 'duration',
           'wall_time', 'interactions', 'failed_requests', 'pauses', 'replans',
-          'planning_time', 'min_arm_body_distance', 'constraints_learned', 'peak_memory_mb')
+          'planning_time', 'min_arm_body_distance', 'constraints_learned', 'peak_memory_mb',
+          'achieved_real_time_factor')
+# Columns a results file of an earlier version may lack (read as None).
+OPTIONAL_FIELDS = ('achieved_real_time_factor',)
 
 
 def one_episode(output, user, extra, seed, database, cache, real_time_factor):
@@ -80,7 +94,8 @@ def row(experiment, case, user, trial, report):
             'replans': report['replans'], 'planning_time': round(report['planning_time'], 3),
             'min_arm_body_distance': report['min_arm_body_distance'],
             'constraints_learned': '; '.join(report['constraints_learned']),
-            'peak_memory_mb': report.get('peak_memory_mb', {}).get('all')}
+            'peak_memory_mb': report.get('peak_memory_mb', {}).get('all'),
+            'achieved_real_time_factor': report.get('achieved_real_time_factor')}
 
 
 def read_rows(path):
@@ -94,15 +109,22 @@ def read_rows(path):
     types = {'trial': int, 'success': flag, 'hat_on_head': flag, 'duration': float,
              'wall_time': float, 'interactions': int, 'failed_requests': int, 'pauses': int,
              'replans': int, 'planning_time': float, 'min_arm_body_distance': number(float),
-             'peak_memory_mb': number(float)}
+             'peak_memory_mb': number(float), 'achieved_real_time_factor': number(float),
+             'frames': number(int), 'occluded_frames': number(int),
+             'garment_worn': flag}
     with open(path, newline='', encoding='utf-8') as stream:
         reader = csv.DictReader(stream)
-        missing = set(FIELDS) - set(reader.fieldnames or ())
+        missing = set(FIELDS) - set(OPTIONAL_FIELDS) - set(reader.fieldnames or ())
         if missing:
             raise ValueError(f'{path} is not a dressing_evaluate results.csv: no '
                              f'{", ".join(sorted(missing))}')
-        return [{name: types.get(name, str)(value) for name, value in line.items()}
-                for line in reader]
+        rows = []
+        for line in reader:
+            values = {name: types.get(name, str)(value) for name, value in line.items()}
+            for name in OPTIONAL_FIELDS:
+                values.setdefault(name, None)
+            rows.append(values)
+        return rows
 
 
 POPULATION_FIELDS = FIELDS + (
@@ -111,29 +133,163 @@ POPULATION_FIELDS = FIELDS + (
 GROUPS = ('posture', 'stature', 'limits', 'compliance')
 
 
-def run_population(args, output, cache):
-    """Run the population evaluation; return its rows (see POPULATION_FIELDS)."""
-    people = generate(args.population, args.seed)
-    rows = []
-    for person in people:
+@dataclass
+class Unit:
+    """
+    Episodes that run in order in one process: one trial, or those sharing a database.
+
+    Each episode is a dict: experiment, case, user, trial, folder, profile, extra (episode
+    arguments), seed, database and, for the population, group and template.
+    """
+
+    index: int
+    episodes: list
+    teach: str = None  # the user whose true constraints are taught into the database first
+    rows: list = field(default_factory=list)
+
+
+def paper_units(args, output):
+    """Return the units of Table 1, section 4.2 and the learning curve, in order."""
+    users = [user for user in args.users.split(',') if user]
+    units = []
+
+    def add(episodes, teach=None):
+        units.append(Unit(len(units), episodes, teach))
+
+    for case in args.cases:
+        for user in users:
+            for trial in range(args.trials):
+                folder = output / 'episodes' / f'{case}-{user}-{trial}'
+                add([{'experiment': 'table1', 'case': case, 'user': user, 'trial': trial,
+                      'folder': folder, 'profile': user, 'extra': CASES[case], 'seed': trial,
+                      'database': folder / 'kb.db'}])
+    for user in users:
+        database = output / 'episodes' / f'learned-{user}.db'
+        add([{'experiment': 'learned', 'case': 'D', 'user': user, 'trial': trial,
+              'folder': output / 'episodes' / f'learned-{user}-{trial}', 'profile': user,
+              'extra': CASES['D'], 'seed': 100 + trial, 'database': database}
+             for trial in range(args.learned_trials)], teach=user)
+    if args.curve and users:
+        database = output / 'episodes' / 'curve.db'
+        add([{'experiment': 'curve', 'case': 'D', 'user': users[0], 'trial': trial,
+              'folder': output / 'episodes' / f'curve-{trial}', 'profile': users[0],
+              'extra': CASES['D'], 'seed': 200 + trial, 'database': database}
+             for trial in range(args.curve)])
+    return [unit for unit in units if unit.episodes]
+
+
+def population_units(args, output):
+    """Return one unit per person and garment of the population (profiles written)."""
+    units = []
+    for person in generate(args.population, args.seed):
         path = write_private_file(output / 'people', f'{person["name"]}.yaml',
                                   profile_yaml(person), replace=True)
         templates = ['hat'] + (['backpack'] if person['posture'] == 'standing' else [])
         for template in templates:
             folder = output / 'episodes' / f'{person["name"]}-{template}'
-            report = one_episode(folder, str(path), ['--template', template], args.seed,
-                                 folder / 'kb.db', cache, args.real_time_factor)
-            line = row('population', template, person['name'], 0, report)
+            units.append(Unit(len(units), [{
+                'experiment': 'population', 'case': template, 'user': person['name'],
+                'trial': 0, 'folder': folder, 'profile': str(path),
+                'extra': ['--template', template], 'seed': args.seed,
+                'database': folder / 'kb.db', 'group': person['group'],
+                'template': template}]))
+    return units
+
+
+def parse_shard(text):
+    """Return (k, n) of ``K/N`` (1 <= K <= N); raise argparse.ArgumentTypeError."""
+    match = re.fullmatch(r'(\d+)/(\d+)', text or '')
+    if not match or not 1 <= int(match.group(1)) <= int(match.group(2)):
+        raise argparse.ArgumentTypeError(f'a shard is K/N with 1 <= K <= N, not {text!r}')
+    return int(match.group(1)), int(match.group(2))
+
+
+def shard_of(units, shard):
+    """Return the units of shard (k, n): every n-th, from the k-th, so shares are alike."""
+    k, n = shard
+    return [unit for unit in units if unit.index % n == k - 1]
+
+
+def run_unit(unit, cache, real_time_factor):
+    """Run a unit's episodes in order; return the unit with its rows."""
+    if unit.teach:
+        teach_perfect_model(unit.episodes[0]['database'], unit.teach)
+    unit.rows = []
+    for episode in unit.episodes:
+        report = one_episode(episode['folder'], episode['profile'], episode['extra'],
+                             episode['seed'], episode['database'], cache, real_time_factor)
+        line = row(episode['experiment'], episode['case'], episode['user'], episode['trial'],
+                   report)
+        if episode['experiment'] == 'population':
             line.update({'garment_worn': report.get('garment_worn'),
                          'reason': report['reason'], 'frames': report.get('frames'),
                          'occluded_frames': report.get('occluded_frames'),
-                         **person['group']})
-            rows.append(line)
-            print(f'{person["name"]} ({", ".join(person["group"].values())}) {template}: '
-                  f'{"dressed" if report["success"] else "FAILED " + report["reason"]}, '
-                  f'{report["duration"]:.1f} s, {report["interactions"]} requests',
-                  flush=True)
-    return rows
+                         **episode['group']})
+            label = f'{episode["user"]} ({", ".join(episode["group"].values())}) ' \
+                    f'{episode["case"]}'
+        else:
+            label = f'{episode["experiment"]} {episode["case"]} {episode["user"]} ' \
+                    f'#{episode["trial"] + 1}'
+        unit.rows.append(line)
+        print(f'{label}: '
+              f'{"dressed" if report["success"] else "FAILED " + report["reason"]}, '
+              f'{report["duration"]:.1f} s, {report["interactions"]} requests', flush=True)
+    return unit
+
+
+def _start_worker(domains):
+    """Give a pool worker a ROS domain of its own for all its episodes."""
+    os.environ['ROS_DOMAIN_ID'] = str(domains.get())
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.umask(PRIVATE_UMASK)
+    signal.signal(signal.SIGTERM, _terminate)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the pool
+
+
+def _run_unit_in_worker(arguments):
+    return arguments[0](*arguments[1:])
+
+
+def domain_block(jobs):
+    """
+    Return ``jobs`` ROS domain ids for parallel episodes.
+
+    From ROS_DOMAIN_ID on when it is set, else a random block within 1-101, the ids that
+    are safe on Linux.
+    """
+    if os.environ.get('ROS_DOMAIN_ID', '').isdigit():
+        first = int(os.environ['ROS_DOMAIN_ID'])
+    else:
+        first = random.randint(1, max(1, 102 - jobs))
+    return [first + offset for offset in range(jobs)]
+
+
+def run_units(units, jobs, cache, real_time_factor, runner=run_unit):
+    """
+    Run units, ``jobs`` at a time, each worker in its own ROS domain; return their rows.
+
+    The rows come in the units' order whatever order they finished in.
+    """
+    if jobs <= 1:
+        finished = [runner(unit, cache, real_time_factor) for unit in units]
+    else:
+        context = multiprocessing.get_context('spawn')
+        domains = context.Queue()
+        for domain in domain_block(jobs):
+            domains.put(domain)
+        pool = context.Pool(jobs, initializer=_start_worker, initargs=(domains,))
+        try:
+            finished = list(pool.imap_unordered(
+                _run_unit_in_worker, [(runner, unit, cache, real_time_factor)
+                                      for unit in units]))
+            pool.close()
+        except BaseException:
+            pool.terminate()  # SIGTERM to the workers: each stops its episode's nodes
+            raise
+        finally:
+            pool.join()
+    return [line for unit in sorted(finished, key=lambda unit: unit.index)
+            for line in unit.rows]
 
 
 def summarise_population(rows):
@@ -170,6 +326,7 @@ def summarise_population(rows):
     failures = [r for r in rows if not r['success']]
     for failure in failures:
         print(f'  failed: {failure["user"]} {failure["case"]}: {failure["reason"]}')
+    print_real_time_factor(rows)
 
 
 def plot_population(rows, path):
@@ -206,6 +363,16 @@ def teach_perfect_model(database, user):
         store.reset(user)
         for text in LIMITS_D.split(';'):
             store.set_constraint(user, parse_constraint(text.strip(), n_satisfied=1))
+
+
+def print_real_time_factor(rows):
+    """Print the real-time factor the episodes achieved (from the start to the report)."""
+    factors = [r['achieved_real_time_factor'] for r in rows
+               if r.get('achieved_real_time_factor')]
+    if factors:
+        print(f'Real-time factor achieved per episode (start to report): median '
+              f'{statistics.median(factors):.2f}, lowest {min(factors):.2f}, '
+              f'{len(factors)} episodes')
 
 
 def mean_sd(values):
@@ -262,6 +429,7 @@ def summarise(rows):
         print(f'\nSimulated {simulated:.0f} s of dressing in {wall:.0f} s of wall time '
               f'({simulated / wall:.2f} x real time; wall time runs from the start request to '
               f'the written report)')
+    print_real_time_factor(rows)
     memory = [r['peak_memory_mb'] for r in rows if r['peak_memory_mb']]
     if memory:
         print(f'\nPeak resident memory of all nodes together: {max(memory):.0f} MB '
@@ -310,6 +478,35 @@ def plot(rows, path):
     plt.close(figure)
 
 
+def write_rows(path, rows, fields):
+    """Write rows as a CSV file with ``fields``."""
+    with open(path, 'w', newline='', encoding='utf-8') as stream:
+        writer = csv.DictWriter(stream, fieldnames=fields, extrasaction='ignore')
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def results_name(stem, shard):
+    """Return the results file's name: results.csv, or results-shard-K-of-N.csv."""
+    return f'{stem}.csv' if shard is None else f'{stem}-shard-{shard[0]}-of-{shard[1]}.csv'
+
+
+def merge(paths, output):
+    """Read one or more results files (shards), write them as one; return the rows."""
+    rows = []
+    for path in paths:
+        rows += read_rows(path)
+    population = any(r['experiment'] == 'population' for r in rows)
+    order = {name: index for index, name in enumerate(('table1', 'learned', 'curve'))}
+    rows.sort(key=lambda r: (order.get(r['experiment'], 9), r['case'], r['user'], r['trial']))
+    output.mkdir(parents=True, exist_ok=True)
+    if len(paths) > 1:
+        name = 'population.csv' if population else 'results.csv'
+        write_rows(output / name, rows, POPULATION_FIELDS if population else FIELDS)
+        print(f'merged {len(rows)} episodes of {len(paths)} files into {output / name}')
+    return rows, population
+
+
 def main(argv=None):
     """Run the experiments; print, and write CSV and PNG into --output."""
     parser = argparse.ArgumentParser(prog='dressing_evaluate',
@@ -327,77 +524,54 @@ def main(argv=None):
                              'distributions, a hat episode each and the backpack for those '
                              'who stand')
     parser.add_argument('--seed', type=int, default=0, help='seed of the population')
-    parser.add_argument('--from-csv', metavar='RESULTS_CSV',
-                        help='run nothing: print the tables and write results.png into '
-                             '--output from the results.csv of an earlier run')
+    parser.add_argument('--jobs', type=int, default=1, metavar='N',
+                        help='episodes at once, each in its own ROS domain (default 1)')
+    parser.add_argument('--shard', type=parse_shard, default=None, metavar='K/N',
+                        help='run only the K-th of N shares of the episodes (an array job); '
+                             'writes results-shard-K-of-N.csv')
+    parser.add_argument('--from-csv', metavar='RESULTS_CSV', nargs='+',
+                        help='run nothing: print the tables and write the plot into --output '
+                             'from the results of an earlier run; several files (shards) are '
+                             'merged into one results file first')
     args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error('--jobs must be at least 1')
     os.umask(PRIVATE_UMASK)
     signal.signal(signal.SIGTERM, _terminate)
     output = pathlib.Path(args.output)
     if args.from_csv:
         try:
-            rows = read_rows(args.from_csv)
+            rows, population = merge([pathlib.Path(path) for path in args.from_csv], output)
         except (OSError, ValueError) as error:
             print(f'dressing_evaluate: {error}', file=sys.stderr)
             return 2
-        output.mkdir(parents=True, exist_ok=True)
-        summarise(rows)
-        plot(rows, output / 'results.png')
+        if population:
+            summarise_population(rows)
+            plot_population(rows, output / 'population.png')
+        else:
+            summarise(rows)
+            plot(rows, output / 'results.png')
         return 0 if all(r['success'] for r in rows) else 1
     output.mkdir(parents=True, exist_ok=True)
     cache = output / 'reachability'
-    if args.population:
-        began = time.monotonic()
-        rows = run_population(args, output, cache)
-        with open(output / 'population.csv', 'w', newline='', encoding='utf-8') as stream:
-            writer = csv.DictWriter(stream, fieldnames=POPULATION_FIELDS)
-            writer.writeheader()
-            writer.writerows(rows)
-        summarise_population(rows)
-        plot_population(rows, output / 'population.png')
-        print(f'\n{len(rows)} episodes of {args.population} people in '
-              f'{time.monotonic() - began:.0f} s; {output / "population.csv"}, '
-              f'{output / "population.png"}')
-        return 0 if all(r['success'] for r in rows) else 1
-    users = [user for user in args.users.split(',') if user]
-    rows = []
     began = time.monotonic()
-
-    def record(experiment, case, user, trial, report):
-        rows.append(row(experiment, case, user, trial, report))
-        print(f'{experiment} {case} {user} #{trial + 1}: '
-              f'{"dressed" if report["success"] else "FAILED " + report["reason"]}, '
-              f'{report["duration"]:.1f} s, {report["interactions"]} requests', flush=True)
-
-    for case in args.cases:
-        for user in users:
-            for trial in range(args.trials):
-                folder = output / 'episodes' / f'{case}-{user}-{trial}'
-                report = one_episode(folder, user, CASES[case], trial, folder / 'kb.db', cache,
-                                     args.real_time_factor)
-                record('table1', case, user, trial, report)
-    for user in users:
-        database = output / 'episodes' / f'learned-{user}.db'
-        teach_perfect_model(database, user)
-        for trial in range(args.learned_trials):
-            report = one_episode(output / 'episodes' / f'learned-{user}-{trial}', user,
-                                 CASES['D'], 100 + trial, database, cache,
-                                 args.real_time_factor)
-            record('learned', 'D', user, trial, report)
-    if args.curve:
-        database = output / 'episodes' / 'curve.db'
-        for trial in range(args.curve):
-            report = one_episode(output / 'episodes' / f'curve-{trial}', users[0], CASES['D'],
-                                 200 + trial, database, cache, args.real_time_factor)
-            record('curve', 'D', users[0], trial, report)
-    with open(output / 'results.csv', 'w', newline='', encoding='utf-8') as stream:
-        writer = csv.DictWriter(stream, fieldnames=FIELDS)
-        writer.writeheader()
-        writer.writerows(rows)
-    summarise(rows)
-    plot(rows, output / 'results.png')
-    print(f'\n{len(rows)} episodes in {time.monotonic() - began:.0f} s; '
-          f'{output / "results.csv"}, {output / "results.png"}')
+    units = population_units(args, output) if args.population else paper_units(args, output)
+    if args.shard:
+        units = shard_of(units, args.shard)
+    rows = run_units(units, args.jobs, cache, args.real_time_factor)
+    stem = 'population' if args.population else 'results'
+    path = output / results_name(stem, args.shard)
+    write_rows(path, rows, POPULATION_FIELDS if args.population else FIELDS)
+    if args.population:
+        summarise_population(rows)
+        plot_population(rows, output / f'{path.stem}.png')
+    else:
+        summarise(rows)
+        plot(rows, output / f'{path.stem}.png')
+    elapsed = time.monotonic() - began
+    print(f'\n{len(rows)} episodes in {elapsed:.0f} s with {args.jobs} at once'
+          f'{f", shard {args.shard[0]} of {args.shard[1]}" if args.shard else ""}; {path}, '
+          f'{output / (path.stem + ".png")}')
     return 0 if all(r['success'] for r in rows) else 1
 
 
