@@ -49,6 +49,8 @@ def test_round_trip(record):
     ('{"schema": "baxter_dressing/request/1", "id": "x", "action": "up", "body_part": "head",'
      ' "amount": NaN}', 'NaN is not a number'),
     ('{"schema": "baxter_dressing/request/1", "id": "x", "action": "up", "body_part": "head",'
+     ' "amount": 1, "wording": "shout"}', "'shout' is not one of first, again, plain, step"),
+    ('{"schema": "baxter_dressing/request/1", "id": "x", "action": "up", "body_part": "head",'
      ' "amount": "far"}', 'expected a number'),
     ('{"schema": "baxter_dressing/request/1", "id": "x", "action": "up", "body_part": "head",'
      ' "amount": 1, "colour": "red"}', 'unknown fields colour'),

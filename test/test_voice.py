@@ -19,6 +19,23 @@ def test_spoken_words_read_numbers_and_metres_out():
         'Please', 'move', '0', 'point', 'two', 'nine', 'metres', 'closer', 'to', 'me']
 
 
+def test_spoken_words_of_a_decimal_comma():
+    """German reads the digits after the comma one by one, French and Spanish as a number."""
+    assert spoken_words('Bitte kommen Sie 0,29 Meter n\u00e4her.', 'de') == [
+        'Bitte', 'kommen', 'Sie', '0', 'Komma', 'two', 'nine', 'Meter', 'n\u00e4her']
+    assert spoken_words('de 0,29 m\u00e8tre, vers moi.', 'fr-FR') == [
+        'de', '0', 'virgule', '29', 'm\u00e8tre', 'vers', 'moi']
+    assert spoken_words('gire 25 grados', 'es') == ['gire', '25', 'grados']
+
+
+def test_a_german_request_wav_fits_its_sentence(tmp_path):
+    """A request said in German takes as long as its German words."""
+    text = ('Von hier aus erreiche ich Sie nicht. Bitte kommen Sie 0,29 Meter '
+            'n\u00e4her zu mir.')
+    seconds = synthesize(text, tmp_path / 'de.wav', 'de')
+    assert 0.5 < seconds / expected_seconds(text, 150, 'de') < 1.6, seconds
+
+
 def test_announcements_in_the_persons_language():
     """Moving, holding still and the end; German and French when asked, English otherwise."""
     assert announcement('executing', 'en') == ('moving', 'I am going to move now.')

@@ -14,17 +14,19 @@ import json
 import os
 import pathlib
 import queue
+import re
 import shutil
 import subprocess
 import threading
 import wave
 
+from baxter_dressing.core.phrasing import base_language
 from baxter_dressing.storage.private_files import private_directory
 
 ESPEAK = 'espeak-ng'
 SYNTHESIS_TIMEOUT = 20.0  # s for one sentence
 # The few announcements a person needs, per state of /dressing/state, in a few languages
-# (requests come from core/speech.py, in English).
+# (requests are said in the same languages by core/phrasing.py).
 ANNOUNCEMENTS = {
     'executing': ('moving', {'en': 'I am going to move now.',
                              'de': 'Ich bewege mich jetzt.',
@@ -48,34 +50,45 @@ def announcement(state, language):
     if state not in ANNOUNCEMENTS:
         return None
     kind, sentences = ANNOUNCEMENTS[state]
-    return kind, sentences.get(language.split('-')[0], sentences['en'])
+    return kind, sentences.get(base_language(language), sentences['en'])
 
 
 _DIGITS = ('zero', 'one', 'two', 'three', 'four', 'five', 'six', 'seven', 'eight', 'nine')
+_DECIMAL_POINT = {'en': 'point', 'de': 'Komma', 'fr': 'virgule', 'es': 'coma'}
 
 
-def spoken_words(text):
+def spoken_words(text, language='en'):
     """
     Return the words of ``text`` as espeak-ng reads them out: ``0.29 m`` is six words.
 
-    A decimal number is read digit by digit after the point ("zero point two nine"), a
-    lone ``m`` as "metres". For judging a WAV's length against its sentence.
+    In English a decimal number is read digit by digit after the point ("zero point two
+    nine"), a lone ``m`` as "metres". German, French and Spanish write a decimal comma;
+    German reads the digits after it one by one ("null Komma zwei neun"), French and
+    Spanish as one number ("zéro virgule vingt-neuf"). For judging a WAV's length against
+    its sentence.
     """
+    language = base_language(language)
+    point = _DECIMAL_POINT.get(language, 'point')
+    if language != 'en':
+        text = re.sub(r'(?<=[0-9]),(?=[0-9])', '.', text)
     words = []
     for word in text.replace(',', ' ').split():
         token = word.strip('.!?:;')
         if token.replace('.', '', 1).isdigit():
             whole, _, fraction = token.partition('.')
-            words += [whole] + (['point'] + [_DIGITS[int(d)] for d in fraction]
-                                if fraction else [])
+            if language in ('fr', 'es'):
+                digits = [fraction] if fraction else []
+            else:
+                digits = [_DIGITS[int(d)] for d in fraction]
+            words += [whole] + ([point] + digits if fraction else [])
         elif token:
-            words.append('metres' if token == 'm' else token)
+            words.append('metres' if token == 'm' and language == 'en' else token)
     return words
 
 
-def expected_seconds(text, words_per_minute=150):
-    """Return about how long espeak-ng takes to say ``text`` at that rate."""
-    return len(spoken_words(text)) * 60.0 / words_per_minute
+def expected_seconds(text, words_per_minute=150, language='en'):
+    """Return about how long espeak-ng takes to say ``text`` (in ``language``) at that rate."""
+    return len(spoken_words(text, language)) * 60.0 / words_per_minute
 
 
 def audio_device_present():
@@ -142,9 +155,14 @@ class Voice:
         self._thread = threading.Thread(target=self._work, name='voice', daemon=True)
         self._thread.start()
 
-    def say(self, text, kind):
-        """Queue one utterance (``kind``: request, moving, hold_still, closing)."""
-        self._queue.put((text, kind))
+    def say(self, text, kind, language=None):
+        """
+        Queue one utterance (``kind``: request, moving, hold_still, closing).
+
+        ``language`` names the voice of this utterance when it is not the Voice's own (an
+        English sentence that could not be said in the person's language).
+        """
+        self._queue.put((text, kind, language or self.language))
 
     def close(self, timeout=5.0):
         """Finish what is queued (within ``timeout``) and stop the worker."""
@@ -156,27 +174,27 @@ class Voice:
             item = self._queue.get()
             if item is None:
                 return
-            text, kind = item
+            text, kind, language = item
             try:
-                self._say(text, kind)
+                self._say(text, kind, language)
             except (SpeechError, OSError, wave.Error) as error:
                 self.on_error(f'could not say {text[:60]!r}: {error}')
 
-    def _say(self, text, kind):
+    def _say(self, text, kind, language):
         if self.folder is None:
-            play(text, self.language, self.words_per_minute)
-            self.said.append({'text': text, 'kind': kind})
+            play(text, language, self.words_per_minute)
+            self.said.append({'text': text, 'kind': kind, 'language': language})
             return
         self.count += 1
         name = f'{self.count:03d}-{kind}.wav'
         path = self.folder / name
         old_umask = os.umask(0o077)
         try:
-            seconds = synthesize(text, path, self.language, self.words_per_minute)
+            seconds = synthesize(text, path, language, self.words_per_minute)
         finally:
             os.umask(old_umask)
         entry = {'file': name, 'text': text, 'kind': kind, 'seconds': round(seconds, 3),
-                 'language': self.language}
+                 'language': language}
         self.said.append(entry)
         with open(self.folder / 'utterances.jsonl', 'a', encoding='utf-8') as manifest:
             manifest.write(json.dumps(entry) + '\n')

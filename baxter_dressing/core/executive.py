@@ -35,7 +35,8 @@ from baxter_dressing.core.motion import LOST, MOVING, STOPPED
 from baxter_dressing.core.records import (
     EpisodeReportRecord, ExpectationRecord, RequestRecord, VerdictRecord)
 from baxter_dressing.core.repositioning import plan_interactions, select_pose
-from baxter_dressing.core.speech import request_sentence
+from baxter_dressing.core.speech import (
+    ASK_AGAIN, CANNOT_REACH, request_sentence, SAY_DIFFERENTLY, TRY_ANOTHER_PLACE)
 from baxter_dressing.core.templates import instantiate_goal
 
 # States
@@ -316,7 +317,7 @@ class Executive:
         self.request_is_step = False
         self.excluded = []
         self.target = None
-        self.reposition_reason = "I can't reach you from here."
+        self.reposition_reason = CANNOT_REACH
         self.plain_words = False  # say the next request in other words (a misunderstanding)
         self.needs_replan = False
         self.deadline = None       # (time, what runs out) of the current state's wait
@@ -406,7 +407,7 @@ class Executive:
             commands.append(ExecutePlan(event.token))
             return
         self._say(commands, f'Goal {goal.name} is out of reach ({event.reason}).')
-        reason, self.reposition_reason = self.reposition_reason, "I can't reach you from here."
+        reason, self.reposition_reason = self.reposition_reason, CANNOT_REACH
         self._reposition(commands, reason)
 
     def _on_executionaccepted(self, event, commands):
@@ -508,7 +509,7 @@ class Executive:
         # pose is chosen, with what was just learned, only if the goal is out of reach.
         self.current_request = None
         self.pending_requests = []
-        self.reposition_reason = 'Thank you. Let us try another place.'
+        self.reposition_reason = TRY_ANOTHER_PLACE
         self._wait_for_still()
         self._try_plan(commands)
 
@@ -744,15 +745,16 @@ class Executive:
         request_id = f'{self.episode_id}-r{self.counts["interactions"]}'
         plain, self.plain_words = self.plain_words, False
         if is_step and reason and not plain:
-            text = reason
+            text, wording = reason, 'step'
         elif plain:
-            text = request_sentence(request, 'Let me say it differently.', plain=True)
+            text, wording = request_sentence(request, SAY_DIFFERENTLY, plain=True), 'plain'
         else:
-            text = request_sentence(request, 'Let me ask again.' if again else reason)
+            text = request_sentence(request, ASK_AGAIN if again else reason)
+            wording = 'again' if again else 'first'
         expectations = expectations_for(request, self.parts, self.config.position_tolerance,
                                         self.config.orientation_tolerance)
         record = RequestRecord(request_id, request.action, request.body_part, request.amount,
-                               text, reason)
+                               text, reason, wording)
         expectation = ExpectationRecord(
             request_id,
             [{'body_part': e.body_part, 'pose': e.goal.pose, 'tolerance': list(e.goal.tolerance)}

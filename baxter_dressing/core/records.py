@@ -32,6 +32,7 @@ from baxter_dressing.core.poses import Pose, POSE_DIMENSIONS
 
 SCHEMA_PREFIX = 'baxter_dressing'
 VERDICT_OUTCOMES = ('complied', 'missed', 'timeout', 'cancelled')
+REQUEST_WORDINGS = ('first', 'again', 'plain', 'step')
 MAX_RECORD_BYTES = 512 * 1024
 MAX_NESTING = 8            # the deepest record (a reachability map) nests 4 levels
 MAX_ID_LENGTH = 128
@@ -302,13 +303,18 @@ class RequestRecord:
     FIELDS = {'id': _identifier, 'action': _choice(*ACTIONS),
               'body_part': _choice(*BODY_PARTS),
               'amount': _bounded(0.0, max(MAX_TRANSLATION_AMOUNT, MAX_TURN_AMOUNT)),
-              'text': _string, 'reason': _string}
+              'text': _string, 'reason': _string, 'wording': _choice(*REQUEST_WORDINGS)}
     id: str  # noqa: A003 (the wire field is "id")
     action: str
     body_part: str
     amount: float
     text: str = ''
     reason: str = ''
+    # How ``text`` is worded (core/phrasing.py says it in the person's language from this):
+    # first (the reason, then the request), again ("Let me ask again." then the request),
+    # plain (the request in other words, after a misunderstanding), step (the reason is the
+    # whole sentence: a template's user step).
+    wording: str = 'first'
 
     def check(self):
         """Bound the amount by its kind on decoding: metres for moves, degrees for turns."""

@@ -1,6 +1,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """Plain-language sentences for requests, from the person's point of view."""
 
+# What the executive says before a request (core/executive.py); core/phrasing.py says them in
+# the person's language.
+CANNOT_REACH = "I can't reach you from here."
+TRY_ANOTHER_PLACE = 'Thank you. Let us try another place.'
+ASK_AGAIN = 'Let me ask again.'
+SAY_DIFFERENTLY = 'Let me say it differently.'
+
 PART_NAMES = {'head': 'head', 'torso': 'body', 'left_arm': 'left arm', 'right_arm': 'right arm'}
 
 _WHOLE_BODY = {

@@ -2,18 +2,23 @@
 """
 speech: every request, and the few announcements a person needs, said aloud (espeak-ng).
 
-Each request on /user/request is said in the words the screen shows; on /dressing/state
-entering ``executing`` it says "I am going to move now.", entering ``waiting_for_still``
-"Please hold still." and entering ``succeeded`` "All done.", in the person's language
-(parameter ``language``). Where there is no audio device (simulation, CI) every utterance
-is written as a WAV in ``output_directory`` and listed in its ``utterances.jsonl``. The
-synthesizer runs on a worker thread (baxter_dressing.caregiver.voice), never in a callback.
+Each request on /user/request is said in the person's language (parameter ``language``:
+en, de, fr or es, phrased by baxter_dressing.core.phrasing; in English, the words the
+screen shows); on /dressing/state entering ``executing`` it says "I am going to move now.",
+entering ``waiting_for_still`` "Please hold still." and entering ``succeeded`` "All done.",
+in that language too. A language espeak-ng speaks but that has no phrasing falls back to
+English (said so once at start-up); a request that cannot be phrased (its text is not what
+its fields say) is said in its own English words, with a warning. Where there is no audio
+device (simulation, CI) every utterance is written as a WAV in ``output_directory`` and
+listed, with the sentence actually said, in its ``utterances.jsonl``. The synthesizer runs
+on a worker thread (baxter_dressing.caregiver.voice), never in a callback.
 """
 
 import pathlib
 
 from baxter_dressing.caregiver.voice import (
     announcement, audio_device_present, check_language, SpeechError, Voice)
+from baxter_dressing.core.phrasing import base_language, has_phrasing, LANGUAGES, phrase
 from baxter_dressing.core.records import decode, RecordError, RequestRecord
 from baxter_dressing.nodes.common import (
     declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, StartupError)
@@ -43,6 +48,13 @@ class SpeechNode(GuardedNode):
             check_language(language)
         except (SpeechError, OSError) as error:
             raise StartupError(f'speech not started: {error}') from None
+        if not has_phrasing(language):
+            self.get_logger().warning(
+                f'no phrasing of requests in {language!r} (there is for '
+                f'{", ".join(LANGUAGES)}): requests and announcements are said in English '
+                f'(voice en)')
+            language = 'en'
+        self.language = base_language(language)
         to_wav = output == 'wav' or (output == 'auto' and not audio_device_present())
         folder = pathlib.Path(folder) if folder else default_database_path().parent / 'speech'
         self._complaints = RateLimitedLog(self.get_logger())
@@ -68,14 +80,19 @@ class SpeechNode(GuardedNode):
             'output': str(self.voice.folder) if self.voice.folder else 'audio device'}
 
     def on_request(self, message):
-        """Say a request as the screen shows it."""
+        """Say a request in the person's language."""
         try:
             record = decode(message.data, RequestRecord)
         except RecordError as error:
             self._complaints.warn('request', f'dropped a request: {error}')
             return
-        if record.text:
-            self.voice.say(record.text, 'request')
+        text = phrase(record, self.language)
+        if text is None and record.text:
+            self._complaints.warn('phrasing', f'request {record.id} said in its own English '
+                                              f'words: it cannot be phrased in {self.language}')
+            self.voice.say(record.text, 'request', None if self.language == 'en' else 'en')
+        elif text:
+            self.voice.say(text, 'request')
 
     def on_state(self, message):
         """Announce moving, holding still and the end, once per change of state."""
