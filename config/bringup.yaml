@@ -56,6 +56,8 @@ arguments:
   web_token: [[caregiver_web, token]]
   language: [[speech, language]]
   speech_output: [[speech, output_directory]]
+  snapshot_path: [[arm_sim, snapshot_path], [caregiver_web, snapshot_path]]
+  scene_directory: [[caregiver_web, scene_directory]]
 
 # The type of each argument (string, integer, double, bool) and what it is for. Launch
 # arguments are text; they are converted to these types, never guessed from the text, so
@@ -80,3 +82,5 @@ argument_types:
   web_token: [string, 'secret the caregiver page asks for (required off localhost)']
   language: [string, 'espeak-ng voice of the person (en, de, fr, ...)']
   speech_output: [string, 'folder for the WAVs when there is no audio device']
+  snapshot_path: [string, "PNG of arm_sim's snapshot service, the caregiver page's scene source"]
+  scene_directory: [string, "folder of each person's last scene picture (the caregiver page)"]

@@ -5,3 +5,5 @@ caregiver_web:
     port: 8080        # 0: any free port (the log line says which)
     token: ''         # required of every request when set; required off localhost
     host_names: ['']  # further Host header names (the machine's name when bound elsewhere)
+    scene_directory: ''  # people's last scene pictures; empty: $ROS_HOME/baxter_dressing/scenes
+    snapshot_path: ''    # arm_sim's snapshot_path: the only file a scene is taken from

@@ -6,7 +6,8 @@ One bringup for the module (the six nodes, caregiver_web and speech): a caregive
 limit they know of on the page, starts an episode from it and watches each transcript line
 appear within a second; the executive's pose keeps the limit. A second episode is stopped
 with the page's stop button, and /robot/joint_states shows the arm still. Screenshots at
-1280x900 and 390x844 (into docs/images/ with BAXTER_DRESSING_UPDATE_IMAGES=1).
+1280x900 and 390x844 (into docs/images/ with BAXTER_DRESSING_UPDATE_IMAGES=1). After the
+first episode the person's card shows the last scene picture, arm_sim's render of the end.
 """
 
 import json
@@ -58,7 +59,10 @@ class Session:
         self.port = free_port()
         self.system = System(folder, folder / 'maps', switches=('web', 'speech'),
                              profile=USER, user_id=USER, start=START, web_port=self.port,
-                             speech_output=str(folder / 'speech'))
+                             speech_output=str(folder / 'speech'),
+                             snapshot_path=str(folder / 'arm_sim_snapshot.png'),
+                             scene_directory=str(folder / 'scenes'))
+        self.folder = folder
         self.browser = None
         try:
             self.lines, self.joints = [], []
@@ -186,6 +190,13 @@ def test_a_known_limit_set_on_the_page_changes_the_pose_and_lines_show_within_a_
     assert session.wait_page(
         f'document.querySelector(\'.person[data-user="{USER}"] summary\').textContent'
         f'.includes("1 episodes")', 10)
+    # The last scene picture: arm_sim's render of the end, kept for this person and shown.
+    picture = f'document.querySelector(\'.person[data-user="{USER}"] img.scene\')'
+    assert session.wait_page(f'{picture} !== null && {picture}.complete && '
+                             f'{picture}.naturalWidth === 640', 20), session.system.logs()
+    assert session.page(f'{picture}.getAttribute("src")').startswith(
+        f'/api/users/{USER}/scene.png?v=')
+    assert png_size(session.folder / 'scenes' / f'{USER}.png') == (640, 480)
 
     folder = ROOT / 'docs' / 'images' if os.environ.get(
         'BAXTER_DRESSING_UPDATE_IMAGES') == '1' else tmp_path

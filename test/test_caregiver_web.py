@@ -2,9 +2,12 @@
 """The caregiver page's HTTP rules and live state, on aiohttp's test server (no ROS)."""
 
 import asyncio
+import io
 import json
+import os
 
 from aiohttp.test_utils import TestClient, TestServer
+from baxter_dressing.caregiver.scenes import SceneError, Scenes
 from baxter_dressing.caregiver.web import edit_record, Hub, make_app, served_hosts
 from baxter_dressing.core.records import RecordError
 import pytest
@@ -12,13 +15,13 @@ import pytest
 CSRF = 'csrf-for-the-test'
 
 
-def serve(checks, host='127.0.0.1', token='', backend=None):
+def serve(checks, host='127.0.0.1', token='', backend=None, scenes=None):
     """Run ``checks(client, port)`` against the app on a test server; return its result."""
     async def main():
         holder = {}
 
         def build(port):
-            return make_app(Hub(), backend, host, port, token, csrf_token=CSRF)
+            return make_app(Hub(), backend, host, port, token, csrf_token=CSRF, scenes=scenes)
         # The app must know its port for the Host rule: bind first, then build.
         server = TestServer(build(0), host='127.0.0.1', port=0)
         await server.start_server()
@@ -176,3 +179,101 @@ def test_edit_records_from_the_page():
               'relation': '>'}, 'ann', 'nose')):
         with pytest.raises((RecordError, ValueError), match=reason):
             edit_record(body, user)
+
+
+def png(width=4, height=3):
+    """Return a small, whole PNG."""
+    from PIL import Image
+    data = io.BytesIO()
+    Image.new('RGB', (width, height), (200, 30, 40)).save(data, format='PNG')
+    return data.getvalue()
+
+
+def scenes_with_ann(tmp_path):
+    """Return Scenes trusting tmp_path/arm_sim_snapshot.png, with a picture of ann kept."""
+    source = tmp_path / 'arm_sim_snapshot.png'
+    source.write_bytes(png())
+    scenes = Scenes(tmp_path / 'scenes', source)
+    assert scenes.keep('ann', str(source)) == scenes.version('ann')
+    return scenes, source
+
+
+def test_a_scene_is_taken_only_from_the_trusted_snapshot_file(tmp_path):
+    """The path an answer names must be the configured one, and a whole PNG; ids are ids."""
+    scenes, source = scenes_with_ann(tmp_path)
+    assert scenes.read('ann') == png() and set(scenes.versions()) == {'ann'}
+    assert (os.stat(tmp_path / 'scenes' / 'ann.png').st_mode & 0o777) == 0o600
+    secret = tmp_path / 'secret.png'
+    secret.write_bytes(png(5, 5))
+    with pytest.raises(SceneError, match='not taken'):
+        scenes.keep('bob', str(secret))  # an answer naming another file
+    with pytest.raises(SceneError, match='not taken'):
+        scenes.keep('bob', str(source) + '/../secret.png')
+    with pytest.raises(RecordError, match='not a user id'):
+        scenes.keep('../bob', str(source))
+    source.write_bytes(png()[:-12])  # half written
+    with pytest.raises(SceneError, match='not a whole PNG'):
+        scenes.keep('bob', str(source))
+    source.unlink()
+    source.symlink_to(secret)  # a link planted in place of the snapshot is not followed
+    with pytest.raises(OSError):
+        scenes.keep('bob', str(source))
+    assert scenes.read('bob') is None and scenes.version('bob') is None
+    (tmp_path / 'scenes' / 'eve.png').symlink_to(secret)
+    assert scenes.read('eve') is None and 'eve' not in scenes.versions()
+    assert scenes.read('../secret') is None and scenes.read('') is None
+
+
+def test_the_scene_picture_is_served_with_the_page_rules(tmp_path):
+    """200 image/png for a user with a picture; 404 without; Host and token rules hold."""
+    scenes, _ = scenes_with_ann(tmp_path)
+    (tmp_path / 'scenes' / 'eve.png').symlink_to(tmp_path / 'arm_sim_snapshot.png')
+
+    async def checks(client, port):
+        host = {'Host': f'127.0.0.1:{port}'}
+        answers = {}
+        for name, path in (('ann', '/api/users/ann/scene.png?v=1'),
+                           ('bob', '/api/users/bob/scene.png'),
+                           ('link', '/api/users/eve/scene.png'),
+                           ('dots', '/api/users/..%2Fsecret/scene.png'),
+                           ('markup', '/api/users/%3Cimg%20src%3Dx%3E/scene.png')):
+            response = await client.get(path, headers=host)
+            answers[name] = (response.status, response.content_type, await response.read(),
+                             response.headers)
+        evil = await client.get('/api/users/ann/scene.png', headers={
+            'Host': f'evil.example:{port}'})
+        answers['evil'] = evil.status
+        return answers
+    answers = serve(checks, scenes=scenes)
+    status, content_type, body, headers = answers['ann']
+    assert (status, content_type, body) == (200, 'image/png', png())
+    assert "img-src 'self'" in headers['Content-Security-Policy']
+    assert headers['X-Content-Type-Options'] == 'nosniff'
+    for name in ('bob', 'link', 'dots', 'markup'):
+        status, content_type, body, _ = answers[name]
+        assert status == 404 and content_type == 'text/plain', name
+        assert b'<img' not in body
+    assert answers['evil'] == 421
+    assert serve(lambda client, port: _status(client, port, '/api/users/ann/scene.png')) == 404
+
+    async def with_token(client, port):
+        host = {'Host': f'192.0.2.7:{port}'}
+        none = (await client.get('/api/users/ann/scene.png', headers=host)).status
+        given = await client.get('/api/users/ann/scene.png?token=s3cret', headers=host)
+        return none, given.status, await given.read()
+    assert serve(with_token, host='192.0.2.7', token='s3cret', scenes=scenes) == (
+        401, 200, png())
+
+
+async def _status(client, port, path):
+    return (await client.get(path, headers={'Host': f'127.0.0.1:{port}'})).status
+
+
+def test_the_hub_pushes_a_new_scene():
+    """A new picture reaches every listener and the snapshot a page opens with."""
+    hub = Hub()
+    events = asyncio.Queue()
+    hub.listeners.add(events)
+    hub.apply('scene', ('ann', 17))
+    assert hub.snapshot()['scenes'] == {'ann': 17}
+    assert events.get_nowait() == ('scene', json.dumps({'user_id': 'ann', 'version': 17}))

@@ -3,7 +3,9 @@
 The caregiver page: HTML, its script and its style, served by baxter_dressing.caregiver.web.
 
 The script builds everything it shows with ``textContent`` (never ``innerHTML``), so a
-user id, a sentence or a caregiver's name with markup in it is shown as text. The stop
+user id, a sentence or a caregiver's name with markup in it is shown as text. A person with
+a last scene picture gets an ``img`` of ``/api/users/<id>/scene.png`` (the id encoded with
+``encodeURIComponent``, the picture's version in the query so a new one is fetched). The stop
 button sits in a bar that stays on screen at every width; below 800 px the two columns
 stack.
 """
@@ -69,6 +71,8 @@ const csrf = document.querySelector('meta[name="csrf-token"]').content;
 const $ = (id) => document.getElementById(id);
 const PARTS = ['head', 'torso', 'left_arm', 'right_arm'];
 const DIMENSIONS = ['x', 'y', 'z', 'yaw'];
+let scenes = {};  // user id -> version of their last scene picture
+let shownPeople = null;
 
 function el(tag, text, cls) {
   const node = document.createElement(tag);
@@ -154,6 +158,14 @@ function personCard(person, current) {
   const title = el('h3', person.user_id);
   if (person.user_id === current) title.appendChild(el('span', 'being dressed', 'badge'));
   card.appendChild(title);
+  if (scenes[person.user_id] !== undefined) {
+    const picture = el('img', null, 'scene');
+    picture.src = '/api/users/' + encodeURIComponent(person.user_id) + '/scene.png?v=' +
+        encodeURIComponent(scenes[person.user_id]);
+    picture.alt = 'The last scene of ' + person.user_id;
+    picture.width = 640; picture.height = 480;
+    card.appendChild(picture);
+  }
   const table = el('table', null, 'constraints');
   const head = el('tr');
   ['constraint', 'confidence', 'N_s', 'N_f', ''].forEach((h) => head.appendChild(el('th', h)));
@@ -222,6 +234,7 @@ function personCard(person, current) {
 }
 
 function showPeople(data) {
+  shownPeople = data;
   const users = $('users');
   const open = new Set(Array.from(users.querySelectorAll('details[open]'))
       .map((node) => node.closest('.person').dataset.user));
@@ -238,8 +251,14 @@ function connect() {
   source.addEventListener('error', () => { $('link').textContent = 'offline'; });
   source.addEventListener('snapshot', (event) => {
     const data = JSON.parse(event.data);
+    scenes = data.scenes || {};
     showEpisode(data.episode);
     showPeople(data.people);
+  });
+  source.addEventListener('scene', (event) => {
+    const data = JSON.parse(event.data);
+    scenes[data.user_id] = data.version;
+    if (shownPeople) showPeople(shownPeople);
   });
   source.addEventListener('episode', (event) => showEpisode(JSON.parse(event.data)));
   source.addEventListener('line', (event) => addLine(JSON.parse(event.data)));
@@ -288,6 +307,8 @@ h2 { margin: 0 0 10px; font-size: 20px; } h3 { margin: 14px 0 6px; font-size: 16
 #transcript { max-height: 45vh; overflow-y: auto; margin: 0; padding-left: 2.2em;
   font-family: ui-monospace, monospace; font-size: 14px; }
 .person { border-top: 1px solid #ddd; padding-top: 6px; }
+.person img.scene { display: block; width: 100%; max-width: 360px; height: auto;
+  border-radius: 6px; border: 1px solid #ddd; margin: 4px 0 8px; }
 table.constraints { border-collapse: collapse; width: 100%; font-size: 14px; }
 table.constraints th, table.constraints td { text-align: left; padding: 3px 6px;
   border-bottom: 1px solid #eee; }

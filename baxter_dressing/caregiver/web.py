@@ -5,7 +5,9 @@ The caregiver's web page on aiohttp: what the robot does now, the people it know
 No rclpy here. ``make_app`` builds the aiohttp application around a ``Hub`` (the live
 state, pushed to every open page as server-sent events) and a ``backend`` with three
 coroutines, ``stop()``, ``start()`` and ``edit(record)``, that the caregiver_web node
-provides. ``WebServer`` runs the application on its own event loop in a thread.
+provides; with ``scenes`` (baxter_dressing.caregiver.scenes) it serves each person's last
+scene picture at ``/api/users/<user_id>/scene.png`` (404 when there is none). ``WebServer``
+runs the application on its own event loop in a thread.
 
 The security rules, in the order the middleware applies them:
 
@@ -85,11 +87,12 @@ class Hub:
                         'request_id': '', 'distance': None, 'gripper_to_head': None,
                         'report': None}
         self.people = {'current_user': '', 'people': []}
+        self.scenes = {}  # user id -> version of their last scene picture
         self.listeners = set()
 
     def snapshot(self):
         """Return everything the page shows, JSON-ready."""
-        return {'episode': self.episode, 'people': self.people}
+        return {'episode': self.episode, 'people': self.people, 'scenes': self.scenes}
 
     def apply(self, kind, data):
         """Take one change (from the node) and push it to every page."""
@@ -112,6 +115,11 @@ class Hub:
         elif kind == 'people':
             self.people = data
             self._send('people', data)
+            return
+        elif kind == 'scene':
+            user_id, version = data
+            self.scenes[user_id] = version
+            self._send('scene', {'user_id': user_id, 'version': version})
             return
         else:
             raise ValueError(f'unknown change {kind!r}')
@@ -139,12 +147,14 @@ def _error(status, text):
                         content_type='text/plain', charset='utf-8')
 
 
-def make_app(hub, backend, host, port, token='', host_names=(), csrf_token=None):
+def make_app(hub, backend, host, port, token='', host_names=(), csrf_token=None,
+             scenes=None):
     """
     Return the aiohttp Application of the caregiver page.
 
     ``token`` is required of every request when set; ``csrf_token`` (random when None) of
-    every POST.
+    every POST. ``scenes`` (a Scenes, or None for no pictures) gives each person's last
+    scene picture.
     """
     if not token and not is_loopback(host):
         raise ValueError(f'bound to {host}, which is not localhost: a token is required')
@@ -218,6 +228,12 @@ def make_app(hub, backend, host, port, token='', host_names=(), csrf_token=None)
             hub.listeners.discard(queue)
         return response
 
+    async def scene(request):
+        data = scenes.read(request.match_info['user_id']) if scenes is not None else None
+        if data is None:
+            return _error(404, 'no scene picture of this person')
+        return web.Response(body=data, content_type='image/png')
+
     async def stop(request):
         return web.json_response(await backend.stop())
 
@@ -240,6 +256,7 @@ def make_app(hub, backend, host, port, token='', host_names=(), csrf_token=None)
     app.router.add_get('/style.css', style)
     app.router.add_get('/api/state', state)
     app.router.add_get('/events', events)
+    app.router.add_get('/api/users/{user_id}/scene.png', scene)
     app.router.add_post('/api/stop', stop)
     app.router.add_post('/api/start', start)
     app.router.add_post('/api/users/{user_id}/edit', edit)

@@ -19,6 +19,7 @@ drives: one tick never advances the world by more than ``max_step``, and while a
 machine the achieved real-time factor drops instead of supervision seeing false silences.
 """
 
+import io
 import pathlib
 import time
 
@@ -38,6 +39,7 @@ from baxter_dressing.robot_model import right_arm_capsules
 from baxter_dressing.sim.arm_world import ArmWorld
 from baxter_dressing.sim.backpack import Backpack, LOOP_RADIUS
 from baxter_dressing.storage.constraint_store import default_database_path
+from baxter_dressing.storage.private_files import write_private_path
 from baxter_dressing.visualization import scene_markers
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -426,10 +428,11 @@ class ArmSim(GuardedNode):
     def on_snapshot(self, request, response):
         """Service: render the scene to a PNG and answer its path."""
         from PIL import Image
-        try:
-            self.snapshot_path.parent.mkdir(parents=True, exist_ok=True)
-            Image.fromarray(self.world.snapshot()).save(self.snapshot_path)
-        except OSError as error:
+        picture = io.BytesIO()
+        Image.fromarray(self.world.snapshot()).save(picture, format='PNG')
+        try:  # replaced at once: a reader of the last snapshot never sees half of this one
+            write_private_path(self.snapshot_path, picture.getvalue())
+        except (OSError, ValueError) as error:
             response.success, response.message = False, f'snapshot failed: {error}'
             return response
         response.success, response.message = True, str(self.snapshot_path)

@@ -9,6 +9,13 @@ at once), start (the executive's start) and caregiver edits (a ``caregiver_edit`
 to constraint_kb, answered on its result topic). The page's requests reach the executor
 through a queue and a guard condition, so every ROS call happens on the node's thread
 (with ``call_async``).
+
+At the end of each episode it saw run (a report on /dressing/episode after a state that
+is not final) it asks arm_sim for a snapshot (``/arm_sim/snapshot``, a moment later, once
+the garment has settled) and keeps it as that person's last scene picture in
+``scene_directory``, taken only from the file ``snapshot_path`` names (arm_sim's own
+``snapshot_path``), never from a path an answer names (baxter_dressing.caregiver.scenes).
+Without arm_sim (real hardware) there is no picture.
 """
 
 import asyncio
@@ -18,13 +25,15 @@ import math
 import queue
 import time
 
-from baxter_dressing.caregiver.web import is_loopback, make_app, WebServer
+from baxter_dressing.caregiver.scenes import SceneError, Scenes
+from baxter_dressing.caregiver.web import FINAL_STATES, is_loopback, make_app, WebServer
 from baxter_dressing.core.records import (
     decode, EditResultRecord, encode, EpisodeReportRecord, PeopleRecord, RecordError,
     RequestRecord, SafetyRecord)
 from baxter_dressing.nodes.common import (
     declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR_IN, StartupError)
 from baxter_dressing.nodes.conversions import pose_array_to_parts
+from baxter_dressing.storage.constraint_store import default_database_path
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseArray, PoseStamped
 from rclpy.clock import Clock, ClockType
@@ -34,6 +43,7 @@ from std_srvs.srv import Trigger
 CALL_TIMEOUT = 3.0   # s the page waits for a service or the knowledge base to answer
 DISTANCE_PERIOD = 0.2  # s between pushes of the live gripper-to-head distance
 RETRY_PERIOD = 0.1   # s between looks for a service not yet discovered
+SCENE_DELAY = 1.0    # s after an episode's report before its scene is taken (the hat falls)
 
 
 class CaregiverWeb(GuardedNode):
@@ -55,9 +65,23 @@ class CaregiverWeb(GuardedNode):
         names = declare(self, 'host_names', [''],
                         'Further names the Host header may use (the name of the machine when '
                         'bound elsewhere); the port is added')
+        scene_directory = declare(self, 'scene_directory', '',
+                                  "Folder of each person's last scene picture (<user_id>.png); "
+                                  'empty: $ROS_HOME/baxter_dressing/scenes')
+        snapshot = declare(self, 'snapshot_path', '',
+                           "The PNG arm_sim's ~/snapshot writes (its snapshot_path), the only "
+                           "file a scene is taken from; empty: arm_sim's default")
         if not token and not is_loopback(host):
             raise StartupError(f'caregiver_web not started: bound to {host}, which is not '
                                f'localhost, it needs a token (parameter token)')
+        home = default_database_path().parent
+        try:
+            self.scenes = Scenes(scene_directory or home / 'scenes',
+                                 snapshot or home / 'arm_sim_snapshot.png')
+        except OSError as error:
+            raise StartupError(f'caregiver_web not started: scene_directory: '
+                               f'{error.strerror or error}') from None
+        self.episode_seen = False  # a state that is not final since the last report
         self.jobs = queue.SimpleQueue()
         self.waiting = {}  # caregiver edit id -> concurrent future of its result
         self.parts = None
@@ -79,14 +103,18 @@ class CaregiverWeb(GuardedNode):
         self.trigger_clients = {name: self.create_client(Trigger, service) for name, service in (
             ('halt', 'robot/limb/right/halt'), ('abort', 'executive/abort'),
             ('start', 'executive/start'))}
+        self.snapshot_client = self.create_client(Trigger, 'arm_sim/snapshot')
         self.wake = self.create_guard_condition(self._guard(self.on_jobs, 'page requests'))
         self.server = WebServer(host, port)
         try:
             self.port = self.server.start(lambda hub, bound: make_app(
-                hub, self, host, bound, token, [name for name in names if name]))
+                hub, self, host, bound, token, [name for name in names if name],
+                scenes=self.scenes))
         except OSError as error:
             raise StartupError(f'caregiver_web not started: cannot serve on {host}:{port}: '
                                f'{error.strerror or error}') from None
+        for user_id, version in self.scenes.versions().items():
+            self.server.post('scene', (user_id, version))
         shown = host if ':' not in host else f'[{host}]'
         self.get_logger().info(f'caregiver page on http://{shown}:{self.port}/'
                                + (' (token required)' if token else ''))
@@ -114,7 +142,9 @@ class CaregiverWeb(GuardedNode):
 
     def on_state(self, message):
         """Pass the episode's state on."""
-        self.server.post('state', message.data[:40])
+        state = message.data[:40]
+        self.episode_seen = self.episode_seen or state not in FINAL_STATES
+        self.server.post('state', state)
 
     def on_transcript(self, message):
         """Pass a transcript line on."""
@@ -135,10 +165,35 @@ class CaregiverWeb(GuardedNode):
     def on_report(self, message):
         """Pass the last episode's report on."""
         record = self._decode(message, EpisodeReportRecord, 'episode report')
-        if record is not None:
-            self.server.post('report', {'success': record.success, 'reason': record.reason,
-                                        'duration': record.duration,
-                                        'interactions': record.interactions})
+        if record is None:
+            return
+        self.server.post('report', {'success': record.success, 'reason': record.reason,
+                                    'duration': record.duration,
+                                    'interactions': record.interactions})
+        if self.episode_seen:  # not the latched report of an episode before this node
+            self.episode_seen = False
+            self._after(SCENE_DELAY, lambda: self._take_scene(record.user_id))
+
+    def _take_scene(self, user_id):
+        """Ask arm_sim for a snapshot of the scene, for ``user_id``'s last scene picture."""
+        if not self.snapshot_client.service_is_ready():
+            self._complaints.warn('scene', 'no scene picture: /arm_sim/snapshot is not '
+                                           'available (not a simulation?)', level='info')
+            return
+        call = self.snapshot_client.call_async(Trigger.Request())
+        call.add_done_callback(lambda done: self._keep_scene(user_id, _answer(done)))
+
+    def _keep_scene(self, user_id, answer):
+        """Keep arm_sim's snapshot as the person's picture and tell the page."""
+        if not answer['success']:
+            self._complaints.warn('scene', f'no scene picture: {answer["message"]}')
+            return
+        try:
+            version = self.scenes.keep(user_id, answer['message'])
+        except (SceneError, RecordError, OSError) as error:
+            self._complaints.warn('scene', f'no scene picture of {user_id}: {error}')
+            return
+        self.server.post('scene', (user_id, version))
 
     def on_people(self, message):
         """Pass the knowledge base's people on."""

@@ -397,6 +397,8 @@ def run(args):
         'language': args.language,
         # Without an audio device every utterance is a WAV beside the report.
         'speech_output': str(output / 'speech'),
+        # Each person's last scene picture for the caregiver page, beside their knowledge base.
+        'scene_directory': str(pathlib.Path(database).parent / 'scenes'),
     }
     env = dict(os.environ)
     env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
