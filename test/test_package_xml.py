@@ -65,8 +65,10 @@ def imported(paths):
                     modules.update(alias.name.split('.')[0] for alias in node.names)
                 elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
                     modules.add(node.module.split('.')[0])
+    # A test may import another test module or helper of the folder (test_misunderstanding).
+    local = {path.stem for path in (ROOT / 'test').glob('*.py')}
     return {module for module in modules
-            if module not in sys.stdlib_module_names and module not in OWN}
+            if module not in sys.stdlib_module_names and module not in OWN | local}
 
 
 def test_package_xml_lists_exactly_what_the_code_imports():

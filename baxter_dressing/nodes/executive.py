@@ -175,6 +175,7 @@ class ExecutiveNode(GuardedNode):
         self.episode_counter = itertools.count(1)
         self.episode_id = ''
         self.map_detail = ''
+        self.map_waiting = None  # a map that came before the person's constraints
         self.plans = {}          # plan request id -> token
         self.plan_results = {}   # token -> PlanResultRecord
         self.trajectories = {}   # trajectory stamp (ns) -> token
@@ -377,6 +378,7 @@ class ExecutiveNode(GuardedNode):
         self.episode_id = (f'{self.user_id}-{self.template.name}-'
                            f'{time.strftime("%Y%m%dT%H%M%S")}-{next(self.episode_counter)}')
         self.map_request = f'{self.episode_id}-map'
+        self.map_waiting = None
         self.occlusion_at_start = self.occlusion
         self.map_started_at = self.now()
         self.map_detail = ''
@@ -408,13 +410,29 @@ class ExecutiveNode(GuardedNode):
             self._publish_state('failed')
             self._fail_before_start(f'no reachability map: {self.map_detail}')
             return
+        if not self._constraints_known():
+            # What the person taught earlier episodes must be known before the first pose
+            # is chosen: constraint_kb (its latched /constraints) may start after the map
+            # arrives. The episode starts when they come, or fails at the map's deadline.
+            self.map_waiting = record
+            served = (f' (it serves {self.constraints_record.user_id!r})'
+                      if self.constraints_record is not None else '')
+            self.map_detail = (f'the map came, but no constraints of user {self.user_id!r} '
+                               f'from constraint_kb yet{served}')
+            return
+        self._begin(record)
+
+    def _constraints_known(self):
+        return (self.constraints_record is not None
+                and self.constraints_record.user_id == self.user_id)
+
+    def _begin(self, record):
+        """Start the episode with the map ``record`` and what is known of the person."""
         self.map_request = None
+        self.map_waiting = None
         feasible = FeasibleSet(record.anchor_part, np.array(record.positions),
                                record.resolution)
-        constraints = (self.constraints_record.constraints
-                       if self.constraints_record is not None
-                       and self.constraints_record.user_id == self.user_id else [])
-        constraints = self._with_pending_evidence(constraints)
+        constraints = self._with_pending_evidence(self.constraints_record.constraints)
         self.min_distance, self.contacts, self.report = None, set(), None
         self.released = False
         self.plans.clear()
@@ -445,6 +463,7 @@ class ExecutiveNode(GuardedNode):
         self._halt_arm('abort service')
         if self.map_request is not None:
             self.map_request = None
+            self.map_waiting = None
             self._publish_state('failed')
             self._fail_before_start('aborted: abort service')
             response.success, response.message = True, 'aborted the episode while starting'
@@ -533,9 +552,15 @@ class ExecutiveNode(GuardedNode):
         they are kept and taken once the last pending evidence is acknowledged.
         """
         record = self._decode(message, ConstraintSetRecord, 'constraints')
-        if record is None or record.user_id != self.user_id:
+        if record is None:
+            return
+        if record.user_id != self.user_id:
+            self.constraints_record = record  # named when an episode waits for the user's
             return
         self.constraints_record = record
+        if self.map_waiting is not None and self.map_request is not None:
+            self._begin(self.map_waiting)
+            return
         if self._pending_evidence():
             self.constraints_behind = True
             return
@@ -594,10 +619,17 @@ class ExecutiveNode(GuardedNode):
             if now - self.map_started_at > MAP_DEADLINE_SECONDS:
                 self.map_request = None
                 self._publish_state('failed')
-                self._fail_before_start(
-                    f'no reachability map from arm_planner within {MAP_DEADLINE_SECONDS:g} s '
-                    + (f'(its last answer: {self.map_detail})' if self.map_detail
-                       else '(no answer: is arm_planner running?)'))
+                if self.map_waiting is not None:
+                    self.map_waiting = None
+                    self._fail_before_start(
+                        f'no constraints from constraint_kb within {MAP_DEADLINE_SECONDS:g} s '
+                        f'({self.map_detail}): is constraint_kb running, for this user?')
+                else:
+                    self._fail_before_start(
+                        f'no reachability map from arm_planner within '
+                        f'{MAP_DEADLINE_SECONDS:g} s '
+                        + (f'(its last answer: {self.map_detail})' if self.map_detail
+                           else '(no answer: is arm_planner running?)'))
             elif now - self.map_requested_at > MAP_RESEND_SECONDS:
                 self._request_map()
         self._resend(now)
