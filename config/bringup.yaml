@@ -54,7 +54,7 @@ arguments:
   web_port: [[caregiver_web, port]]
   web_host: [[caregiver_web, host]]
   web_token: [[caregiver_web, token]]
-  language: [[speech, language]]
+  language: [[speech, language], [executive, language], [caregiver_web, language]]
   speech_output: [[speech, output_directory]]
   snapshot_path: [[arm_sim, snapshot_path], [caregiver_web, snapshot_path]]
   scene_directory: [[caregiver_web, scene_directory]]

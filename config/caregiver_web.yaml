@@ -7,3 +7,4 @@ caregiver_web:
     host_names: ['']  # further Host header names (the machine's name when bound elsewhere)
     scene_directory: ''  # people's last scene pictures; empty: $ROS_HOME/baxter_dressing/scenes
     snapshot_path: ''    # arm_sim's snapshot_path: the only file a scene is taken from
+    language: en      # the person's: the page shows the current request as the voice says it

@@ -5,6 +5,7 @@ executive:
     user_id: default
     auto_start: false          # true: start once the person is seen (ros2 launch)
     frame_id: base
+    language: en               # Baxter's screen shows requests in it (en, de, fr, es)
     position_tolerance: 0.06   # m, how near the expected pose counts as complied
     orientation_tolerance: 0.35
     shortfall_threshold: 0.04  # m short of a request that reveals a limitation

@@ -199,6 +199,25 @@ def test_learning_across_two_episodes(tmp_path):
         same_line(a, b) for a, b in zip(documented, shown)), (documented, shown)
 
 
+@pytest.mark.ros
+def test_a_sharded_evaluation(tmp_path):
+    """docs/evaluation.md's shards: two shares of two trials, then merged into one file."""
+    outputs = []
+    for line in commands(blocks_of('test_a_sharded_evaluation')[0]):
+        completed = subprocess.run(['bash', '-c', line], cwd=tmp_path,
+                                   env=environment(tmp_path), capture_output=True, text=True,
+                                   timeout=400)
+        assert completed.returncode == 0, (line, completed.stdout[-3000:], completed.stderr)
+        outputs.append(completed.stdout)
+    from baxter_dressing.tools.evaluate import read_rows
+    shards = [read_rows(tmp_path / 'sweep' / f'results-shard-{k}-of-2.csv') for k in (1, 2)]
+    assert [[row['trial'] for row in shard] for shard in shards] == [[0], [1]]
+    merged = read_rows(tmp_path / 'sweep' / 'results.csv')
+    assert [row['trial'] for row in merged] == [0, 1]
+    assert all(row['success'] and row['achieved_real_time_factor'] for row in merged)
+    assert 'merged 2 episodes of 2 files' in outputs[2]
+
+
 def test_dressing_kb(tmp_path):
     """Each dressing_kb line of docs/tools.md, in order, on a fresh knowledge base."""
     outputs = []

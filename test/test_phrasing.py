@@ -6,7 +6,7 @@ import pathlib
 from baxter_dressing.core.actions import ACTIONS, MotionRequest, ROTATIONS
 from baxter_dressing.core.executive import AskUser, Executive
 from baxter_dressing.core.phrasing import (
-    amount_text, base_language, has_phrasing, KNOWN_SENTENCES, LANGUAGES, phrase)
+    amount_text, base_language, has_phrasing, KNOWN_SENTENCES, LANGUAGES, phrase, shown_text)
 from baxter_dressing.core.records import decode, encode, RequestRecord
 from baxter_dressing.core.speech import (
     ASK_AGAIN, CANNOT_REACH, SAY_DIFFERENTLY, TRY_ANOTHER_PLACE)
@@ -159,3 +159,17 @@ def test_an_episode_with_a_misunderstanding_is_phrased_throughout():
         assert phrase(record, 'en') == record.text
         for language in ('de', 'fr', 'es'):
             assert phrase(record, language) not in (None, record.text)
+
+
+def test_the_screen_and_the_page_show_what_the_voice_says():
+    """shown_text: the phrasing in the person's language, else the record's own words."""
+    record = decode(encode(RequestRecord(
+        id='r1', action='forwards', body_part='head', amount=0.3,
+        text='Please move 0.30 m closer to me.')), RequestRecord)
+    assert shown_text(record, 'de') == phrase(record, 'de') != record.text
+    assert shown_text(record, 'en') == record.text
+    assert shown_text(record, 'it') == record.text  # no phrasing: English, as the voice
+    odd = decode(encode(RequestRecord(
+        id='r2', action='forwards', body_part='head', amount=0.3,
+        text='Something the fields do not say.')), RequestRecord)
+    assert shown_text(odd, 'fr') == odd.text

@@ -273,3 +273,14 @@ def phrase(record, language):
     if said_before is None:
         return None
     return f'{said_before} {request_text(request, language, plain)}'.strip()
+
+
+def shown_text(record, language):
+    """
+    Return the words a screen or page shows for a request: its phrasing in ``language``.
+
+    Where there is none (an unknown language, a record this module cannot vouch for), the
+    record's own (English) text, as the voice then says it too.
+    """
+    phrased = phrase(record, language) if has_phrasing(language) else None
+    return phrased or record.text

@@ -27,6 +27,7 @@ import time
 
 from baxter_dressing.caregiver.scenes import SceneError, Scenes
 from baxter_dressing.caregiver.web import FINAL_STATES, is_loopback, make_app, WebServer
+from baxter_dressing.core.phrasing import shown_text
 from baxter_dressing.core.records import (
     decode, EditResultRecord, encode, EpisodeReportRecord, PeopleRecord, RecordError,
     RequestRecord, SafetyRecord)
@@ -54,6 +55,10 @@ class CaregiverWeb(GuardedNode):
     def __init__(self):
         """Declare the parameters, connect the topics, bind the server."""
         super().__init__(self.NODE_NAME)
+        self.language = declare(
+            self, 'language', 'en',
+            "The person's language: the page shows the current request in it, as the voice "
+            'says it (en, de, fr, es; others: English)')
         host = declare(self, 'host', '127.0.0.1',
                        'Address to serve on; anything but 127.0.0.1, ::1 or localhost '
                        'needs a token')
@@ -154,7 +159,7 @@ class CaregiverWeb(GuardedNode):
         """Pass the current request on, in the words of the screen and the voice."""
         record = self._decode(message, RequestRecord, 'request')
         if record is not None:
-            self.server.post('request', (record.text, record.id))
+            self.server.post('request', (shown_text(record, self.language), record.id))
 
     def on_safety(self, message):
         """Pass the last motion's arm-body distance on (simulation)."""

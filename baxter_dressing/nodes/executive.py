@@ -22,6 +22,7 @@ from baxter_dressing.core.executive import (
     Executive, ExecutiveConfig, Fault, Finished, GripperReleased, HaltArm, Motion, NodeAlive,
     OpenGripper, PlanGoal, PlanResult, Say, SendEvidence, Start, Tick, Verdict)
 from baxter_dressing.core.motion import MOTION_STATES
+from baxter_dressing.core.phrasing import shown_text
 from baxter_dressing.core.records import (
     check_user_id, ConstraintSetRecord, decode, encode, EpisodeReportRecord, EvidenceRecord,
     GarmentRecord, HatRecord, OcclusionRecord, PlanRequestRecord, PlanResultRecord,
@@ -114,6 +115,9 @@ class ExecutiveNode(GuardedNode):
         self.auto_start = declare(self, 'auto_start', False,
                                   'Start an episode as soon as the person is seen')
         self.frame_id = declare(self, 'frame_id', 'base', 'Frame of the markers')
+        self.language = declare(self, 'language', 'en',
+                                "The person's language: Baxter's screen shows each request "
+                                'in it (en, de, fr, es; others: English)')
         defaults = ExecutiveConfig()
         config = {}
         descriptions = {
@@ -674,8 +678,8 @@ class ExecutiveNode(GuardedNode):
         elif isinstance(command, AskUser):
             self.unsent.append((self.now(), command))
             self._send_requests(self.now())
-            self.screen_publisher.publish(image_message(render_screen(command.request.text),
-                                                        self._stamp()))
+            self.screen_publisher.publish(image_message(
+                render_screen(shown_text(command.request, self.language)), self._stamp()))
             if self.last_goal is not None:
                 self.markers_publisher.publish(goal_markers(
                     self.last_goal, self.frame_id, self._stamp(), self.last_target,
