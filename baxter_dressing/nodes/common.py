@@ -322,7 +322,11 @@ def run(node_class, args=None, executor_class=None):
             raise KeyboardInterrupt  # a stop asked for while the node was being built
         # Every GuardedNode has a wall-clock timer, so the wait returns often enough for a
         # Ctrl-C or SIGTERM to be seen within WAKE_PERIOD.
-        executor.spin()
+        profile_dir = os.environ.get(PROFILE_DIR)
+        if profile_dir:
+            _spin_profiled(executor, node, profile_dir)
+        else:
+            executor.spin()
     except StartupError as error:
         rclpy.logging.get_logger(getattr(node_class, 'NODE_NAME', 'baxter_dressing')).fatal(
             str(error))
@@ -338,6 +342,23 @@ def run(node_class, args=None, executor_class=None):
         _shut_down(node)
     if exit_code:
         sys.exit(exit_code)
+
+
+# Set to a folder: every node spins under cProfile and writes <node>.prof into it when it
+# stops (where an episode's CPU time goes: python -m pstats, or snakeviz).
+PROFILE_DIR = 'BAXTER_DRESSING_PROFILE_DIR'
+
+
+def _spin_profiled(executor, node, folder):
+    import cProfile
+    profile = cProfile.Profile()
+    profile.enable()
+    try:
+        executor.spin()
+    finally:
+        profile.disable()
+        os.makedirs(folder, exist_ok=True)
+        profile.dump_stats(os.path.join(folder, f'{node.get_name()}.prof'))
 
 
 def _shut_down(node):
