@@ -259,3 +259,38 @@ def test_impossible_person_fails_with_a_reason():
     report = world.run(Executive(ExecutiveConfig(max_requests=6)))
     assert not report.success
     assert ('no known feasible pose' in report.reason or 'gave up' in report.reason)
+
+
+class UnaskableNeighbourWorld(FakeWorld):
+    """
+    The planner fails where the person is; the nearest known pose is a diagonal step whose
+    every axis is within the expectation's tolerance (the population's person_004).
+    """
+
+    def run(self, executive, constraints=(), max_events=500):
+        """Run with a two-pose map: the unaskable neighbour, and one 0.3 m closer."""
+        head = np.asarray(self.parts()['head'].position)
+        self.neighbour = tuple(head + (-0.05, 0.05, 0.02))
+        self.reachable = tuple(head + (-0.30, 0.0, 0.0))
+        original = feasible_set
+        try:
+            globals()['feasible_set'] = lambda z: FeasibleSet(
+                'head', [self.neighbour, self.reachable], 0.05)
+            return super().run(executive, constraints, max_events)
+        finally:
+            globals()['feasible_set'] = original
+
+    def _respond(self, command):
+        if isinstance(command, PlanGoal):
+            head = np.asarray(command.goal.pose.position) - (0.01, 0, 0.11)
+            near = np.linalg.norm(head[:2] - np.asarray(self.reachable[:2])) < 0.04
+            return [PlanResult(command.token, bool(near), 'no_path', 0.05)]
+        return super()._respond(command)
+
+
+def test_a_pose_with_nothing_to_ask_is_set_aside_for_another():
+    """A chosen pose whose every axis is within tolerance: choose again, do not give up."""
+    world = UnaskableNeighbourWorld(1.2, 0.0)
+    report = world.run(Executive())
+    assert 'needs no move' not in report.reason
+    assert report.success and report.interactions == 1, report.reason

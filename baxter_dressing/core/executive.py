@@ -51,6 +51,10 @@ FAILED = 'failed'
 FINAL_STATES = (SUCCEEDED, FAILED)
 
 
+# Poses set aside in one repositioning because no axis of the move exceeds the tolerance.
+MAX_UNASKABLE_POSES = 20
+
+
 @dataclass
 class ExecutiveConfig:
     """Tunables of the executive; the node fills them from ROS parameters."""
@@ -729,7 +733,33 @@ class Executive:
     def _reposition(self, commands, reason):
         anchor = self.template.anchor_part
         self.excluded.append(self.parts[anchor].position)
-        target = None
+        # A pose can be far enough to count as a move (min_move, z weighted) while each axis
+        # of it is within the expectation's tolerance: there is nothing to ask, so that pose
+        # is set aside and another chosen rather than the episode ended.
+        for _ in range(MAX_UNASKABLE_POSES + 1):
+            target = self._choose_pose()
+            if target is None:
+                self._finish(commands, False,
+                             'no known feasible pose satisfies what I know of the person')
+                return
+            # A move within the expectation's tolerance would be "complied" before the
+            # person starts it, and they would then move under a moving arm: not asked.
+            requests = plan_interactions(self.parts[anchor], target,
+                                         min_translation=self.config.position_tolerance)
+            if requests:
+                break
+            self.excluded.append(tuple(float(value) for value in target))
+        else:
+            self._finish(commands, False, 'the chosen pose needs no move; nothing to ask')
+            return
+        self.target = target
+        self._say(commands, 'New pose for the {}: ({:.2f}, {:.2f}, {:.2f}).'.format(
+            anchor, *target))
+        self.pending_requests = requests[1:]
+        self._ask(commands, requests[0], reason)
+
+    def _choose_pose(self):
+        """Return a target for the anchor part, or None when no known pose fits."""
         # Another draw can only help while some constraint is neither certain nor dismissed.
         uncertain = any(0.0 < c.confidence < 1.0 for c in self.constraints)
         for _ in range(self.config.max_selection_attempts if uncertain else 1):
@@ -738,23 +768,8 @@ class Executive:
                                  self.config.selection_strategy, self.config.min_move,
                                  excluded=self.excluded)
             if target is not None:
-                break
-        if target is None:
-            self._finish(commands, False,
-                         'no known feasible pose satisfies what I know of the person')
-            return
-        self.target = target
-        # A move within the expectation's tolerance would be "complied" before the person
-        # starts it, and they would then move under a moving arm: such moves are not asked.
-        requests = plan_interactions(self.parts[anchor], target,
-                                     min_translation=self.config.position_tolerance)
-        if not requests:
-            self._finish(commands, False, 'the chosen pose needs no move; nothing to ask')
-            return
-        self._say(commands, 'New pose for the {}: ({:.2f}, {:.2f}, {:.2f}).'.format(
-            anchor, *target))
-        self.pending_requests = requests[1:]
-        self._ask(commands, requests[0], reason)
+                return target
+        return None
 
     def _ask(self, commands, request, reason, is_step=False, again=False):
         """
