@@ -25,5 +25,6 @@ vision:
     max_age: 1.0
     clock_jump: 1.0
     # A joint the tracker does not see (NaN) is held where it was last seen; hidden longer
-    # than this (s) it is reported stale. A part with none of its joints seen: moving.
+    # than this (s) it is reported stale. A part with none of its joints seen is judged on
+    # the rest of the body while at least 5 of the 15 joints are seen (core/occlusion.py).
     occlusion_hold: 1.0

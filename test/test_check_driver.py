@@ -1,11 +1,15 @@
 # SPDX-License-Identifier: Apache-2.0
 """dressing_check_driver against arm_sim and against the ros2_control bridge (issue 12)."""
 
+import argparse
+import math
 import os
 import pathlib
 import subprocess
 import sys
 
+from baxter_dressing.tools.check_driver import check_skeleton
+from geometry_msgs.msg import Pose, PoseArray
 import pytest
 from ros_harness import NodeProcess
 
@@ -57,3 +61,55 @@ def test_ros2_control_bridge_with_a_trajectory_controller_keeps_the_contract(tmp
         bridge.stop()
         standin.terminate()
         standin.wait(timeout=10)
+
+
+class FakeChecker:
+    """What check_skeleton reads of the checker: its options and the frames it heard."""
+
+    def __init__(self, frames):
+        """Keep ``frames``: (arrival, PoseArray), 30 Hz."""
+        self.args = argparse.Namespace(no_skeleton=False, kinect_frame='kinect')
+        self.skeletons = frames
+
+    def spin_until(self, predicate, timeout):
+        """Nothing more will arrive."""
+        return predicate()
+
+
+def frames(nan_joints=(), bad=None):
+    """Return 40 frames at 30 Hz; ``nan_joints`` untracked (all NaN); ``bad`` one NaN x."""
+    result = []
+    for index in range(40):
+        stamp = 10.0 + index / 30.0
+        message = PoseArray()
+        message.header.frame_id = 'kinect'
+        message.header.stamp.sec = int(stamp)
+        message.header.stamp.nanosec = int((stamp - int(stamp)) * 1e9)
+        for joint in range(15):
+            pose = Pose()
+            pose.position.x, pose.position.y, pose.position.z = 2.0, 0.01 * joint, 0.5
+            if joint in nan_joints:
+                pose.position.x = pose.position.y = pose.position.z = math.nan
+            if joint == bad:
+                pose.position.x = math.nan
+            message.poses.append(pose)
+        result.append((stamp, message))
+    return result
+
+
+def test_an_untracked_joint_keeps_the_contract_and_a_lone_nan_does_not():
+    """All three NaN is a joint not seen (the contract); one NaN coordinate is malformed."""
+    ok, detail = check_skeleton(FakeChecker(frames(nan_joints=(0, 1))))
+    assert ok, detail
+    ok, detail = check_skeleton(FakeChecker(frames(bad=4)))
+    assert not ok and 'non-finite' in detail
+    ok, detail = check_skeleton(FakeChecker(frames(nan_joints=range(15))))
+    assert not ok and 'untracked' in detail
+
+
+def test_hardware_needs_the_real_person_s_user_id(tmp_path):
+    """--hardware without --user-id stops before starting anything, saying why."""
+    completed = subprocess.run(
+        [sys.executable, '-m', 'baxter_dressing.tools.episode', '--hardware', '--output',
+         str(tmp_path / 'out')], capture_output=True, text=True, timeout=60)
+    assert completed.returncode == 2 and 'needs --user-id' in completed.stderr

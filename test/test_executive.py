@@ -263,8 +263,10 @@ def test_impossible_person_fails_with_a_reason():
 
 class UnaskableNeighbourWorld(FakeWorld):
     """
-    The planner fails where the person is; the nearest known pose is a diagonal step whose
-    every axis is within the expectation's tolerance (the population's person_004).
+    A planner that fails where the person is, and a map whose nearest pose asks nothing.
+
+    The nearest known pose is a diagonal step whose every axis is within the expectation's
+    tolerance (the population's person_004).
     """
 
     def run(self, executive, constraints=(), max_events=500):

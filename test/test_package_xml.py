@@ -82,3 +82,17 @@ def test_package_xml_lists_exactly_what_the_code_imports():
     wanted_test = {ROSDEP_KEYS.get(module, module) for module in tests - PIP_ONLY}
     assert exec_depends - NOT_IMPORTED == wanted_exec
     assert test_depends == wanted_test
+
+
+def test_the_workspace_requirements_are_the_pip_only_imports_with_the_same_pins():
+    """requirements-ros.txt: every import without a rosdep key, pinned as in requirements.txt."""
+    def pins(name):
+        lines = (ROOT / name).read_text().split('\n')
+        return dict(line.split('#')[0].strip().split('==') for line in lines
+                    if line.split('#')[0].strip())
+    workspace, everything = pins('requirements-ros.txt'), pins('requirements.txt')
+    runtime = imported([ROOT / 'baxter_dressing', ROOT / 'launch'])
+    wanted = {module.replace('_', '-').replace('mcap-ros2', 'mcap-ros2-support')
+              for module in runtime & PIP_ONLY}
+    assert set(workspace) == wanted
+    assert all(everything[name] == version for name, version in workspace.items())

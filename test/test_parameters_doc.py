@@ -30,3 +30,20 @@ def test_every_number_has_a_range_and_every_choice_its_values():
             assert allowed.strip(), f'{name} has no range'
     strategies = [row for row in rows if row[0] == '| `selection_strategy`']
     assert strategies and 'nearest' in strategies[0][4]
+
+
+def test_every_parameter_is_told_beside_its_node_s_topics():
+    """interfaces.md names every parameter of docs/parameters.md in its node's section."""
+    import re
+    generated = (ROOT / 'docs' / 'parameters.md').read_text()
+    interfaces = (ROOT / 'docs' / 'interfaces.md').read_text()
+    missing = []
+    for node, body in re.findall(r'^## (\w+)\n(.*?)(?=^## |\Z)', generated,
+                                 re.MULTILINE | re.DOTALL):
+        section = re.search(rf'^### {node} \(.*?(?=^### |\Z)', interfaces,
+                            re.MULTILINE | re.DOTALL)
+        assert section, node
+        for name in re.findall(r'^\| `(\w+)` \|', body, re.MULTILINE):
+            if f'`{name}`' not in section.group(0):
+                missing.append(f'{node}.{name}')
+    assert not missing, missing

@@ -228,10 +228,20 @@ def check_skeleton(checker):
     skew = checker.skeletons[-1][0] - stamps[-1]
     if not -0.5 <= skew <= 1.0:
         problems.append(f'stamps are {skew:+.2f} s off the clock')
-    coordinates = [value for message in frames for pose in message.poses
-                   for value in (pose.position.x, pose.position.y, pose.position.z)]
-    if not all(math.isfinite(value) for value in coordinates):
-        problems.append('coordinates are not finite')
+    # A joint the tracker does not see is all three coordinates NaN (the contract); any
+    # other non-finite coordinate is malformed.
+    untracked = 0
+    for message in frames:
+        for pose in message.poses:
+            values = (pose.position.x, pose.position.y, pose.position.z)
+            if all(math.isnan(value) for value in values):
+                untracked += 1
+            elif not all(math.isfinite(value) for value in values):
+                problems.append('a joint has a non-finite coordinate (an untracked joint is '
+                                'all three NaN)')
+                break
+    if frames and untracked == len(frames) * SKELETON_JOINTS:
+        problems.append('every joint of every frame is untracked')
     arrivals = [when for when, _ in checker.skeletons]
     rate = (len(arrivals) - 1) / max(1e-9, arrivals[-1] - arrivals[0])
     if rate < 20.0:

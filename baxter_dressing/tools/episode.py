@@ -410,6 +410,11 @@ def run(args):
     elif args.bridge:
         print('dressing_episode: --bridge needs --hardware', file=sys.stderr)
         return EXIT_ERROR, None
+    if args.hardware and not args.user_id:
+        print("dressing_episode: --hardware needs --user-id: the real person's knowledge-base "
+              "key (a simulated profile's name would file their constraints under it)",
+              file=sys.stderr)
+        return EXIT_ERROR, None
     user_id = args.user_id or profile_name(args.profile)
     database = args.database or str(output / 'constraints.db')
     values = {
@@ -430,10 +435,14 @@ def run(args):
         'scene_directory': str(pathlib.Path(database).parent / 'scenes'),
     }
     env = dict(os.environ)
-    env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    os.environ.update({'ROS_DOMAIN_ID': env['ROS_DOMAIN_ID'],
-                       'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    if not args.hardware:
+        # A simulated episode is a world of its own: its own domain, this machine only.
+        env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        os.environ.update({'ROS_DOMAIN_ID': env['ROS_DOMAIN_ID'],
+                           'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    # With --hardware the driver and the tracker may run on the robot's computer: the
+    # environment's ROS_DOMAIN_ID and discovery range are used as they are.
     overrides = node_overrides(arguments, values)
     if args.hardware:
         overrides = {name: parameters for name, parameters in overrides.items()

@@ -66,7 +66,9 @@ def _text(value):
     if isinstance(value, str):
         return f'`{value}`' if value else '(empty)'
     if isinstance(value, (list, tuple)):
-        return '`[' + ', '.join(_text(item).strip('`') for item in value) + ']`'
+        items = [repr(item) if isinstance(item, str) and not item else _text(item).strip('`')
+                 for item in value]
+        return '`[' + ', '.join(items) + ']`'
     if isinstance(value, float):
         return f'{value:g}'
     return str(value)
