@@ -114,6 +114,18 @@ def run_episode_command(command, cwd, home, timeout=300):
     return completed.stdout
 
 
+def run_lines(test_name, tmp_path, timeout):
+    """Run each command of the test's (first) block in order from ``tmp_path``; return outputs."""
+    outputs = []
+    for line in commands(blocks_of(test_name)[0]):
+        completed = subprocess.run(['bash', '-c', line], cwd=tmp_path,
+                                   env=environment(tmp_path), capture_output=True, text=True,
+                                   timeout=timeout)
+        assert completed.returncode == 0, (line, completed.stdout[-3000:], completed.stderr)
+        outputs.append(completed.stdout)
+    return outputs
+
+
 def test_every_block_is_checked_by_a_test_that_exists():
     """A block without a marker, or naming a missing test, would be free to go stale."""
     defined = {}
@@ -202,13 +214,7 @@ def test_learning_across_two_episodes(tmp_path):
 @pytest.mark.ros
 def test_a_sharded_evaluation(tmp_path):
     """docs/evaluation.md's shards: two shares of two trials, then merged into one file."""
-    outputs = []
-    for line in commands(blocks_of('test_a_sharded_evaluation')[0]):
-        completed = subprocess.run(['bash', '-c', line], cwd=tmp_path,
-                                   env=environment(tmp_path), capture_output=True, text=True,
-                                   timeout=400)
-        assert completed.returncode == 0, (line, completed.stdout[-3000:], completed.stderr)
-        outputs.append(completed.stdout)
+    outputs = run_lines('test_a_sharded_evaluation', tmp_path, timeout=400)
     from baxter_dressing.tools.evaluate import read_rows
     shards = [read_rows(tmp_path / 'sweep' / f'results-shard-{k}-of-2.csv') for k in (1, 2)]
     assert [[row['trial'] for row in shard] for shard in shards] == [[0], [1]]
@@ -220,13 +226,7 @@ def test_a_sharded_evaluation(tmp_path):
 
 def test_dressing_kb(tmp_path):
     """Each dressing_kb line of docs/tools.md, in order, on a fresh knowledge base."""
-    outputs = []
-    for line in commands(blocks_of('test_dressing_kb')[0]):
-        completed = subprocess.run(['bash', '-c', line], cwd=tmp_path,
-                                   env=environment(tmp_path), capture_output=True, text=True,
-                                   timeout=60)
-        assert completed.returncode == 0, (line, completed.stdout, completed.stderr)
-        outputs.append(completed.stdout)
+    outputs = run_lines('test_dressing_kb', tmp_path, timeout=60)
     assert 'head.x > 0.900 m' in outputs[0] and 'alice' in outputs[1].split()
     assert 'head.x > 0.900 m' in outputs[2]
     assert (tmp_path / 'alice.json').exists()
@@ -237,16 +237,11 @@ def test_dressing_kb(tmp_path):
 @pytest.mark.ros
 def test_dressing_reachability(tmp_path):
     """docs/tools.md's dressing_reachability lines build, rebuild, list and clear a map."""
-    outputs = []
-    for line in commands(blocks_of('test_dressing_reachability')[0]):
-        completed = subprocess.run(['bash', '-c', line], cwd=tmp_path,
-                                   env=environment(tmp_path), capture_output=True, text=True,
-                                   timeout=180)
-        assert completed.returncode == 0, (line, completed.stdout, completed.stderr)
-        outputs.append(completed.stdout)
+    outputs = run_lines('test_dressing_reachability', tmp_path, timeout=180)
     cache = tmp_path / 'ros' / 'baxter_dressing' / 'reachability'
-    assert outputs[2].strip(), outputs
-    assert not list(cache.glob('*')) if cache.exists() else True
+    assert 'cells feasible' in outputs[0] and 'cells feasible' in outputs[1], outputs
+    assert 'reachability-' in outputs[2], outputs  # the list names the map
+    assert not list(cache.glob('reachability-*.json'))  # cleared
 
 
 @pytest.mark.ros

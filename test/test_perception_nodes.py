@@ -106,9 +106,13 @@ def test_bad_requests_do_not_stop_the_person(tmp_path):
     """A malformed request is logged by the simulated user, which keeps publishing."""
     perception = Perception(tmp_path)
     try:
+        # A message published before its subscriber is matched is lost (volatile): wait.
+        assert perception.client.spin_until(
+            lambda: perception.requests.get_subscription_count() > 0, 20), perception.logs()
         perception.requests.publish(String(data='{"schema": "baxter_dressing/request/1"}'))
         count = len(perception.parts)
         assert perception.client.spin_until(lambda: len(perception.parts) > count + 10, 5)
-        assert 'rejected request' in perception.processes[0].log()
+        assert perception.client.spin_until(
+            lambda: 'rejected request' in perception.processes[0].log(), 5), perception.logs()
     finally:
         perception.close()
