@@ -141,6 +141,11 @@ def test_every_table_of_the_simulation_is_the_graph(tmp_path):
         for name in names:
             problems += compare(name, graph[name])
         assert not problems, '\n'.join(problems)
+        # The README's table at a glance names every one of them too.
+        readme = (ROOT / 'README.md').read_text()
+        absent = sorted({topic for node in graph.values() for topic, _ in node
+                         if f'`{topic}`' not in readme})
+        assert not absent, f'not in the README: {absent}'
     finally:
         system.close()
 
