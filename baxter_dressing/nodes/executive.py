@@ -582,7 +582,8 @@ class ExecutiveNode(GuardedNode):
             self._outbox_call(self.outbox.acknowledge, identifier)
             if self.constraints_behind and not self._pending_evidence():
                 self.constraints_behind = False
-                self.dispatch(Constraints(self.constraints_record.constraints))
+                if self._constraints_known():  # not another user's, taken in since
+                    self.dispatch(Constraints(self.constraints_record.constraints))
 
     def on_hat(self, message):
         """Note where the hat is (simulation only)."""
