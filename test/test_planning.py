@@ -188,3 +188,20 @@ def test_the_released_hat_lands_on_the_head_or_falls():
         assert state == 'off_head'
     finally:
         world.close()
+
+
+def test_a_start_a_hair_past_a_limit_is_planned_from_the_limit(scene):
+    """An arm stopped at a limit reads a little past it: clamped; far past: start_invalid."""
+    from baxter_dressing.planning.planner import START_LIMIT_SLACK, within_limits
+    upper = np.asarray(scene.upper, dtype=float)
+    start = np.asarray(NEUTRAL_POSITIONS, dtype=float)
+    start[1] = upper[1] + START_LIMIT_SLACK / 2
+    assert within_limits(scene, start)[1] == upper[1]
+    assert np.all(within_limits(scene, start) <= upper)
+    start[1] = upper[1] + 0.1
+    assert within_limits(scene, start)[1] == upper[1] + 0.1
+    joints = person(0.95)
+    scene.set_person_joints(joints)
+    (goal,) = instantiate(HAT, body_parts_from_skeleton(joints))
+    outcome = plan(scene, start, goal, PlannerConfig(), np.random.default_rng(0))
+    assert outcome.reason == 'start_invalid'

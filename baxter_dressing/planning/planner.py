@@ -148,6 +148,24 @@ def shorten(information, path):
     simplifier.ropeShortcutPath(path)
 
 
+# Radians a measured start may lie beyond a joint limit and still be planned from (clamped
+# to the limit): a position-controlled arm that stopped at a limit reads a hair past it.
+START_LIMIT_SLACK = 0.02
+
+
+def within_limits(scene, start):
+    """
+    Return ``start`` clamped into the joint limits when it is at most START_LIMIT_SLACK past.
+
+    Further past, it is returned as it is, and the plan is ``start_invalid``.
+    """
+    start = np.asarray(start, dtype=float)
+    lower, upper = np.asarray(scene.lower, dtype=float), np.asarray(scene.upper, dtype=float)
+    if np.all(start >= lower - START_LIMIT_SLACK) and np.all(start <= upper + START_LIMIT_SLACK):
+        return np.clip(start, lower, upper)
+    return start
+
+
 def plan(scene, start, goal, config, rng):
     """Plan from joint positions ``start`` to the PoseGoal ``goal``; return a PlanOutcome."""
     began = time.perf_counter()
@@ -160,7 +178,7 @@ def plan(scene, start, goal, config, rng):
         stages[stage] = stages.get(stage, 0.0) + now - clock[0]
         clock[0] = now
 
-    start = np.asarray(start, dtype=float)
+    start = within_limits(scene, start)
     scene.set_endpoints(start, goal.pose.position)
 
     def outcome(feasible, reason='', **extra):
