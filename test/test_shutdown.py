@@ -26,7 +26,8 @@ def parameters(name, tmp_path):
 
 
 @pytest.mark.parametrize('signals', [(signal.SIGINT,), (signal.SIGINT, signal.SIGINT),
-                                     (signal.SIGTERM,)], ids=['ctrl-c', 'twice', 'sigterm'])
+                                     (signal.SIGTERM,), (signal.SIGINT,) * 8],
+                         ids=['ctrl-c', 'twice', 'sigterm', 'burst'])
 def test_every_node_stops_cleanly(tmp_path, signals):
     """Each node, sent the signals once it runs, exits 0 within 3 s and prints no traceback."""
     processes = {name: NodeProcess(name, parameters(name, tmp_path), tmp_path)
@@ -70,3 +71,27 @@ def test_a_ctrl_c_while_the_node_starts_ends_it_cleanly(tmp_path, name):
             assert 'Traceback' not in log and 'Exception ignored' not in log, log[-2000:]
         finally:
             process.stop()
+
+
+def test_only_the_first_signal_raises_once_the_node_runs(monkeypatch):
+    """A second Ctrl-C while the first unwinds is counted, never raised outside run()'s guard."""
+    from baxter_dressing.nodes import common
+    for name in ('_signalled', '_starting', '_stopping'):
+        monkeypatch.setattr(common, name, [])
+    with pytest.raises(KeyboardInterrupt):
+        common._interrupt(signal.SIGINT, None)
+    common._interrupt(signal.SIGINT, None)
+    common._interrupt(signal.SIGTERM, None)
+    assert common._signalled == [signal.SIGINT, signal.SIGINT, signal.SIGTERM]
+
+
+def test_during_start_up_the_first_signal_waits_and_a_second_stops(monkeypatch):
+    """While the node is built the first signal waits for it to be whole; a second stops."""
+    from baxter_dressing.nodes import common
+    for name in ('_signalled', '_stopping'):
+        monkeypatch.setattr(common, name, [])
+    monkeypatch.setattr(common, '_starting', [True])
+    common._interrupt(signal.SIGINT, None)
+    with pytest.raises(KeyboardInterrupt):
+        common._interrupt(signal.SIGINT, None)
+    common._interrupt(signal.SIGINT, None)

@@ -269,6 +269,8 @@ class GuardedNode(Node):
 
 _signalled = []  # set once Ctrl-C or SIGTERM arrived
 _starting = []  # set while rclpy, the node and its executor are being built
+_stopping = []  # when the KeyboardInterrupt that ends the spin was raised (monotonic s)
+RESTOP_AFTER = 2.0  # s: still spinning this long after the stop was raised, raise it again
 
 
 def _interrupt(signum, frame):
@@ -276,8 +278,20 @@ def _interrupt(signum, frame):
     # A stop that lands inside a constructor would leave a half-built object whose
     # destructor complains ('Exception ignored in ... Executor.__del__'): during start-up
     # the first one waits for the node to be whole (a second one stops at once).
-    if not _starting or len(_signalled) > 1:
-        raise KeyboardInterrupt
+    if _starting and len(_signalled) == 1:
+        return
+    _stop_once()
+
+
+def _stop_once():
+    """Raise the one KeyboardInterrupt that ends the spin; later signals are only counted."""
+    # A second Ctrl-C that lands while the first is still unwinding (a busy machine, a
+    # MultiThreadedExecutor) must not raise again outside run()'s guard: the node is already
+    # on its way out, and it halts the arm first.
+    if _stopping:
+        return
+    _stopping.append(time.monotonic())
+    raise KeyboardInterrupt
 
 
 # Set by a bringup (dressing_episode, the tests) that starts the node: the node stops when
@@ -288,9 +302,15 @@ _parent = []  # the pid of the process to exit with, when asked
 
 
 def _wake():
-    """Stop when the starting process is gone; else nothing (pending signals are handled)."""
+    """Stop when the starting process is gone, or again when a stop asked for was lost."""
     if _parent and os.getppid() != _parent[0] and not _signalled:
         os.kill(os.getpid(), signal.SIGTERM)  # the clean stop of a SIGTERM
+    elif _signalled and not _starting and (
+            not _stopping or time.monotonic() - _stopping[0] > RESTOP_AFTER):
+        # Still spinning well after a stop was asked for (the interrupt was swallowed where
+        # it landed): ask again, through the main thread's handler, whatever thread runs this.
+        _stopping.clear()
+        os.kill(os.getpid(), signal.SIGTERM)
 
 
 def run(node_class, args=None, executor_class=None):
@@ -319,7 +339,7 @@ def run(node_class, args=None, executor_class=None):
         executor.add_node(node)
         _starting.clear()
         if _signalled:
-            raise KeyboardInterrupt  # a stop asked for while the node was being built
+            _stop_once()  # a stop asked for while the node was being built
         # Every GuardedNode has a wall-clock timer, so the wait returns often enough for a
         # Ctrl-C or SIGTERM to be seen within WAKE_PERIOD.
         profile_dir = os.environ.get(PROFILE_DIR)
