@@ -47,7 +47,7 @@ def pose_array(points, frame='kinect', sec=None, nanosec=0, client=None):
 
 
 def skeleton_corpus(client):
-    """Return bad PoseArrays for /skeleton, /user/body_parts and /sim/user/skeleton."""
+    """Return bad PoseArrays for /skeleton, /user/body_parts, /user/joints, /sim/user/skeleton."""
     now = client.node.get_clock().now().to_msg()
     good = [(1.2, 0.1 * i, 0.3 + 0.05 * i) for i in range(15)]
     nan = [list(p) for p in good]
@@ -142,7 +142,8 @@ def test_bad_inputs_on_every_topic(tmp_path):
         for text in ('running', 'STOPPED', 'x' * 100000, ''):
             publishers['user/motion'].publish(String(data=text))
         arrays = {topic: node.create_publisher(PoseArray, topic, ANY)
-                  for topic in ('skeleton', 'user/body_parts', 'sim/user/skeleton')}
+                  for topic in ('skeleton', 'user/body_parts', 'user/joints',
+                                'sim/user/skeleton')}
         matched(client, *arrays.values())
         for message in skeleton_corpus(client):
             for publisher in arrays.values():
@@ -188,9 +189,9 @@ def test_bad_inputs_on_every_topic(tmp_path):
                 ('arm_sim', ('rejected trajectory', 'rejected /sim/user/skeleton')),
                 ('constraint_kb', ('rejected evidence', 'rejected episode report')),
                 ('arm_planner', ('rejected plan request', 'rejected reachability request',
-                                 'rejected occupancy')),
+                                 'rejected occupancy', 'rejected joints')),
                 ('executive', ('rejected plan result', 'rejected trajectory status',
-                               'rejected verdict', 'rejected body parts')),
+                               'rejected verdict', 'rejected body parts', 'rejected joints')),
                 ('skeleton_publisher', ('rejected request',))):
             for text in expected:
                 assert text in logs[name], (name, text, logs[name][-3000:])

@@ -245,9 +245,16 @@ def test_a_node_that_cannot_start_ends_the_bringup_with_the_reason(tmp_path, map
     assert 'nobody_at_all' in (output / 'logs' / 'skeleton_publisher.log').read_text()
 
 
-def test_backpack_both_straps_end_on_the_shoulders(tmp_path, maps):
-    """The four-goal backpack: each hand through its strap, both straps on the shoulders."""
-    code, report, output = episode(tmp_path, maps, '--profile', 'standing_162',
+@pytest.mark.parametrize('arms', ['bent', 'hanging', 'crossed'])
+def test_backpack_both_straps_end_on_the_shoulders(tmp_path, maps, arms):
+    """
+    The four-goal backpack: each hand through its strap, both straps on the shoulders.
+
+    Whichever way the person holds their arms: the straps are held at the hands (when they
+    were held at the arm's centre, hanging and crossed arms missed the loops).
+    """
+    person = profile(tmp_path, arms=arms, name=f'backpack_{arms}')
+    code, report, output = episode(tmp_path, maps, '--profile', person,
                                    '--template', 'backpack', '--limits', 'none')
     assert code == 0 and report['success'], report
     assert report['garment_worn'] is True, report

@@ -14,7 +14,7 @@ from baxter_dressing.core.poses import PoseGoal
 from baxter_dressing.core.records import VerdictRecord
 from baxter_dressing.core.repositioning import FeasibleSet
 from baxter_dressing.core.templates import load_template
-from helpers import person_parts
+from helpers import person_parts, person_points
 import numpy as np
 import pytest
 
@@ -296,3 +296,39 @@ def test_a_pose_with_nothing_to_ask_is_set_aside_for_another():
     report = world.run(Executive())
     assert 'needs no move' not in report.reason
     assert report.success and report.interactions == 1, report.reason
+
+
+BACKPACK = load_template(pathlib.Path(__file__).resolve().parents[1]
+                         / 'config/templates/backpack.yaml')
+
+
+def test_a_goal_at_the_hand_waits_for_the_hand_and_then_plans_at_it():
+    """Parts without hands place no strap goal; the wait is bounded and names the hand."""
+    executive = Executive(ExecutiveConfig(still_timeout=2.0))
+    parts = person_parts(0.85, 0.0)
+    executive.handle(BodyParts(0.0, parts))
+    executive.handle(Motion(0.0, 'stopped'))
+    start = executive.handle(Start(0.0, 'u', BACKPACK, feasible_set(0.58)))
+    assert not [c for c in start if isinstance(c, PlanGoal)]
+    assert executive.state == 'waiting_for_still'
+    points = person_points(0.85, 0.0)
+    executive.handle(BodyParts(0.5, points))
+    executive.handle(Motion(0.5, 'stopped'))
+    (plan,) = [c for c in executive.handle(Tick(0.5)) if isinstance(c, PlanGoal)]
+    assert not plan.replan  # waiting for the hand is not a replan
+    hand = np.asarray(points['right_hand'].position)
+    assert np.allclose(plan.goal.pose.position, hand + (-0.17, 0.0, 0.19))
+    # A person whose hand vision never sees: the wait ends and says why.
+    executive = Executive(ExecutiveConfig(still_timeout=2.0))
+    executive.handle(BodyParts(0.0, parts))
+    executive.handle(Motion(0.0, 'stopped'))
+    executive.handle(Start(0.0, 'u', BACKPACK, feasible_set(0.58)))
+    finished = []
+    for step in range(1, 40):
+        now = step * 0.1
+        executive.handle(BodyParts(now, parts))
+        executive.handle(Motion(now, 'stopped'))
+        finished += [c for c in executive.handle(Tick(now)) if isinstance(c, Finished)]
+    (done,) = finished
+    assert not done.report.success
+    assert 'right hand, which vision does not see' in done.report.reason

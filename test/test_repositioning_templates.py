@@ -8,8 +8,8 @@ import random
 from baxter_dressing.core.constraints import Constraint
 from baxter_dressing.core.repositioning import FeasibleSet, plan_interactions, select_pose
 from baxter_dressing.core.templates import (
-    instantiate, load_template, parse_template, TemplateError)
-from helpers import person_parts
+    instantiate, instantiate_goal, load_template, MissingPointError, parse_template, TemplateError)
+from helpers import person_parts, person_points
 import numpy as np
 import pytest
 import yaml
@@ -100,15 +100,33 @@ def test_shipped_templates_load_and_instantiate():
 
 
 def test_heading_frame_goals_turn_with_the_person():
-    """A heading-frame goal in front of the chest stays in front when the person turns."""
+    """A heading-frame goal in front of the hand stays in front when the person turns."""
     backpack = load_template(CONFIG / 'backpack.yaml')
-    facing = instantiate(backpack, person_parts())[0]
-    turned_parts = person_parts(heading_angle=math.pi / 2)
-    turned = instantiate(backpack, turned_parts)[0]
-    arm = np.asarray(turned_parts['right_arm'].position)
-    # Facing +y now, so "in front" is +y of the arm.
-    assert turned.pose.position[1] - arm[1] == pytest.approx(0.30, abs=1e-6)
-    assert facing.pose.position[0] < person_parts()['right_arm'].position[0]
+    facing_points = person_points()
+    facing = instantiate(backpack, facing_points)[0]
+    turned_points = person_points(heading_angle=math.pi / 2)
+    turned = instantiate(backpack, turned_points)[0]
+    hand = np.asarray(turned_points['right_hand'].position)
+    # Facing +y now, so "in front" is +y of the hand; the offset starts at the hand.
+    assert turned.pose.position[1] - hand[1] == pytest.approx(0.17, abs=1e-6)
+    assert turned.pose.position[2] - hand[2] == pytest.approx(0.19, abs=1e-6)
+    assert facing.pose.position[0] < facing_points['right_hand'].position[0]
+
+
+def test_a_goal_at_the_hand_follows_the_hand_and_needs_it_seen():
+    """``at: hand`` starts the offset at the arm's hand; without the hand it says so."""
+    backpack = load_template(CONFIG / 'backpack.yaml')
+    assert [goal.at for goal in backpack.goals] == ['hand', 'centre', 'hand', 'centre']
+    points = person_points()
+    for goal, side in ((backpack.goals[0], 'right'), (backpack.goals[2], 'left')):
+        placed = instantiate_goal(goal, points)
+        hand = np.asarray(points[f'{side}_hand'].position)
+        # Facing the robot (heading pi): the person's forwards is -x in base.
+        assert np.allclose(placed.pose.position, hand + (-0.17, 0.0, 0.19))
+    parts = person_parts()
+    with pytest.raises(MissingPointError, match='right hand, which vision does not see'):
+        instantiate_goal(backpack.goals[0], parts)
+    instantiate_goal(backpack.goals[1], parts)  # the shoulder goals need no hand
 
 
 @pytest.mark.parametrize('change, message', [
@@ -117,6 +135,8 @@ def test_heading_frame_goals_turn_with_the_person():
     (lambda t: t['goals'][0].update(tolerance=[0.1] * 6), 'list of 7 numbers'),
     (lambda t: t['goals'][0].update(orientation=[0, 0, 0, 0]), 'not a rotation'),
     (lambda t: t['goals'][0].update(frame='world'), 'frame must be'),
+    (lambda t: t['goals'][0].update(at='elbow'), 'at must be one of'),
+    (lambda t: t['goals'][0].update(body_part='head', at='hand'), 'at: hand needs an arm'),
     (lambda t: t['goals'][0].update(colour='red'), 'unknown keys'),
     (lambda t: t['goals'][0].update(offset=[0, 0, float('nan')]), 'finite'),
     (lambda t: t['goals'][0].update(user_step={'action': 'fly', 'body_part': 'torso',

@@ -35,6 +35,10 @@ PART_JOINTS = {
     'right_arm': ('right_shoulder', 'right_elbow', 'right_hand'),
 }
 
+# Points of the body a template goal may be placed at besides a part's centre: the hand of
+# an arm (a strap held in front of the hand). Kept beside the parts under these keys.
+HAND_POINTS = {'left_arm': 'left_hand', 'right_arm': 'right_hand'}
+
 # Further than this from the torso joint no joint of an adult can be.
 MAX_JOINT_DISTANCE_FROM_TORSO = 1.5
 
@@ -143,6 +147,22 @@ def body_parts_from_skeleton(joints):
         parts[f'{side}_arm'] = Pose(tuple(centre), _part_frame(elbow - shoulder, hand - elbow,
                                                                up, across))
     return parts
+
+
+def hand_points(joints, tracked=None):
+    """
+    Return {'left_hand': Pose, 'right_hand': Pose} of the hands that are tracked.
+
+    ``joints`` are the 15 joints (N, 3); a hand with a NaN coordinate, or one ``tracked``
+    (a boolean per joint) says is not, is left out. The orientation is the identity.
+    """
+    array = np.asarray(joints, dtype=float)
+    points = {}
+    for name in HAND_POINTS.values():
+        index = JOINT_INDEX[name]
+        if (tracked is None or tracked[index]) and np.all(np.isfinite(array[index])):
+            points[name] = Pose(tuple(float(v) for v in array[index]), (0.0, 0.0, 0.0, 1.0))
+    return points
 
 
 def transform_pose(translation, quaternion, pose):

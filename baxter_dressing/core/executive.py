@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import random
 
 from baxter_dressing.core.actions import dimension_value, expectations_for, misunderstanding
+from baxter_dressing.core.body import BODY_PARTS
 from baxter_dressing.core.constraints import (
     active_constraints, apply_evidence, Evidence, evidence_from_verdict)
 from baxter_dressing.core.motion import LOST, MOVING, STOPPED
@@ -37,7 +38,7 @@ from baxter_dressing.core.records import (
 from baxter_dressing.core.repositioning import plan_interactions, select_pose
 from baxter_dressing.core.speech import (
     ASK_AGAIN, CANNOT_REACH, request_sentence, SAY_DIFFERENTLY, TRY_ANOTHER_PLACE)
-from baxter_dressing.core.templates import instantiate_goal
+from baxter_dressing.core.templates import instantiate_goal, MissingPointError
 
 # States
 IDLE = 'idle'
@@ -350,6 +351,7 @@ class Executive:
         self.needs_replan = False
         self.deadline = None       # (time, what runs out) of the current state's wait
         self.waiting_since = None  # when the person was last asked to hold still
+        self.unseen_point = ''  # why the current goal cannot be placed yet (a hand not seen)
         self.plan_duration = 0.0
         self.retry_after = None    # a trajectory the arm refused or stopped: not before this
         self.plan_failures = 0     # plans the planner did not answer in time, in a row
@@ -601,6 +603,8 @@ class Executive:
             return f'the person was not seen for {waited:g} s (lost from tracking)'
         if self.motion == MOVING:
             return f'the person did not hold still for {waited:g} s'
+        if self.unseen_point:
+            return f'{self.unseen_point} (waited {waited:g} s)'
         return f'no fresh body parts from vision for {waited:g} s'
 
     def _deadline_passed(self, commands, what):
@@ -685,6 +689,13 @@ class Executive:
             return
         if self.retry_after is not None and self.clock < self.retry_after:
             return
+        try:
+            goal = instantiate_goal(self.template.goals[self.goal_index], self.parts)
+        except MissingPointError as error:
+            # Wait for vision to see it (still_timeout bounds the wait and names it).
+            self.unseen_point = str(error)
+            return
+        self.unseen_point = ''
         self.retry_after = None
         replan = self.needs_replan
         if replan:
@@ -694,7 +705,6 @@ class Executive:
                 return
         self.needs_replan = False
         self._check_passed_constraints(commands)
-        goal = instantiate_goal(self.template.goals[self.goal_index], self.parts)
         self._token += 1
         self.state = PLANNING
         self.waiting_since = None
@@ -800,7 +810,9 @@ class Executive:
              for e in expectations],
             self.config.respond_within, self.config.request_timeout)
         self.current_request = record
-        self.request_start_parts = dict(self.parts)
+        # The body parts alone: the verdict's parts are compared with these (no hands).
+        self.request_start_parts = {name: pose for name, pose in self.parts.items()
+                                    if name in BODY_PARTS}
         self.request_is_step = is_step
         self.state = REQUESTING
         self.deadline = (self.clock + self.config.request_timeout + self.config.verdict_margin,

@@ -13,6 +13,10 @@ Each goal's ``offset`` and ``orientation`` are given in one of two frames:
 - ``heading``: the person's heading frame (the torso's: x out of the chest, y to the
   person's left, z up), centred on the body part, so the goal turns with the person.
 
+A goal sits at its body part's centre, or with ``at: hand`` (an arm only) at that arm's
+hand, which vision publishes beside the parts: a strap is held in front of the hand
+whichever way the arm is held (hanging, bent, crossed).
+
 A goal may name a ``user_step``: a request the person is asked to do once the arm is there
 (put an arm through a strap), before the next goal.
 """
@@ -22,7 +26,7 @@ import math
 import re
 
 from baxter_dressing.core.actions import MotionRequest
-from baxter_dressing.core.body import BODY_PARTS, heading
+from baxter_dressing.core.body import BODY_PARTS, HAND_POINTS, heading
 from baxter_dressing.core.geometry import (
     matrix_from_quaternion, normalize, quaternion_from_yaw, quaternion_multiply)
 from baxter_dressing.core.poses import Pose, POSE_DIMENSIONS, PoseGoal
@@ -30,6 +34,7 @@ import numpy as np
 import yaml
 
 GOAL_FRAMES = ('base', 'heading')
+GOAL_POINTS = ('centre', 'hand')  # where on its body part a goal's offset starts
 
 
 class TemplateError(ValueError):
@@ -49,6 +54,16 @@ class TemplateGoal:
     release: bool = False
     user_step: MotionRequest = None
     user_step_text: str = ''
+    at: str = 'centre'
+
+    @property
+    def point(self):
+        """Return the key in the parts of the point the offset starts from."""
+        return HAND_POINTS[self.body_part] if self.at == 'hand' else self.body_part
+
+
+class MissingPointError(ValueError):
+    """The body point a goal is placed at is not seen (a hand vision does not track)."""
 
 
 @dataclass(frozen=True)
@@ -87,7 +102,7 @@ def _parse_goal(data, index):
     if not isinstance(data, dict):
         raise TemplateError(f'{where}: expected a mapping')
     _check_keys(data, ('name', 'body_part', 'offset', 'orientation', 'tolerance', 'frame',
-                       'release', 'user_step'), where)
+                       'release', 'user_step', 'at'), where)
     name = str(_require(data, 'name', where))
     where = f'goal {index} ({name})'
     body_part = _require(data, 'body_part', where)
@@ -97,6 +112,11 @@ def _parse_goal(data, index):
     frame = data.get('frame', 'base')
     if frame not in GOAL_FRAMES:
         raise TemplateError(f'{where}: frame must be one of {GOAL_FRAMES}, got {frame!r}')
+    at = data.get('at', 'centre')
+    if at not in GOAL_POINTS:
+        raise TemplateError(f'{where}: at must be one of {GOAL_POINTS}, got {at!r}')
+    if at == 'hand' and body_part not in HAND_POINTS:
+        raise TemplateError(f'{where}: at: hand needs an arm, not {body_part!r}')
     orientation = _numbers(_require(data, 'orientation', where), 4, f'{where} orientation')
     try:
         orientation = tuple(normalize(orientation))
@@ -124,7 +144,7 @@ def _parse_goal(data, index):
         raise TemplateError(f'{where}: release must be true or false')
     return TemplateGoal(name, body_part,
                         _numbers(_require(data, 'offset', where), 3, f'{where} offset'),
-                        orientation, tolerance, frame, release, step, step_text)
+                        orientation, tolerance, frame, release, step, step_text, at)
 
 
 def parse_template(data, source='template'):
@@ -161,9 +181,18 @@ def load_template(path):
 
 
 def instantiate_goal(goal, parts):
-    """Return the PoseGoal in ``base`` of one template goal for the observed body parts."""
-    part = parts[goal.body_part]
-    centre = np.asarray(part.position)
+    """
+    Return the PoseGoal in ``base`` of one template goal for the observed body parts.
+
+    ``parts`` holds the body parts and, for goals ``at: hand``, the hands (HAND_POINTS)
+    as vision sees them; a goal whose hand is not there raises MissingPointError.
+    """
+    point = parts.get(goal.point)
+    if point is None:
+        where = goal.point.replace('_', ' ')
+        raise MissingPointError(f'goal {goal.name} is placed at the {where}, which vision '
+                                f'does not see')
+    centre = np.asarray(point.position)
     if goal.frame == 'heading':
         yaw_quaternion = quaternion_from_yaw(heading(parts['torso']))
         position = centre + matrix_from_quaternion(yaw_quaternion) @ np.asarray(goal.offset)

@@ -21,7 +21,8 @@ from baxter_dressing.core.records import (
 from baxter_dressing.core.templates import load_template, TemplateError
 from baxter_dressing.nodes.common import (
     declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR_IN, StartupError)
-from baxter_dressing.nodes.conversions import cloud_to_points, pose_array_to_parts
+from baxter_dressing.nodes.conversions import (
+    cloud_to_points, HandMatcher, pose_array_to_parts, stamp_seconds)
 from baxter_dressing.planning.planner import plan, PlannerConfig, seed_ompl
 from baxter_dressing.planning.reachability import (
     build_map, cache_key, Grid, load_cached, person_signature, save_cached)
@@ -139,6 +140,8 @@ class ArmPlanner(GuardedNode):
         self.create_subscription(JointState, 'robot/joint_states', self.on_joint_states,
                                  SENSOR_IN)
         self.create_subscription(PointCloud2, 'user/occupancy', self.on_occupancy, SENSOR_IN)
+        self.hands = HandMatcher()
+        self.create_subscription(PoseArray, 'user/joints', self.on_joints, SENSOR_IN)
         self.create_subscription(PoseArray, 'user/body_parts', self.on_body_parts, SENSOR_IN)
         self.create_subscription(String, 'arm_planner/request', self.on_request, RELIABLE,
                                  callback_group=planning)
@@ -179,10 +182,18 @@ class ArmPlanner(GuardedNode):
         except ValueError as error:
             self._complaints.warn('occupancy', f'rejected occupancy: {error}')
 
+    def on_joints(self, message):
+        """Keep vision's joints in ``base``: the hands that goals ``at: hand`` are placed at."""
+        try:
+            self.hands.joints(message)
+        except ValueError as error:
+            self._complaints.warn('user joints', f'rejected joints: {error}')
+
     def on_body_parts(self, message):
         """Keep the latest body parts, and the head averaged while it is still."""
         try:
-            self.parts = pose_array_to_parts(message)
+            self.parts = self.hands.with_hands(pose_array_to_parts(message),
+                                               stamp_seconds(message.header.stamp))
         except ValueError as error:
             self._complaints.warn('body parts', f'rejected body parts: {error}')
             return
@@ -259,6 +270,14 @@ class ArmPlanner(GuardedNode):
             self.map_publisher.publish(String(data=encode(ReachabilityRecord(
                 request.id, template.anchor_part, self.grid.resolution, [],
                 detail='nobody seen yet'))))
+            return
+        unseen = sorted({goal.point for goal in template.goals} - set(self.parts))
+        if unseen:
+            # A goal at a hand, and no /user/joints from vision yet: asked again like this.
+            self.map_publisher.publish(String(data=encode(ReachabilityRecord(
+                request.id, template.anchor_part, self.grid.resolution, [],
+                detail=f'nobody seen yet with the {", ".join(unseen).replace("_", " ")} '
+                       f'(/user/joints)'))))
             return
         signature = person_signature(self.parts, self.voxels, template.anchor_part)
         key = cache_key(self.urdf.read_text(), template_text, self.grid, signature,

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Conversions between the core's types and ROS messages, in one place."""
 
-from baxter_dressing.core.body import BODY_PARTS
+from baxter_dressing.core.body import BODY_PARTS, hand_points, SKELETON_JOINTS
 from baxter_dressing.core.constraints import MAX_COORDINATE
 from baxter_dressing.core.poses import Pose
 from geometry_msgs.msg import Pose as PoseMsg
@@ -82,6 +82,48 @@ def pose_array_to_joints(message):
     """Return the (N, 3) positions of a PoseArray."""
     return np.array([(p.position.x, p.position.y, p.position.z) for p in message.poses],
                     dtype=float).reshape(-1, 3)
+
+
+def pose_array_to_tracked_joints(message):
+    """
+    Return the (15, 3) joints of a /user/joints PoseArray; raise ValueError.
+
+    Each position must be finite and within MAX_COORDINATE of the origin.
+    """
+    if len(message.poses) != len(SKELETON_JOINTS):
+        raise ValueError(f'expected {len(SKELETON_JOINTS)} joints, got {len(message.poses)}')
+    joints = pose_array_to_joints(message)
+    if not np.all(np.abs(joints) <= MAX_COORDINATE):  # also False for NaN
+        raise ValueError(f'joint positions are not finite or are more than '
+                         f'{MAX_COORDINATE:g} m from the origin')
+    return joints
+
+
+class HandMatcher:
+    """
+    Put the hands of /user/joints beside the body parts of the same frame.
+
+    Vision publishes both with the skeleton's stamp, joints first; the two topics may still
+    arrive in either order, so the hands are added to parts within ``tolerance`` s (three
+    frames) of the joints: goals are placed only while the person is still, when a hand
+    moves less than a centimetre in that time. Older joints (a tracker that stopped
+    publishing them) add no hands.
+    """
+
+    def __init__(self, tolerance=0.1):
+        """Start with no joints."""
+        self.tolerance = tolerance
+        self.latest = None  # (stamp seconds, (15, 3) joints)
+
+    def joints(self, message):
+        """Keep the joints of a /user/joints message; raise ValueError for a malformed one."""
+        self.latest = (stamp_seconds(message.header.stamp), pose_array_to_tracked_joints(message))
+
+    def with_hands(self, parts, stamp):
+        """Return ``parts`` with the hands of the joints of the same stamp, when there are."""
+        if self.latest is None or abs(self.latest[0] - stamp) > self.tolerance:
+            return parts
+        return {**parts, **hand_points(self.latest[1])}
 
 
 def points_to_cloud(points, header):

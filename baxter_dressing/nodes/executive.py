@@ -34,7 +34,7 @@ from baxter_dressing.display import render_screen
 from baxter_dressing.nodes.common import (
     ALIVE_TOPIC, declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR_IN,
     StartupError, STREAM, STREAM_IN)
-from baxter_dressing.nodes.conversions import pose_array_to_parts
+from baxter_dressing.nodes.conversions import HandMatcher, pose_array_to_parts, stamp_seconds
 from baxter_dressing.resources import named_config
 from baxter_dressing.robot_model import RIGHT_ARM_JOINTS
 from baxter_dressing.storage.constraint_store import default_database_path
@@ -222,6 +222,8 @@ class ExecutiveNode(GuardedNode):
                                                           RELIABLE)
         self.screen_publisher = self.create_publisher(Image, 'robot/xdisplay', LATCHED)
         self.markers_publisher = self.create_publisher(MarkerArray, 'dressing/markers', LATCHED)
+        self.hands = HandMatcher()
+        self.create_subscription(PoseArray, 'user/joints', self.on_joints, SENSOR_IN)
         self.create_subscription(PoseArray, 'user/body_parts', self.on_body_parts, SENSOR_IN)
         self.create_subscription(String, 'user/motion', self.on_motion, STREAM_IN)
         self.create_subscription(Header, ALIVE_TOPIC, self.on_alive, STREAM_IN)
@@ -482,6 +484,13 @@ class ExecutiveNode(GuardedNode):
 
     # ------------------------------------------------------------------ events
 
+    def on_joints(self, message):
+        """Keep vision's joints in ``base``: the hands that goals ``at: hand`` are placed at."""
+        try:
+            self.hands.joints(message)
+        except ValueError as error:
+            self._complaints.warn('user joints', f'rejected joints: {error}')
+
     def on_body_parts(self, message):
         """Take body parts from vision; their freshness is when they arrive, not their stamp."""
         try:
@@ -489,6 +498,7 @@ class ExecutiveNode(GuardedNode):
         except ValueError as error:
             self._complaints.warn('body parts', f'rejected body parts: {error}')
             return
+        parts = self.hands.with_hands(parts, stamp_seconds(message.header.stamp))
         self.dispatch(BodyParts(self.now(), parts))
         if self.auto_start and self.executive.state == 'idle' and self.map_request is None:
             self.auto_start = False

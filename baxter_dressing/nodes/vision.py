@@ -36,7 +36,7 @@ from baxter_dressing.nodes.common import (
     declare, GuardedNode, RateLimitedLog, RELIABLE, run, SENSOR, SENSOR_IN, StartupError,
     STREAM)
 from baxter_dressing.nodes.conversions import (
-    parts_to_pose_array, points_to_cloud, stamp_seconds)
+    joints_to_pose_array, parts_to_pose_array, points_to_cloud, stamp_seconds)
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseArray
 import numpy as np
@@ -157,6 +157,7 @@ class Vision(GuardedNode):
         self.parts = None
         self.watchers = {}
         self._complaints = RateLimitedLog(self.get_logger())
+        self.joints_publisher = self.create_publisher(PoseArray, 'user/joints', SENSOR)
         self.parts_publisher = self.create_publisher(PoseArray, 'user/body_parts', SENSOR)
         self.motion_publisher = self.create_publisher(String, 'user/motion', STREAM)
         self.occupancy_publisher = self.create_publisher(PointCloud2, 'user/occupancy', SENSOR)
@@ -325,6 +326,9 @@ class Vision(GuardedNode):
         self._apply(update)
         header = message.header
         header.frame_id = self.base_frame
+        # Joints first: a goal at the hand takes the hands of the parts' own frame.
+        self.joints_publisher.publish(joints_to_pose_array(joints_base, self.base_frame,
+                                                           header.stamp))
         self.parts_publisher.publish(parts_to_pose_array(parts, header))
         if self.valid_frames % max(1, self.occupancy_every) == 0:
             self.occupancy_publisher.publish(

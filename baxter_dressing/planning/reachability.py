@@ -19,6 +19,7 @@ import json
 import pathlib
 import time
 
+from baxter_dressing.core.body import HAND_POINTS
 from baxter_dressing.core.repositioning import FeasibleSet
 from baxter_dressing.core.templates import instantiate
 from baxter_dressing.storage.private_files import write_private_file
@@ -50,7 +51,13 @@ def person_signature(parts, voxels, anchor_part):
     relative = np.asarray(voxels).reshape(-1, 3) - anchor
     extent = (np.round(relative.min(axis=0), 1).tolist() + np.round(relative.max(axis=0), 1)
               .tolist()) if len(relative) else []
-    return {'anchor_z': round(float(anchor[2]) / 0.05) * 0.05, 'extent': extent}
+    signature = {'anchor_z': round(float(anchor[2]) / 0.05) * 0.05, 'extent': extent}
+    # Goals at a hand depend on where the hands are held (hanging, bent, crossed).
+    hands = {name: np.round(np.asarray(parts[name].position) - anchor, 1).tolist()
+             for name in sorted(set(HAND_POINTS.values()) & set(parts))}
+    if hands:
+        signature['hands'] = hands
+    return signature
 
 
 def cache_key(urdf_text, template_text, grid, signature, scene_settings=None):

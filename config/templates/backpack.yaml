@@ -1,7 +1,10 @@
 # A backpack worn on the front: the robot holds each strap loop in front of a hand, the
 # person puts that hand through, the robot slides the strap up the arm to the shoulder and
 # lets go of it there. Offsets are in the person's heading frame (x out of the chest, y to
-# the person's left, z up) centred on the body part, so the goals turn with the person.
+# the person's left, z up), so the goals turn with the person. The strap goals sit at the
+# hand (at: hand), wherever the arm is held: hanging, bent, crossed or raised, the loop
+# (0.15 m under the gripper) hangs 0.17 m in front of the hand and 0.04 m above it, where
+# the hand's swing forward (about 0.15 m for the arm's centre to move 0.10 m) takes it.
 # The strap's loop hangs 0.15 m under the gripper (sim/backpack.py): at the shoulder goals
 # the gripper is 0.15 m above the shoulder (the torso joint + 0.21 m to the side, 0.21 m
 # up for a 1.62 m person), just in front of it.
@@ -11,8 +14,9 @@ anchor_part: torso
 goals:
   - name: right_strap_at_hand
     body_part: right_arm
+    at: hand
     frame: heading
-    offset: [0.30, 0.0, -0.10]
+    offset: [0.17, 0.0, 0.19]
     # Gripper z pointing at the person (heading -x): a quarter turn about -y.
     orientation: [0.0, -0.7071068, 0.0, 0.7071068]
     tolerance: [0.04, 0.04, 0.04, 0.25, 0.25, 0.25, 0.25]
@@ -30,8 +34,9 @@ goals:
     release: true  # let go of the right strap: it stays on the shoulder
   - name: left_strap_at_hand
     body_part: left_arm
+    at: hand
     frame: heading
-    offset: [0.30, 0.0, -0.10]
+    offset: [0.17, 0.0, 0.19]
     orientation: [0.0, -0.7071068, 0.0, 0.7071068]
     tolerance: [0.04, 0.04, 0.04, 0.25, 0.25, 0.25, 0.25]
     user_step:
