@@ -12,6 +12,8 @@ arm_planner:
     ik_attempts: 60
     tip_speed: 0.25          # m/s, ISO 10218-1 reduced speed
     velocity_scale: 0.8      # of each joint's velocity limit
+    sight_paths: 3           # paths planned at most to keep the camera's view clearest
+    sight_budget: 0.1        # s of planning after which no further path is tried for it
     voxel_size: 0.04         # as vision's
     reachability_cache: ''   # empty: $ROS_HOME/baxter_dressing/reachability
     reachability_resolution: 0.05

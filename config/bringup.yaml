@@ -14,7 +14,7 @@ nodes:
   - name: constraint_kb
     parameters: [constraint_kb.yaml]
   - name: arm_planner
-    parameters: [arm_planner.yaml]
+    parameters: [arm_planner.yaml, kinect.yaml]   # the camera: paths keep its view clear
   - name: executive
     parameters: [executive.yaml]
   - name: caregiver_web      # the caregiver's page: http://127.0.0.1:8080/

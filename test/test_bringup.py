@@ -110,14 +110,14 @@ def test_launch_file_has_the_switches_and_ends_on_a_failed_node():
 
 
 def test_the_camera_pose_is_set_in_one_place():
-    """config/kinect.yaml holds it; vision and skeleton_publisher load it; no node file does."""
+    """config/kinect.yaml holds it; vision, skeleton_publisher, arm_planner load it; no other."""
     from baxter_dressing.bringup_description import camera_pose
     translation, rpy, frame = camera_pose(ROOT / 'config' / 'kinect.yaml')
     assert translation == [0.10, 0.0, 0.80] and rpy == [0.0, 0.25, 0.0] and frame == 'kinect'
     nodes, _ = load_description(ROOT / 'config' / 'bringup.yaml')
     loading = {node.name for node in nodes
                if ROOT / 'config' / 'kinect.yaml' in node.parameter_files}
-    assert loading == {'vision', 'skeleton_publisher'}
+    assert loading == {'vision', 'skeleton_publisher', 'arm_planner'}
     for path in (ROOT / 'config').glob('*.yaml'):
         if path.name != 'kinect.yaml':
             assert 'kinect_translation:' not in path.read_text(), path

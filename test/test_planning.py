@@ -205,3 +205,32 @@ def test_a_start_a_hair_past_a_limit_is_planned_from_the_limit(scene):
     (goal,) = instantiate(HAT, body_parts_from_skeleton(joints))
     outcome = plan(scene, start, goal, PlannerConfig(), np.random.default_rng(0))
     assert outcome.reason == 'start_invalid'
+
+
+def test_of_several_valid_paths_the_one_blocking_the_camera_least_is_taken(scene):
+    """With a camera given, each valid path's blocked share is measured; the least is kept."""
+    from baxter_dressing.planning.line_of_sight import occluded_fraction
+    joints = person(0.9)
+    scene.set_person_joints(joints)
+    parts = body_parts_from_skeleton(joints)
+    (goal,) = instantiate(HAT, parts)
+    camera = np.array([0.10, 0.0, 0.80])
+    targets = np.array([parts['head'].position, parts['torso'].position])
+    config = PlannerConfig(sight_paths=4, sight_budget=30.0)
+    outcomes = [plan(scene, NEUTRAL_POSITIONS, goal, config, np.random.default_rng(seed),
+                     (camera, targets)) for seed in range(3)]
+    for outcome in outcomes:
+        assert outcome.feasible, outcome.reason
+        fractions = outcome.sight_fractions
+        assert 1 <= outcome.paths_tried == len(fractions) <= 4
+        assert outcome.occluded_fraction == min(fractions)
+        # More paths only while the best still blocks the view.
+        assert len(fractions) == 4 or min(fractions) == 0.0
+        assert outcome.occluded_fraction == pytest.approx(
+            occluded_fraction(outcome.positions, camera, targets))
+    first_only = plan(scene, NEUTRAL_POSITIONS, goal, PlannerConfig(sight_paths=1),
+                      np.random.default_rng(0), (camera, targets))
+    assert first_only.paths_tried == 1
+    without = plan(scene, NEUTRAL_POSITIONS, goal, config, np.random.default_rng(0))
+    assert without.paths_tried == 1 and without.occluded_fraction == -1.0
+    assert outcomes[0].stages.get('line_of_sight', 0.0) > 0.0

@@ -12,6 +12,7 @@ those of the package's config/templates and the one its operator gave at start-u
 """
 
 import collections
+import math
 import pathlib
 
 from baxter_dressing.core.poses import PoseGoal
@@ -99,7 +100,21 @@ class ArmPlanner(GuardedNode):
                                    low=0.01, high=1.0),
             reference_recheck=declare(self, 'reference_recheck', True,
                                       'With the numpy backend, pybullet checks the final '
-                                      'path once more'))
+                                      'path once more'),
+            sight_paths=declare(self, 'sight_paths', 3,
+                                'Valid paths planned at most to take the one that blocks '
+                                "the camera's view of head and torso least (1: the first)",
+                                low=1, high=50),
+            sight_budget=declare(self, 'sight_budget', 0.1,
+                                 'Seconds of planning after which no further path is tried '
+                                 'for a clearer view', low=0.0, high=60.0))
+        camera = declare(self, 'kinect_translation', [0.10, 0.0, 0.80],
+                         "The camera's position in base (m), from config/kinect.yaml: the "
+                         'view of the person that paths keep clear')
+        if len(camera) != 3 or not all(math.isfinite(v) for v in camera):
+            raise StartupError('arm planner not started: kinect_translation needs three '
+                               'finite numbers')
+        self.camera = np.array(camera, dtype=float)
         self.voxel_size = declare(self, 'voxel_size', 0.04, 'Edge (m) of /user/occupancy voxels',
                                   low=0.005, high=0.5)
         cache = declare(self, 'reachability_cache', '',
@@ -236,10 +251,19 @@ class ArmPlanner(GuardedNode):
         config = self.config
         if request.time_budget > 0.0:
             config = PlannerConfig(**{**config.__dict__, 'time_budget': request.time_budget})
-        outcome = plan(self.scene, start, goal, config, self.rng)
+        sight = None
+        if self.parts is not None:
+            head = self.head_estimate()
+            sight = (self.camera, np.array([
+                self.parts['head'].position if head is None else head,
+                self.parts['torso'].position], dtype=float))
+        outcome = plan(self.scene, start, goal, config, self.rng, sight)
+        view = (f', {outcome.occluded_fraction:.0%} of it blocking the camera view of the '
+                f'person (clearest of {outcome.paths_tried})'
+                if outcome.feasible and outcome.occluded_fraction >= 0.0 else '')
         self.get_logger().info(
             f'plan {request.id}: {"feasible" if outcome.feasible else outcome.reason} in '
-            f'{outcome.planning_time * 1000:.0f} ms ({outcome.checks} checks)')
+            f'{outcome.planning_time * 1000:.0f} ms ({outcome.checks} checks){view}')
         self._answer(PlanResultRecord(
             request.id, outcome.feasible, outcome.reason, outcome.planning_time,
             list(self.scene.joint_names),

@@ -22,6 +22,7 @@ import time
 
 from baxter_dressing.core.geometry import matrix_from_quaternion
 from baxter_dressing.core.poses import PoseGoal
+from baxter_dressing.planning.line_of_sight import occluded_fraction
 from baxter_dressing.planning.scene import interpolate
 from baxter_dressing.robot_model import TIP_DISAGREEMENT, tip_positions_batch
 import numpy as np
@@ -44,6 +45,9 @@ class PlanOutcome:
     checks: int = 0
     length: float = 0.0  # joint-space path length, rad
     stages: dict = field(default_factory=dict)  # seconds: ik, approach, rrt, shorten, ...
+    occluded_fraction: float = -1.0  # of the path's states blocking the camera; -1 unknown
+    paths_tried: int = 0  # valid paths planned to choose the clearest view from
+    sight_fractions: list = field(default_factory=list)  # each valid path's, in order
 
 
 @dataclass
@@ -60,6 +64,11 @@ class PlannerConfig:
     tip_speed: float = 0.25  # m/s
     velocity_scale: float = 0.8  # of each joint's velocity limit
     reference_recheck: bool = True  # a batched backend's final path is checked by pybullet too
+    # Keeping the arm out of the camera's view of the person (the paper's suggestion): a
+    # path that blocks it is planned again, up to ``sight_paths`` paths in all while
+    # planning has taken less than ``sight_budget`` s, and the clearest one is taken.
+    sight_paths: int = 1
+    sight_budget: float = 0.1
 
 
 def seed_ompl(seed):
@@ -166,8 +175,15 @@ def within_limits(scene, start):
     return start
 
 
-def plan(scene, start, goal, config, rng):
-    """Plan from joint positions ``start`` to the PoseGoal ``goal``; return a PlanOutcome."""
+def plan(scene, start, goal, config, rng, sight=None):
+    """
+    Plan from joint positions ``start`` to the PoseGoal ``goal``; return a PlanOutcome.
+
+    ``sight`` is None or (camera, targets) in ``base``: the camera's position and the points
+    of the person it must see (head, torso). Then the path's share of states that block
+    that view is measured, and with ``config.sight_paths`` > 1 the clearest of several
+    valid paths is taken (see PlannerConfig).
+    """
     began = time.perf_counter()
     checks_before = scene.checks
     stages = {}
@@ -230,14 +246,25 @@ def plan(scene, start, goal, config, rng):
     planner.setRange(config.extension)
     setup.setPlanner(planner)
     lap('setup')
+    best = None  # (occluded fraction, length, dense path) of the clearest valid path so far
+    tried = 0
+    fractions = []
     while True:
-        remaining = config.time_budget - (time.perf_counter() - began)
+        elapsed = time.perf_counter() - began
+        if best is not None and (best[0] <= 0.0 or tried >= config.sight_paths
+                                 or elapsed >= config.sight_budget):
+            break
+        remaining = config.time_budget - elapsed
         if remaining <= 0.0:
+            if best is not None:
+                break
             return outcome(False, 'no_path')
         setup.clear()
         solved = setup.solve(max(0.02, remaining))
         lap('rrt')
         if not solved or not setup.haveExactSolutionPath():
+            if best is not None:
+                break
             return outcome(False, 'no_path')
         path = setup.getSolutionPath()
         shorten(information, path)
@@ -256,10 +283,23 @@ def plan(scene, start, goal, config, rng):
         if valid and scene.batch is not None and config.reference_recheck:
             valid = all(scene.valid_reference(state) for state in dense)
             lap('reference_recheck')
-        if valid:
+        if not valid:
+            continue
+        tried += 1
+        length = float(sum(np.linalg.norm(b - a)
+                           for a, b in zip(waypoints[:-1], waypoints[1:])))
+        occluded = -1.0
+        if sight is not None:
+            occluded = occluded_fraction(dense, sight[0], sight[1], scene.arm)
+            fractions.append(occluded)
+            lap('line_of_sight')
+        if best is None or (occluded, length) < best[:2]:
+            best = (occluded, length, dense)
+        if sight is None:
             break
-    length = float(sum(np.linalg.norm(b - a) for a, b in zip(waypoints[:-1], waypoints[1:])))
+    occluded, length, dense = best
     times = time_path(scene, dense, config)
     lap('timing')
     return outcome(True, positions=[list(map(float, p)) for p in dense], times=times,
-                   length=length)
+                   length=length, occluded_fraction=occluded, paths_tried=tried,
+                   sight_fractions=fractions)
