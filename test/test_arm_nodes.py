@@ -300,3 +300,30 @@ def test_a_move_timed_too_fast_is_capped_at_the_gripper_speed(arm):
     assert travelled > 0.5  # it did go all the way
     arm.client.spin_for(0.2)
     assert np.allclose(arm_positions(arm), target, atol=0.01)
+
+
+def test_a_map_of_goals_at_the_hands_waits_for_the_hands(arm):
+    """The backpack's map needs /user/joints: without it 'nobody seen yet', with it a map."""
+    from baxter_dressing.core.records import ReachabilityRecord, ReachabilityRequestRecord
+    maps = []
+    node = arm.client.node
+    node.create_subscription(String, 'arm_planner/reachability',
+                             lambda m: maps.append(decode(m.data, ReachabilityRecord)), LATCHED)
+    requests = node.create_publisher(String, 'arm_planner/reachability_request', RELIABLE)
+    joints = node.create_publisher(PoseArray, 'user/joints', SENSOR)
+    assert arm.client.spin_until(lambda: requests.get_subscription_count() > 0, 10)
+    requests.publish(String(data=encode(ReachabilityRequestRecord('before', 'backpack'))))
+    assert arm.client.spin_until(lambda: any(m.id == 'before' for m in maps), 20), arm.logs()
+    (before,) = [m for m in maps if m.id == 'before']
+    assert not before.positions
+    assert before.detail.startswith('nobody seen yet with the left hand, right hand'), before
+    stamp = node.get_clock().now().to_msg()
+    header = Header(frame_id='base', stamp=stamp)
+    for _ in range(3):
+        joints.publish(joints_to_pose_array(arm.joints, 'base', stamp))
+        arm.parts.publish(parts_to_pose_array(body_parts_from_skeleton(arm.joints), header))
+        arm.client.spin_for(0.1)
+    requests.publish(String(data=encode(ReachabilityRequestRecord('after', 'backpack'))))
+    assert arm.client.spin_until(lambda: any(m.id == 'after' for m in maps), 120), arm.logs()
+    (after,) = [m for m in maps if m.id == 'after']
+    assert after.positions and after.anchor_part == 'torso', after

@@ -245,15 +245,20 @@ def test_a_node_that_cannot_start_ends_the_bringup_with_the_reason(tmp_path, map
     assert 'nobody_at_all' in (output / 'logs' / 'skeleton_publisher.log').read_text()
 
 
-@pytest.mark.parametrize('arms', ['bent', 'hanging', 'crossed'])
-def test_backpack_both_straps_end_on_the_shoulders(tmp_path, maps, arms):
+@pytest.mark.parametrize('person', [
+    {'arms': 'bent'}, {'arms': 'hanging'}, {'arms': 'crossed'},
+    {'arms': 'bent', 'heading_degrees': 143, 'start': [1.05, -0.5]}],
+    ids=['bent', 'hanging', 'crossed', 'turned'])
+def test_backpack_both_straps_end_on_the_shoulders(tmp_path, maps, person):
     """
     The four-goal backpack: each hand through its strap, both straps on the shoulders.
 
-    Whichever way the person holds their arms: the straps are held at the hands (when they
-    were held at the arm's centre, hanging and crossed arms missed the loops).
+    Whichever way the person holds their arms or is turned: the straps are held at the
+    hands, on the way a step "forwards" takes them (held at the arm's centre, hanging and
+    crossed arms missed the loops; held ahead in the person's own frame, a turned person's
+    hand passed beside it).
     """
-    person = profile(tmp_path, arms=arms, name=f'backpack_{arms}')
+    person = profile(tmp_path, name='backpack_person', **person)
     code, report, output = episode(tmp_path, maps, '--profile', person,
                                    '--template', 'backpack', '--limits', 'none')
     assert code == 0 and report['success'], report

@@ -317,7 +317,7 @@ def test_a_goal_at_the_hand_waits_for_the_hand_and_then_plans_at_it():
     (plan,) = [c for c in executive.handle(Tick(0.5)) if isinstance(c, PlanGoal)]
     assert not plan.replan  # waiting for the hand is not a replan
     hand = np.asarray(points['right_hand'].position)
-    assert np.allclose(plan.goal.pose.position, hand + (-0.17, 0.0, 0.19))
+    assert np.allclose(plan.goal.pose.position, hand + (-0.14, 0.0, 0.19))
     # A person whose hand vision never sees: the wait ends and says why.
     executive = Executive(ExecutiveConfig(still_timeout=2.0))
     executive.handle(BodyParts(0.0, parts))
@@ -332,3 +332,36 @@ def test_a_goal_at_the_hand_waits_for_the_hand_and_then_plans_at_it():
     (done,) = finished
     assert not done.report.success
     assert 'right hand, which vision does not see' in done.report.reason
+
+
+class CutShortWorld(FakeWorld):
+    """A person without limits whose first move stops short (a hesitation, a slip)."""
+
+    def __init__(self, x, y, stop_at):
+        """Place the hips at (x, y); the first x move ends at ``stop_at``."""
+        super().__init__(x, y)
+        self.stop_at = stop_at
+
+    def _obey(self, request):
+        if request.dimension == 'x' and self.stop_at is not None:
+            self.x, self.stop_at = self.stop_at, None
+            return
+        super()._obey(request)
+
+
+def test_a_move_cut_short_that_leaves_no_pose_is_tried_once_more_not_learned_for_good():
+    """No pose fits what one stop taught: the person tries once more and is dressed."""
+    world = CutShortWorld(1.5, 0.0, stop_at=1.42)
+    report = world.run(Executive())
+    assert report.success, report.reason
+    assert report.interactions == 2
+    asked = [c.request for c in commands_of(world.log, AskUser)]
+    assert asked[1].wording == 'plain' and 'differently' in asked[1].text
+    kinds = [e.kind for e in world.evidence]
+    assert kinds[0] == 'shortfall' and 'passed' in kinds  # learned, then relaxed
+    # A real limit stops the person again: confirmed, then the episode ends with the reason.
+    world = FakeWorld(1.5, 0.0, min_x=1.42)
+    report = world.run(Executive())
+    assert not report.success and 'no known feasible pose' in report.reason
+    assert report.interactions == 2
+    assert [e.kind for e in world.evidence].count('shortfall') >= 2

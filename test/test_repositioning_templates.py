@@ -100,29 +100,34 @@ def test_shipped_templates_load_and_instantiate():
 
 
 def test_heading_frame_goals_turn_with_the_person():
-    """A heading-frame goal in front of the hand stays in front when the person turns."""
+    """A heading-frame goal beside the shoulder stays there when the person turns."""
     backpack = load_template(CONFIG / 'backpack.yaml')
+    shoulder_goal = backpack.goals[1]
+    assert shoulder_goal.frame == 'heading' and shoulder_goal.body_part == 'torso'
     facing_points = person_points()
-    facing = instantiate(backpack, facing_points)[0]
+    facing = instantiate_goal(shoulder_goal, facing_points)
     turned_points = person_points(heading_angle=math.pi / 2)
-    turned = instantiate(backpack, turned_points)[0]
-    hand = np.asarray(turned_points['right_hand'].position)
-    # Facing +y now, so "in front" is +y of the hand; the offset starts at the hand.
-    assert turned.pose.position[1] - hand[1] == pytest.approx(0.17, abs=1e-6)
-    assert turned.pose.position[2] - hand[2] == pytest.approx(0.19, abs=1e-6)
-    assert facing.pose.position[0] < facing_points['right_hand'].position[0]
+    turned = instantiate_goal(shoulder_goal, turned_points)
+    torso = np.asarray(turned_points['torso'].position)
+    # Facing +y now: "in front" is +y of the torso, the person's right (-y of them) is +x.
+    assert turned.pose.position[1] - torso[1] == pytest.approx(0.05, abs=1e-6)
+    assert turned.pose.position[0] - torso[0] == pytest.approx(0.21, abs=1e-6)
+    facing_torso = np.asarray(facing_points['torso'].position)
+    assert facing.pose.position[0] - facing_torso[0] == pytest.approx(-0.05, abs=1e-6)
 
 
 def test_a_goal_at_the_hand_follows_the_hand_and_needs_it_seen():
     """``at: hand`` starts the offset at the arm's hand; without the hand it says so."""
     backpack = load_template(CONFIG / 'backpack.yaml')
     assert [goal.at for goal in backpack.goals] == ['hand', 'centre', 'hand', 'centre']
-    points = person_points()
-    for goal, side in ((backpack.goals[0], 'right'), (backpack.goals[2], 'left')):
-        placed = instantiate_goal(goal, points)
-        hand = np.asarray(points[f'{side}_hand'].position)
-        # Facing the robot (heading pi): the person's forwards is -x in base.
-        assert np.allclose(placed.pose.position, hand + (-0.17, 0.0, 0.19))
+    for heading_angle in (math.pi, math.pi * 0.8):
+        points = person_points(heading_angle=heading_angle)
+        for goal, side in ((backpack.goals[0], 'right'), (backpack.goals[2], 'left')):
+            placed = instantiate_goal(goal, points)
+            hand = np.asarray(points[f'{side}_hand'].position)
+            # In the robot's axes, turned or not: toward the robot (-x) from the hand, where
+            # a step "forwards" (toward the robot) takes the hand.
+            assert np.allclose(placed.pose.position, hand + (-0.14, 0.0, 0.19))
     parts = person_parts()
     with pytest.raises(MissingPointError, match='right hand, which vision does not see'):
         instantiate_goal(backpack.goals[0], parts)

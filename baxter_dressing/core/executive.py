@@ -360,6 +360,8 @@ class Executive:
                        'pauses': 0, 'replans': 0}
         self.planning_time = 0.0
         self.learned = []
+        self.learned_keys = []   # constraints first learned in this episode
+        self.retried_keys = set()  # of them, those the person was asked to try once more
         self.transcript = []
         self.report = None
 
@@ -732,6 +734,7 @@ class Executive:
             after = {c.key: c for c in self.constraints}[item.key]
             if item.kind == 'shortfall' and before is None:
                 self.learned.append(after.describe())
+                self.learned_keys.append(item.key)
                 self._say(commands, f'Learned: {after.describe()}.')
             elif item.kind == 'shortfall':
                 self._say(commands, f'Confirmed: {after.describe()} '
@@ -746,8 +749,20 @@ class Executive:
         # A pose can be far enough to count as a move (min_move, z weighted) while each axis
         # of it is within the expectation's tolerance: there is nothing to ask, so that pose
         # is set aside and another chosen rather than the episode ended.
+        ignored = set()
         for _ in range(MAX_UNASKABLE_POSES + 1):
-            target = self._choose_pose()
+            target = self._choose_pose(ignored)
+            if target is None and not ignored:
+                ignored = self._doubtful_limits()
+                if ignored:
+                    # A stop short may be a move cut short (hesitation, a slip), not a
+                    # limit: before giving up, the person tries once more, in other words.
+                    # Going past the limit then relaxes it; stopping again confirms it.
+                    self.retried_keys |= ignored
+                    self.plain_words = True
+                    self._say(commands, 'No pose fits what I learned this episode; it may '
+                                        'come from a move cut short: asking once more.')
+                    target = self._choose_pose(ignored)
             if target is None:
                 self._finish(commands, False,
                              'no known feasible pose satisfies what I know of the person')
@@ -768,12 +783,19 @@ class Executive:
         self.pending_requests = requests[1:]
         self._ask(commands, requests[0], reason)
 
-    def _choose_pose(self):
+    def _doubtful_limits(self):
+        """Return the keys of limits learned this episode from one stop, not yet retried."""
+        return {c.key for c in self.constraints
+                if c.key in self.learned_keys and c.key not in self.retried_keys
+                and c.n_satisfied == 0 and c.n_failed == 0}
+
+    def _choose_pose(self, ignored=()):
         """Return a target for the anchor part, or None when no known pose fits."""
+        constraints = [c for c in self.constraints if c.key not in ignored]
         # Another draw can only help while some constraint is neither certain nor dismissed.
-        uncertain = any(0.0 < c.confidence < 1.0 for c in self.constraints)
+        uncertain = any(0.0 < c.confidence < 1.0 for c in constraints)
         for _ in range(self.config.max_selection_attempts if uncertain else 1):
-            active = active_constraints(self.constraints, self.rng)
+            active = active_constraints(constraints, self.rng)
             target = select_pose(self.feasible, self.parts, active, self.rng,
                                  self.config.selection_strategy, self.config.min_move,
                                  excluded=self.excluded)

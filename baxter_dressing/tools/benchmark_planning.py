@@ -20,6 +20,7 @@ import os
 import sys
 import time
 
+from baxter_dressing.bringup_description import camera_pose
 from baxter_dressing.core.body import body_parts_from_skeleton
 from baxter_dressing.core.occupancy import occupancy_voxels
 from baxter_dressing.core.templates import instantiate, load_template
@@ -33,7 +34,7 @@ import numpy as np
 
 PEOPLE = ((1.62, 'standing'), (1.83, 'standing'), (1.75, 'seated'))
 STAGES = ('ik', 'approach', 'setup', 'rrt', 'shorten', 'recheck', 'reference_recheck',
-          'timing')
+          'line_of_sight', 'timing')
 SINGLE_CHECKS, BATCH_CHECKS = 5000, 20000
 BATCH_SIZES = (20, 1000)  # an RRT-Connect edge; a large batch
 
@@ -55,6 +56,14 @@ def goals():
                 yield joints, goal
 
 
+def sight_of(joints):
+    """Return (camera, targets): config/kinect.yaml's camera and this person's head, torso."""
+    camera, _, _ = camera_pose(config_path('kinect.yaml'))
+    parts = body_parts_from_skeleton(joints)
+    return (np.array(camera, dtype=float),
+            np.array([parts['head'].position, parts['torso'].position], dtype=float))
+
+
 def checks_per_second(scene, rng):
     """Return {'single': ..., 'batch <n>': ...} state checks per second, random states."""
     scene.set_person_joints(skeleton_in_base(local_skeleton(1.62), (0.9, 0.0), math.pi))
@@ -74,13 +83,14 @@ def checks_per_second(scene, rng):
     return figures
 
 
-def run_backend(backend, seed=0, repeats=1, time_budget=1.0):
+def run_backend(backend, seed=0, repeats=1, time_budget=1.0, sight_paths=1):
     """Run the benchmark with one collision backend (OMPL seeded before); return figures."""
     rng = np.random.default_rng(seed)
     scene = PlanningScene(urdf_path(), collision_backend=backend)
     template = load_template(config_path('templates', 'hat.yaml'))
-    config = PlannerConfig(time_budget=time_budget)
+    config = PlannerConfig(time_budget=time_budget, sight_paths=sight_paths)
     feasible_times, infeasible_times, lengths, reasons = [], [], [], {}
+    blocked = []
     stages = {stage: [] for stage in STAGES}
     ik_found, ik_none = [], []
     attempted = solved = 0
@@ -88,9 +98,10 @@ def run_backend(backend, seed=0, repeats=1, time_budget=1.0):
         for joints, goal in goals():
             scene.set_person_joints(joints)
             for _ in range(repeats):
-                outcome = plan(scene, NEUTRAL_POSITIONS, goal, config, rng)
+                outcome = plan(scene, NEUTRAL_POSITIONS, goal, config, rng, sight_of(joints))
                 if outcome.feasible:
                     feasible_times.append(outcome.planning_time)
+                    blocked.append(outcome.occluded_fraction)
                     lengths.append(outcome.length)
                     for stage in STAGES:
                         stages[stage].append(outcome.stages.get(stage, 0.0))
@@ -127,6 +138,9 @@ def run_backend(backend, seed=0, repeats=1, time_budget=1.0):
                                'unsolved': 1000 * percentile(ik_none, 50)},
         'checks_per_second': checks,
         'path_length_median_rad': percentile(lengths, 50),
+        'sight_paths': sight_paths,
+        'view_blocked_median': percentile(blocked, 50),
+        'view_blocked_mean': float(np.mean(blocked)) if blocked else float('nan'),
         'map_build_s': statistics['seconds'], 'map_cells': statistics['cells'],
         'map_feasible_cells': statistics['feasible'],
     }
@@ -151,6 +165,9 @@ def rows(figures):
     ] + [(f'state checks per second, {name}', f'{value:.0f}') for name, value in
          checks.items()] + [
         ('median path length', f'{figures["path_length_median_rad"]:.2f} rad'),
+        (f'view of head and torso blocked (clearest of {figures["sight_paths"]}): median',
+         f'{100 * figures["view_blocked_median"]:.1f} % of the path'),
+        ('  mean', f'{100 * figures["view_blocked_mean"]:.1f} % of the path'),
         ('reachability map (hat, 1.62 m)', f'{figures["map_feasible_cells"]} of '
                                            f'{figures["map_cells"]} cells in '
                                            f'{figures["map_build_s"]:.2f} s'),
@@ -165,13 +182,19 @@ def main(argv=None):
     parser.add_argument('--repeats', type=int, default=1, help='plans per goal')
     parser.add_argument('--backend', choices=COLLISION_BACKENDS + ('both',), default='both',
                         help='collision backend(s) to measure (default both)')
+    parser.add_argument('--sight-paths', type=int, default=1,
+                        help='valid paths planned at most for the clearest camera view '
+                             '(arm_planner uses 3; 1, the default, measures planning alone)')
     parser.add_argument('--json', help='also write the figures to this file')
     args = parser.parse_args(argv)
     backends = COLLISION_BACKENDS if args.backend == 'both' else (args.backend,)
     seed_ompl(args.seed + 1)  # once: OMPL's generator cannot be seeded again
     # On shared cores the figures depend on what else runs: the load is printed with them.
     load_before = os.getloadavg()[0]
-    figures = {backend: run_backend(backend, args.seed, args.repeats) for backend in backends}
+    if args.sight_paths < 1:
+        parser.error('--sight-paths must be at least 1')
+    figures = {backend: run_backend(backend, args.seed, args.repeats,
+                                    sight_paths=args.sight_paths) for backend in backends}
     load_after = os.getloadavg()[0]
     table = {backend: rows(values) for backend, values in figures.items()}
     names = [name for name, _ in table[backends[0]]]

@@ -1,10 +1,11 @@
 # A backpack worn on the front: the robot holds each strap loop in front of a hand, the
 # person puts that hand through, the robot slides the strap up the arm to the shoulder and
-# lets go of it there. Offsets are in the person's heading frame (x out of the chest, y to
-# the person's left, z up), so the goals turn with the person. The strap goals sit at the
-# hand (at: hand), wherever the arm is held: hanging, bent, crossed or raised, the loop
-# (0.15 m under the gripper) hangs 0.17 m in front of the hand and 0.04 m above it, where
-# the hand's swing forward (about 0.15 m for the arm's centre to move 0.10 m) takes it.
+# lets go of it there. The shoulder goals are in the person's heading frame (x out of the
+# chest, y to the person's left, z up), so they turn with the person. The strap goals sit
+# at the hand (at: hand), wherever the arm is held: hanging, bent, crossed or raised, the loop
+# (0.15 m under the gripper) hangs 0.14 m from the hand toward the robot and 0.04 m above
+# it, where the hand's swing (about 0.15 m for the arm's centre to move 0.10 m) takes it,
+# and where half of that swing still passes through the loop (0.10 m across).
 # The strap's loop hangs 0.15 m under the gripper (sim/backpack.py): at the shoulder goals
 # the gripper is 0.15 m above the shoulder (the torso joint + 0.21 m to the side, 0.21 m
 # up for a 1.62 m person), just in front of it.
@@ -15,10 +16,12 @@ goals:
   - name: right_strap_at_hand
     body_part: right_arm
     at: hand
-    frame: heading
-    offset: [0.17, 0.0, 0.19]
-    # Gripper z pointing at the person (heading -x): a quarter turn about -y.
-    orientation: [0.0, -0.7071068, 0.0, 0.7071068]
+    # In the robot's axes: the hand goes through toward the robot (a "forwards" step is
+    # toward it, along -x, whichever way the person is turned), so the loop waits there.
+    frame: base
+    offset: [-0.14, 0.0, 0.19]
+    # Gripper z pointing at the person (+x, away from the robot): a quarter turn about y.
+    orientation: [0.0, 0.7071068, 0.0, 0.7071068]
     tolerance: [0.04, 0.04, 0.04, 0.25, 0.25, 0.25, 0.25]
     user_step:
       action: forwards
@@ -35,9 +38,9 @@ goals:
   - name: left_strap_at_hand
     body_part: left_arm
     at: hand
-    frame: heading
-    offset: [0.17, 0.0, 0.19]
-    orientation: [0.0, -0.7071068, 0.0, 0.7071068]
+    frame: base
+    offset: [-0.14, 0.0, 0.19]
+    orientation: [0.0, 0.7071068, 0.0, 0.7071068]
     tolerance: [0.04, 0.04, 0.04, 0.25, 0.25, 0.25, 0.25]
     user_step:
       action: forwards
