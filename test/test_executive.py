@@ -365,3 +365,25 @@ def test_a_move_cut_short_that_leaves_no_pose_is_tried_once_more_not_learned_for
     assert not report.success and 'no known feasible pose' in report.reason
     assert report.interactions == 2
     assert [e.kind for e in world.evidence].count('shortfall') >= 2
+
+
+def test_a_garment_of_several_steps_is_begun_only_where_every_step_can_be_reached():
+    """Off the map, the backpack's first goal is not tried: the person is asked to move."""
+    executive = Executive()
+    points = person_points(1.5, 0.0)
+    executive.handle(BodyParts(0.0, points))
+    executive.handle(Motion(0.0, 'stopped'))
+    commands = executive.handle(Start(0.0, 'u', BACKPACK, feasible_set(0.58)))
+    commands += executive.handle(Tick(0.1))
+    assert not [c for c in commands if isinstance(c, PlanGoal)]
+    (ask,) = [c for c in commands if isinstance(c, AskUser)]
+    assert ask.request.action == 'forwards'
+    assert any('Not every step of the backpack' in line for line in executive.transcript)
+    # On the map: planned at once, as the hat is wherever the person stands.
+    executive = Executive()
+    points = person_points(0.85, 0.0)
+    executive.handle(BodyParts(0.0, points))
+    executive.handle(Motion(0.0, 'stopped'))
+    commands = executive.handle(Start(0.0, 'u', BACKPACK, feasible_set(0.58)))
+    commands += executive.handle(Tick(0.1))
+    assert [c for c in commands if isinstance(c, PlanGoal)]

@@ -39,6 +39,7 @@ from baxter_dressing.core.repositioning import plan_interactions, select_pose
 from baxter_dressing.core.speech import (
     ASK_AGAIN, CANNOT_REACH, request_sentence, SAY_DIFFERENTLY, TRY_ANOTHER_PLACE)
 from baxter_dressing.core.templates import instantiate_goal, MissingPointError
+import numpy as np
 
 # States
 IDLE = 'idle'
@@ -362,6 +363,7 @@ class Executive:
         self.learned = []
         self.learned_keys = []   # constraints first learned in this episode
         self.retried_keys = set()  # of them, those the person was asked to try once more
+        self.whole_template_checked = False  # where the person stands, before the first goal
         self.transcript = []
         self.report = None
 
@@ -698,6 +700,16 @@ class Executive:
             self.unseen_point = str(error)
             return
         self.unseen_point = ''
+        if self.goal_index == 0 and not self.whole_template_checked:
+            self.whole_template_checked = True
+            if len(self.template.goals) > 1 and not self._anchor_on_map():
+                # A garment of several steps is begun only where every step can be reached
+                # (the map is built for all of them): asking the person to move halfway, a
+                # strap on their arm, walks them into the arm that holds it.
+                self._say(commands, f'Not every step of the {self.template.name} can be '
+                                    f'reached from here.')
+                self._reposition(commands, CANNOT_REACH)
+                return
         self.retry_after = None
         replan = self.needs_replan
         if replan:
@@ -782,6 +794,15 @@ class Executive:
             anchor, *target))
         self.pending_requests = requests[1:]
         self._ask(commands, requests[0], reason)
+
+    def _anchor_on_map(self):
+        """Return True when the anchor part stands within one grid cell of a mapped pose."""
+        positions = np.asarray(self.feasible.positions, dtype=float).reshape(-1, 3)
+        if not len(positions):
+            return False
+        anchor = np.asarray(self.parts[self.feasible.anchor_part].position, dtype=float)
+        distances = np.linalg.norm(positions[:, :2] - anchor[:2], axis=1)
+        return bool(distances.min() <= self.feasible.resolution)
 
     def _doubtful_limits(self):
         """Return the keys of limits learned this episode from one stop, not yet retried."""
