@@ -537,6 +537,15 @@ class Executive:
         else:
             self._say(commands, 'The person stopped short of where I asked.')
         if self.request_is_step:
+            if self._step_part_moved(request, record.actual):
+                # The garment is held where the part was (a strap at the hand): moved the
+                # wrong way or part of the way, the part is now elsewhere, and the same step
+                # from there would miss it. The goal is placed and reached again first.
+                self._say(commands, 'I will hold it where you are now and ask again.')
+                self.current_request = None
+                self._wait_for_still()
+                self._try_plan(commands)
+                return
             self._ask(commands, request, self.current_request.reason, is_step=True, again=True)
             return
         # Algorithm 1: back to instantiating the template where the person now is; a new
@@ -546,6 +555,15 @@ class Executive:
         self.reposition_reason = TRY_ANOTHER_PLACE
         self._wait_for_still()
         self._try_plan(commands)
+
+    def _step_part_moved(self, request, actual):
+        """Return True when the step's body part moved more than the position tolerance."""
+        before, after = self.request_start_parts.get(request.body_part), actual.get(
+            request.body_part)
+        if before is None or after is None:
+            return False
+        moved = np.asarray(after.position) - np.asarray(before.position)
+        return float(np.linalg.norm(moved)) > self.config.position_tolerance
 
     def _unanswered(self, commands, why):
         """Count an unanswered request; ask it again or end the episode."""
