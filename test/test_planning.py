@@ -234,3 +234,30 @@ def test_of_several_valid_paths_the_one_blocking_the_camera_least_is_taken(scene
     without = plan(scene, NEUTRAL_POSITIONS, goal, config, np.random.default_rng(0))
     assert without.paths_tried == 1 and without.occluded_fraction == -1.0
     assert outcomes[0].stages.get('line_of_sight', 0.0) > 0.0
+
+
+def test_a_start_touching_the_person_only_is_left_and_nothing_else_is_relaxed(scene):
+    """The person stepped into the arm at the goal: plan out of the contact, not start_invalid."""
+    from baxter_dressing.core.poses import PoseGoal
+    joints = person(0.9)
+    scene.set_person_joints(joints)
+    (goal,) = instantiate(HAT, body_parts_from_skeleton(joints))
+    there = plan(scene, NEUTRAL_POSITIONS, goal, PlannerConfig(), np.random.default_rng(2))
+    assert there.feasible, there.reason
+    at_head = np.asarray(there.positions[-1])
+    # The person leans 4 cm toward the robot and rises 4 cm into the hat: the arm at the
+    # head now touches the person.
+    scene.set_person_joints(person(0.9) + (-0.04, 0.0, 0.04))
+    back = PoseGoal(scene.tip_pose(NEUTRAL_POSITIONS), (0.03,) * 3 + (0.3,) * 4)
+    scene.set_endpoints(at_head, back.pose.position)
+    assert not scene.valid(at_head) and scene.valid_without_person(at_head)
+    refused = plan(scene, at_head, back, PlannerConfig(escape_radius=0.0),
+                   np.random.default_rng(0))
+    assert not refused.feasible and refused.reason == 'start_invalid'
+    left = plan(scene, at_head, back, PlannerConfig(), np.random.default_rng(0))
+    assert left.feasible and left.escaped_start, left.reason
+    assert scene.escape is None  # the relaxation ends with the plan
+    scene.set_endpoints(at_head, back.pose.position)
+    for state in left.positions:
+        if np.max(np.abs(np.asarray(state) - at_head)) > 0.1:
+            assert scene.valid(state)  # beyond the escape, every check as usual

@@ -107,7 +107,12 @@ class ArmPlanner(GuardedNode):
                                 low=1, high=50),
             sight_budget=declare(self, 'sight_budget', 0.1,
                                  'Seconds of planning after which no further path is tried '
-                                 'for a clearer view', low=0.0, high=60.0))
+                                 'for a clearer view', low=0.0, high=60.0),
+            escape_radius=declare(self, 'escape_radius', 0.1,
+                                  'From a start touching the person (and nothing else), '
+                                  'states within this many rad of it on every joint are '
+                                  'checked against the robot only; 0: start_invalid',
+                                  low=0.0, high=0.5))
         camera = declare(self, 'kinect_translation', [0.10, 0.0, 0.80],
                          "The camera's position in base (m), from config/kinect.yaml: the "
                          'view of the person that paths keep clear')
@@ -261,6 +266,8 @@ class ArmPlanner(GuardedNode):
         view = (f', {outcome.occluded_fraction:.0%} of it blocking the camera view of the '
                 f'person (clearest of {outcome.paths_tried})'
                 if outcome.feasible and outcome.occluded_fraction >= 0.0 else '')
+        if outcome.escaped_start:
+            view += '; it starts touching the person and leaves the contact first'
         self.get_logger().info(
             f'plan {request.id}: {"feasible" if outcome.feasible else outcome.reason} in '
             f'{outcome.planning_time * 1000:.0f} ms ({outcome.checks} checks){view}')

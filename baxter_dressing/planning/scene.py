@@ -132,6 +132,7 @@ class PlanningScene:
         self.checks = 0
         self.goal_position = None
         self.start_position = None
+        self.escape = None  # (start, radius): near it the person is not checked (set_escape)
 
     def goal_settings(self):
         """Return the settings that decide whether a goal is valid, for map cache keys."""
@@ -289,6 +290,27 @@ class PlanningScene:
         if self.batch is not None:
             self.batch.set_endpoints(self.start_position, self.goal_position)
 
+    def set_escape(self, start=None, radius=0.0):
+        """
+        Let states within ``radius`` rad (every joint) of ``start`` touch the person.
+
+        For a motion that starts in contact with the person (their hand came through the
+        strap under the gripper): the first stretch away from it is checked against the
+        robot only; everything beyond is checked as usual. ``start=None`` ends it.
+        """
+        self.escape = None if start is None else (np.asarray(start, float), float(radius))
+        if self.batch is not None:
+            self.batch.set_escape(start, radius)
+
+    def valid_without_person(self, positions):
+        """Return True when the arm at ``positions`` collides with nothing but the person."""
+        escape = self.escape
+        self.set_escape(positions, 0.0)
+        try:
+            return bool(self.valid_reference(positions))
+        finally:
+            self.set_escape(*(escape or (None, 0.0)))
+
     def _near_endpoint(self):
         tip = np.asarray(pybullet.getLinkState(self.robot, self.tip,
                                                computeForwardKinematics=True,
@@ -341,6 +363,8 @@ class PlanningScene:
         self.set_arm(positions)
         pybullet.performCollisionDetection(physicsClientId=c)
         near = None
+        escaping = self.escape is not None and float(np.max(np.abs(
+            np.asarray(positions, float) - self.escape[0]))) <= self.escape[1]
         for contact in pybullet.getContactPoints(bodyA=self.robot, physicsClientId=c):
             if contact[8] >= 0.0:
                 continue
@@ -348,6 +372,9 @@ class PlanningScene:
             link = contact[3] if contact[1] == self.robot else contact[4]
             if other == self.robot:
                 return False
+            if escaping and (other in self.grown_bodies or other in self.exact_bodies
+                             or other == self.head_body):
+                continue
             if near is None:
                 near = self._near_endpoint()
             if other in self.grown_bodies and not near:
