@@ -14,7 +14,7 @@ arm_planner:
     velocity_scale: 0.8      # of each joint's velocity limit
     sight_paths: 3           # paths planned at most to keep the camera's view clearest
     sight_budget: 0.1        # s of planning after which no further path is tried for it
-    escape_radius: 0.1       # rad: a start touching the person is left this far robot-only
+    escape_radius: 0.1       # rad: from a start touching the person, no deeper this far
     voxel_size: 0.04         # as vision's
     reachability_cache: ''   # empty: $ROS_HOME/baxter_dressing/reachability
     reachability_resolution: 0.05

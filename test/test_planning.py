@@ -258,6 +258,11 @@ def test_a_start_touching_the_person_only_is_left_and_nothing_else_is_relaxed(sc
     assert left.feasible and left.escaped_start, left.reason
     assert scene.escape is None  # the relaxation ends with the plan
     scene.set_endpoints(at_head, back.pose.position)
+    start_depths = scene._person_depths(at_head)
+    assert start_depths[1] > 0.0  # a link behind the gripper is in the person's body
     for state in left.positions:
         if np.max(np.abs(np.asarray(state) - at_head)) > 0.1:
             assert scene.valid(state)  # beyond the escape, every check as usual
+        else:  # near the start: along or out of the contact, never deeper into the person
+            depths = scene._person_depths(state)
+            assert all(d <= limit + 0.001 for d, limit in zip(depths, start_depths))

@@ -110,8 +110,8 @@ class ArmPlanner(GuardedNode):
                                  'for a clearer view', low=0.0, high=60.0),
             escape_radius=declare(self, 'escape_radius', 0.1,
                                   'From a start touching the person (and nothing else), '
-                                  'states within this many rad of it on every joint are '
-                                  'checked against the robot only; 0: start_invalid',
+                                  'states within this many rad of it on every joint may go '
+                                  'no deeper into the person than it; 0: start_invalid',
                                   low=0.0, high=0.5))
         camera = declare(self, 'kinect_translation', [0.10, 0.0, 0.80],
                          "The camera's position in base (m), from config/kinect.yaml: the "

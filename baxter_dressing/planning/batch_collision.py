@@ -414,10 +414,6 @@ class BatchCollision:
         self.goal_position = (None if goal_position is None
                               else np.asarray(goal_position, float))
 
-    def set_escape(self, start=None, radius=0.0):
-        """Let states within ``radius`` rad (every joint) of ``start`` touch the person."""
-        self.escape = None if start is None else (np.asarray(start, float), float(radius))
-
     # -------------------------------------------------------------- validity
 
     def within_limits(self, states):
@@ -496,11 +492,6 @@ class BatchCollision:
                     away = tips - point
                     near |= _dot(away, away) <= self.approach_radius ** 2
             index = np.flatnonzero(free)
-            escape = getattr(self, 'escape', None)
-            if escape is not None:
-                # Leaving a start that touches the person: robot-only checks near it.
-                escaping = np.max(np.abs(states[index] - escape[0]), axis=1) <= escape[1]
-                index = index[~escaping]
             free[index] = ~self._person_collision(
                 starts[index], ends[index], (hand[0][index], hand[1][index]),
                 (fingers[0][index], fingers[1][index]), near[index])

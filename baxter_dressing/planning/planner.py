@@ -71,8 +71,9 @@ class PlannerConfig:
     sight_paths: int = 1
     sight_budget: float = 0.1
     # A start that touches the person and nothing else (a hand came through the strap under
-    # the gripper) is left by checking states within this many rad of it, on every joint,
-    # against the robot only; 0 refuses such a start (start_invalid).
+    # the gripper) is left through states within this many rad of it, on every joint, that
+    # go no deeper into the person than it (PlanningScene.set_escape); 0 refuses such a
+    # start (start_invalid).
     escape_radius: float = 0.1
 
 

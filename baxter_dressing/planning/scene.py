@@ -40,6 +40,7 @@ ARM_GROUP, STATIC_GROUP, PERSON_GROUP = 1, 2, 4
 REMEMBERED_SOLUTIONS = 64  # recent IK solutions kept as seeds for the next goals
 REMEMBERED_SEEDS = 3  # of them tried first, the nearest to the new goal
 COLLISION_BACKENDS = ('numpy', 'pybullet')
+ESCAPE_SLACK = 0.001  # m: leaving a contact, a state may be this much deeper (contact noise)
 
 
 def _same(a, b):
@@ -132,7 +133,8 @@ class PlanningScene:
         self.checks = 0
         self.goal_position = None
         self.start_position = None
-        self.escape = None  # (start, radius): near it the person is not checked (set_escape)
+        # (start, radius, depths at the start): near it, no deeper into the person (set_escape)
+        self.escape = None
 
     def goal_settings(self):
         """Return the settings that decide whether a goal is valid, for map cache keys."""
@@ -292,24 +294,55 @@ class PlanningScene:
 
     def set_escape(self, start=None, radius=0.0):
         """
-        Let states within ``radius`` rad (every joint) of ``start`` touch the person.
+        Let states within ``radius`` rad (every joint) of ``start`` be as deep in the person.
 
         For a motion that starts in contact with the person (their hand came through the
-        strap under the gripper): the first stretch away from it is checked against the
-        robot only; everything beyond is checked as usual. ``start=None`` ends it.
+        strap under the gripper, or they leaned into the hat): near that start a state may
+        break the person margins, but by no more than the start does, margin by margin
+        (the grown body, the exact one), so the first stretch can only slide along or
+        leave the contact, never push into the person. The robot itself is checked as
+        always, and every state further away as usual. ``start=None`` ends it.
         """
-        self.escape = None if start is None else (np.asarray(start, float), float(radius))
-        if self.batch is not None:
-            self.batch.set_escape(start, radius)
+        if start is None:
+            self.escape = None
+            return
+        start = np.asarray(start, float)
+        self.escape = (start, float(radius), self._person_depths(start))
+
+    def _escaping(self, positions):
+        return self.escape is not None and float(np.max(np.abs(
+            np.asarray(positions, float) - self.escape[0]))) <= self.escape[1]
+
+    def _person_depths(self, positions):
+        """
+        Return (grown, exact): how far (m, >= 0) the arm breaks each person margin.
+
+        Only what the usual rules refuse counts (the gripper may touch the exact body near
+        the goal or start); None when the robot collides with itself.
+        """
+        self.set_arm(positions)
+        pybullet.performCollisionDetection(physicsClientId=self.client)
+        grown = exact = 0.0
+        near = None
+        for contact in pybullet.getContactPoints(bodyA=self.robot, physicsClientId=self.client):
+            if contact[8] >= 0.0:
+                continue
+            other = contact[2] if contact[1] == self.robot else contact[1]
+            link = contact[3] if contact[1] == self.robot else contact[4]
+            if other == self.robot:
+                return None
+            if near is None:
+                near = self._near_endpoint()
+            if other in self.grown_bodies and not near:
+                grown = max(grown, -contact[8])
+            if other in self.exact_bodies and not (near and link in self.gripper_links):
+                exact = max(exact, -contact[8])
+        return grown, exact
 
     def valid_without_person(self, positions):
         """Return True when the arm at ``positions`` collides with nothing but the person."""
-        escape = self.escape
-        self.set_escape(positions, 0.0)
-        try:
-            return bool(self.valid_reference(positions))
-        finally:
-            self.set_escape(*(escape or (None, 0.0)))
+        return (self.within_limits(positions)
+                and self._person_depths(positions) is not None)
 
     def _near_endpoint(self):
         tip = np.asarray(pybullet.getLinkState(self.robot, self.tip,
@@ -327,7 +360,7 @@ class PlanningScene:
         ``check_limits=False`` skips the joint-limit test, for callers (OMPL) whose states
         are inside the bounds by construction.
         """
-        if self.batch is not None:
+        if self.batch is not None and not self._escaping(positions):
             self.checks += 1
             return bool(self.batch.valid(positions, check_limits)[0])
         return self.valid_reference(positions, check_limits)
@@ -336,14 +369,23 @@ class PlanningScene:
         """Return (N,) validity of the states (N, 7), in one batch where the backend can."""
         states = np.asarray(states, dtype=float).reshape(-1, len(self.joints))
         if self.batch is not None:
-            self.checks += len(states)
-            return self.batch.valid(states, check_limits)
+            escaping = np.array([self._escaping(state) for state in states], dtype=bool)
+            ok = np.zeros(len(states), dtype=bool)
+            if (~escaping).any():
+                self.checks += int((~escaping).sum())
+                ok[~escaping] = self.batch.valid(states[~escaping], check_limits)
+            for index in np.flatnonzero(escaping):  # near an escape: pybullet's depths
+                ok[index] = self.valid_reference(states[index], check_limits)
+            return ok
         return np.array([self.valid_reference(state, check_limits) for state in states],
                         dtype=bool)
 
     def first_invalid(self, states):
         """Return the index of the first invalid state of a sequence, or -1 when none is."""
         states = np.asarray(states, dtype=float).reshape(-1, len(self.joints))
+        if self.batch is not None and self.escape is not None:
+            valid = self.valid_batch(states)
+            return -1 if valid.all() else int(np.argmin(valid))
         if self.batch is not None:
             before = self.batch.checks
             index = self.batch.first_invalid(states)
@@ -359,12 +401,15 @@ class PlanningScene:
         self.checks += 1
         if check_limits and not self.within_limits(positions):
             return False
+        if self._escaping(positions):
+            depths, allowed = self._person_depths(positions), self.escape[2]
+            return (depths is not None and allowed is not None
+                    and all(depth <= limit + ESCAPE_SLACK
+                            for depth, limit in zip(depths, allowed)))
         c = self.client
         self.set_arm(positions)
         pybullet.performCollisionDetection(physicsClientId=c)
         near = None
-        escaping = self.escape is not None and float(np.max(np.abs(
-            np.asarray(positions, float) - self.escape[0]))) <= self.escape[1]
         for contact in pybullet.getContactPoints(bodyA=self.robot, physicsClientId=c):
             if contact[8] >= 0.0:
                 continue
@@ -372,9 +417,6 @@ class PlanningScene:
             link = contact[3] if contact[1] == self.robot else contact[4]
             if other == self.robot:
                 return False
-            if escaping and (other in self.grown_bodies or other in self.exact_bodies
-                             or other == self.head_body):
-                continue
             if near is None:
                 near = self._near_endpoint()
             if other in self.grown_bodies and not near:
