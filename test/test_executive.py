@@ -367,25 +367,24 @@ def test_a_move_cut_short_that_leaves_no_pose_is_tried_once_more_not_learned_for
     assert [e.kind for e in world.evidence].count('shortfall') >= 2
 
 
-def test_a_garment_of_several_steps_is_begun_only_where_every_step_can_be_reached():
-    """Off the map, the backpack's first goal is not tried: the person is asked to move."""
+def start_backpack(x):
+    """Start a backpack episode with the person's hips at (x, 0); return (executive, commands)."""
     executive = Executive()
-    points = person_points(1.5, 0.0)
-    executive.handle(BodyParts(0.0, points))
+    executive.handle(BodyParts(0.0, person_points(x, 0.0)))
     executive.handle(Motion(0.0, 'stopped'))
     commands = executive.handle(Start(0.0, 'u', BACKPACK, feasible_set(0.58)))
-    commands += executive.handle(Tick(0.1))
+    return executive, commands + executive.handle(Tick(0.1))
+
+
+def test_a_garment_of_several_steps_is_begun_only_where_every_step_can_be_reached():
+    """Off the map, the backpack's first goal is not tried: the person is asked to move."""
+    executive, commands = start_backpack(1.5)
     assert not [c for c in commands if isinstance(c, PlanGoal)]
     (ask,) = [c for c in commands if isinstance(c, AskUser)]
     assert ask.request.action == 'forwards'
     assert any('Not every step of the backpack' in line for line in executive.transcript)
     # On the map: planned at once, as the hat is wherever the person stands.
-    executive = Executive()
-    points = person_points(0.85, 0.0)
-    executive.handle(BodyParts(0.0, points))
-    executive.handle(Motion(0.0, 'stopped'))
-    commands = executive.handle(Start(0.0, 'u', BACKPACK, feasible_set(0.58)))
-    commands += executive.handle(Tick(0.1))
+    _, commands = start_backpack(0.85)
     assert [c for c in commands if isinstance(c, PlanGoal)]
 
 

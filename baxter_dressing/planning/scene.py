@@ -406,24 +406,7 @@ class PlanningScene:
             return (depths is not None and allowed is not None
                     and all(depth <= limit + ESCAPE_SLACK
                             for depth, limit in zip(depths, allowed)))
-        c = self.client
-        self.set_arm(positions)
-        pybullet.performCollisionDetection(physicsClientId=c)
-        near = None
-        for contact in pybullet.getContactPoints(bodyA=self.robot, physicsClientId=c):
-            if contact[8] >= 0.0:
-                continue
-            other = contact[2] if contact[1] == self.robot else contact[1]
-            link = contact[3] if contact[1] == self.robot else contact[4]
-            if other == self.robot:
-                return False
-            if near is None:
-                near = self._near_endpoint()
-            if other in self.grown_bodies and not near:
-                return False
-            if other in self.exact_bodies and not (near and link in self.gripper_links):
-                return False
-        return True
+        return self._person_depths(positions) == (0.0, 0.0)
 
     def clearance_to_person(self, positions, limit=1.0):
         """Return the smallest distance from the arm to the exact person (m), up to limit."""
