@@ -55,19 +55,10 @@ def pybullet_gap(scene, state):
             for point in pybullet.getClosestPoints(scene.robot, scene.robot, 0.1, a, b,
                                                    physicsClientId=client):
                 gap = min(gap, point[8])
-    near_goal, near_start = scene._near_endpoints()
-    # Near the goal the links behind the gripper may come up to the person, near the start
-    # they keep the clearance; near either the gripper may touch.
-    for body in scene.exact_bodies | scene.grown_bodies:
+    near = scene._near_endpoint()
+    for body in (scene.exact_bodies if near else scene.grown_bodies):
         for point in pybullet.getClosestPoints(scene.robot, body, 0.1, physicsClientId=client):
-            link = point[3]
-            if link not in scene.arm_links:
-                continue
-            gripper = link in scene.gripper_links
-            if gripper and (near_goal or near_start):
-                continue
-            counts = (body in scene.exact_bodies) if near_goal else (body in scene.grown_bodies)
-            if counts:
+            if point[3] in scene.arm_links and not (near and point[3] in scene.gripper_links):
                 gap = min(gap, point[8])
     return gap
 

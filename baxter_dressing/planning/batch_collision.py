@@ -486,15 +486,15 @@ class BatchCollision:
         starts, ends, hand, fingers, tips = self._arm_shapes(arm_frames_batch(states, self.arm))
         free = ~self._self_collision(starts, ends, hand, fingers)
         if free.any():
-            near, near_start = (np.zeros(len(states), bool) for _ in range(2))
-            for point, mask in ((self.goal_position, near), (self.start_position, near_start)):
+            near = np.zeros(len(states), bool)
+            for point in (self.goal_position, self.start_position):
                 if point is not None:
                     away = tips - point
-                    mask |= _dot(away, away) <= self.approach_radius ** 2
+                    near |= _dot(away, away) <= self.approach_radius ** 2
             index = np.flatnonzero(free)
             free[index] = ~self._person_collision(
                 starts[index], ends[index], (hand[0][index], hand[1][index]),
-                (fingers[0][index], fingers[1][index]), near[index], near_start[index])
+                (fingers[0][index], fingers[1][index]), near[index])
         return free
 
     def _self_collision(self, starts, ends, hand, fingers):
@@ -629,15 +629,14 @@ class BatchCollision:
         np.minimum.at(columns, (state, shape), distances)
         return columns, heads
 
-    def _person_collision(self, starts, ends, hand, fingers, near, near_start=None):
+    def _person_collision(self, starts, ends, hand, fingers, near):
         """
         Return (N,) True where the arm meets the person under the planning scene's rules.
 
         Away from the endpoints every link keeps ``clearance`` from the person and
-        max(clearance, head_clearance) from the head; near the goal (``near``) the hand and
+        max(clearance, head_clearance) from the head; near them (``near``) the hand and
         fingers may touch, and the other links keep out of the person and keep
-        ``head_clearance`` from the head; near the start only (``near_start``) the hand
-        and fingers may touch and the other links keep ``clearance`` as far away.
+        ``head_clearance`` from the head.
         """
         columns, heads = self._person_distances(starts, ends, hand, fingers)
         far_column = self.column_radius + self.clearance + self.margin
@@ -646,10 +645,7 @@ class BatchCollision:
         near_head = PERSON_HEAD_RADIUS + self.head_clearance + self.margin
         far_hit = np.any((columns < far_column) | (heads < far_head), axis=1)
         near_hit = np.any((columns[:, :7] < near_column) | (heads[:, :7] < near_head), axis=1)
-        start_hit = np.any((columns[:, :7] < far_column) | (heads[:, :7] < far_head), axis=1)
-        if near_start is None:
-            near_start = np.zeros(len(near), bool)
-        return np.where(near, near_hit, np.where(near_start, start_hit, far_hit))
+        return np.where(near, near_hit, far_hit)
 
     def person_clear_of_robot(self):
         """Return True when the person overlaps none of the robot's fixed parts."""

@@ -332,14 +332,10 @@ class PlanningScene:
             if other == self.robot:
                 return None
             if near is None:
-                near, near_start = self._near_endpoints()
-            gripper = link in self.gripper_links
-            # Near the goal only the gripper may touch and the links behind it may come
-            # close (they carry the garment on); near the start they keep the clearance (a
-            # hand that came through the strap is not brushed on the way out).
-            if other in self.grown_bodies and not (near or (near_start and gripper)):
+                near = self._near_endpoint()
+            if other in self.grown_bodies and not near:
                 grown = max(grown, -contact[8])
-            if other in self.exact_bodies and not ((near or near_start) and gripper):
+            if other in self.exact_bodies and not (near and link in self.gripper_links):
                 exact = max(exact, -contact[8])
         return grown, exact
 
@@ -348,13 +344,14 @@ class PlanningScene:
         return (self.within_limits(positions)
                 and self._person_depths(positions) is not None)
 
-    def _near_endpoints(self):
-        """Return (near the goal, near the start): the tip within approach_radius of each."""
+    def _near_endpoint(self):
         tip = np.asarray(pybullet.getLinkState(self.robot, self.tip,
                                                computeForwardKinematics=True,
                                                physicsClientId=self.client)[4])
-        return tuple(point is not None and np.linalg.norm(tip - point) <= self.approach_radius
-                     for point in (self.goal_position, self.start_position))
+        for point in (self.goal_position, self.start_position):
+            if point is not None and np.linalg.norm(tip - point) <= self.approach_radius:
+                return True
+        return False
 
     def valid(self, positions, check_limits=True):
         """
