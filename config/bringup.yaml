@@ -50,6 +50,7 @@ arguments:
   seed: [[skeleton_publisher, seed], [executive, seed], [arm_planner, seed]]
   reachability_cache: [[arm_planner, reachability_cache]]
   tracking_loss_after_motion: [[skeleton_publisher, tracking_loss_after_motion]]
+  occlusion: [[skeleton_publisher, occlusion]]
   auto_start: [[executive, auto_start]]   # ros2 launch: start once the person is seen
   web_port: [[caregiver_web, port]]
   web_host: [[caregiver_web, host]]
@@ -76,6 +77,7 @@ argument_types:
   seed: [integer, 'seed of the person, the executive and the planner']
   reachability_cache: [string, 'folder of cached reachability maps']
   tracking_loss_after_motion: [double, 'lose tracking this long after the arm first moves']
+  occlusion: [bool, 'the simulated Kinect loses the joints behind the arm and the garment']
   auto_start: [bool, 'start an episode as soon as the person is seen']
   web_port: [integer, 'TCP port of the caregiver page']
   web_host: [string, 'address of the caregiver page (not localhost: needs web_token)']

@@ -247,12 +247,7 @@ def test_a_node_that_cannot_start_ends_the_bringup_with_the_reason(tmp_path, map
 
 @pytest.mark.parametrize('person', [
     {'arms': 'bent'},
-    # Known and open (issue 13): pulling the left strap up a hanging arm, the wrist or lower
-    # forearm sometimes brushes the person's forearm, raised through the loop next to it
-    # (in 2 of about 5 runs here); the planner's voxel model does not see it coming.
-    pytest.param({'arms': 'hanging'}, marks=pytest.mark.xfail(
-        reason='the wrist may brush a hanging arm raised through the strap (issue 13)',
-        strict=False)),
+    {'arms': 'hanging'},
     {'arms': 'crossed'},
     {'arms': 'bent', 'heading_degrees': 143, 'start': [1.05, -0.5]}],
     ids=['bent', 'hanging', 'crossed', 'turned'])
@@ -263,7 +258,9 @@ def test_backpack_both_straps_end_on_the_shoulders(tmp_path, maps, person):
     Whichever way the person holds their arms or is turned: the straps are held at the
     hands, on the way a step "forwards" takes them (held at the arm's centre, hanging and
     crossed arms missed the loops; held ahead in the person's own frame, a turned person's
-    hand passed beside it).
+    hand passed beside it). No link behind the gripper touches the person: held level, a
+    hanging arm's hand swung on past the loop into the wrist (2 of 5 runs); the gripper now
+    points down at 45 degrees, with the wrist above and behind the loop.
     """
     person = profile(tmp_path, name='backpack_person', **person)
     code, report, output = episode(tmp_path, maps, '--profile', person,
@@ -272,6 +269,7 @@ def test_backpack_both_straps_end_on_the_shoulders(tmp_path, maps, person):
     assert report['garment_worn'] is True, report
     assert report['goals_done'] == report['goals_total'] == 4
     assert report['interactions'] >= 2  # the two user steps, at least
-    assert 'touched' not in report['reason']
+    assert 'touched' not in report['reason'] and report['min_arm_body_distance'] > 0.0
     log = (output / 'logs' / 'arm_sim.log').read_text()
+    assert 'arm touching the person' not in log
     assert 'right strap threaded' in log and 'left strap on_shoulder' in log

@@ -317,7 +317,7 @@ def test_a_goal_at_the_hand_waits_for_the_hand_and_then_plans_at_it():
     (plan,) = [c for c in executive.handle(Tick(0.5)) if isinstance(c, PlanGoal)]
     assert not plan.replan  # waiting for the hand is not a replan
     hand = np.asarray(points['right_hand'].position)
-    assert np.allclose(plan.goal.pose.position, hand + (-0.14, 0.0, 0.19))
+    assert np.allclose(plan.goal.pose.position, hand + (-0.18, 0.0, 0.19))
     # A person whose hand vision never sees: the wait ends and says why.
     executive = Executive(ExecutiveConfig(still_timeout=2.0))
     executive.handle(BodyParts(0.0, parts))
@@ -419,7 +419,7 @@ def test_a_step_done_the_wrong_way_places_the_strap_again_before_asking_again():
     (replan,) = [c for c in see(moved) if isinstance(c, PlanGoal)]
     assert replan.goal.name == 'right_strap_at_hand'
     hand = np.asarray(moved['right_hand'].position)
-    assert np.allclose(replan.goal.pose.position, hand + (-0.14, 0.0, 0.19))
+    assert np.allclose(replan.goal.pose.position, hand + (-0.18, 0.0, 0.19))
     executive.handle(PlanResult(replan.token, True, duration=1.0))
     executive.handle(ExecutionAccepted(replan.token))
     commands = executive.handle(ExecutionFinished(replan.token, True))

@@ -153,3 +153,62 @@ def test_a_gripper_held_in_front_of_the_face_hides_the_head():
     capsules = [(point + [0.0, -0.3, 0.0], point, 0.06)]
     hidden = hidden_joints(person(), camera, capsules)
     assert hidden[JOINT_INDEX['head']]
+
+
+def test_the_held_hat_hides_what_is_behind_it():
+    """The hat, rim on the tip and level, is a disc of its radius and height above the tip."""
+    from baxter_dressing.core.geometry import matrix_from_quaternion
+    from baxter_dressing.sim.hat_shape import HAT_HEIGHT, HAT_RADIUS
+    from baxter_dressing.sim.occlusion import garment_capsules, HAT_LEVEL_TIP
+    assert garment_capsules(None, np.eye(4)) == []
+    tip = np.eye(4)
+    tip[:3, :3] = matrix_from_quaternion(HAT_LEVEL_TIP)
+    tip[:3, 3] = (0.5, 0.0, 0.5)
+    hat = garment_capsules('hat', tip)
+    for start, end, radius in hat:
+        assert radius == pytest.approx(HAT_HEIGHT / 2.0)
+        assert start[2] == pytest.approx(0.5 + HAT_HEIGHT / 2.0) == end[2]  # level, crown up
+        assert np.linalg.norm(end - start) / 2.0 + radius == pytest.approx(HAT_RADIUS)
+    camera = np.array([0.0, 0.0, 0.54])
+    joints = np.array([[1.0, 0.0, 0.54],    # straight behind the crown: hidden
+                       [1.0, 0.0, 0.75],    # well above the hat: seen
+                       [1.0, 0.16, 0.54]])  # beside it (the ray passes 8 cm off centre)
+    assert hidden_joints(joints, camera, hat).tolist() == [True, False, True]
+    beside = np.array([[1.0, 0.25, 0.54]])
+    assert not hidden_joints(beside, camera, hat).any()
+
+
+def test_a_strap_hides_what_is_behind_its_band_not_its_loop():
+    """The strap hangs to its loop; through the loop's opening a hand is still seen."""
+    from baxter_dressing.sim.backpack import LOOP_DROP, LOOP_RADIUS
+    from baxter_dressing.sim.occlusion import garment_capsules
+    tip = np.eye(4)
+    tip[:3, 3] = (0.7, -0.3, 0.2)
+    strap = garment_capsules('strap', tip)
+    loop_centre = np.array([0.7, -0.3, 0.2 - LOOP_DROP])
+    camera = np.array([0.0, -0.3, 0.2 - LOOP_DROP])
+    through = loop_centre + (0.3, 0.0, 0.0)  # seen through the opening
+    behind_band = loop_centre + (0.3, LOOP_RADIUS, 0.0)
+    behind_strap = np.array([1.0, -0.3, 0.2 - LOOP_DROP / 3.0])
+    camera_level = [camera, camera + (0.0, LOOP_RADIUS, 0.0),
+                    np.array([0.0, -0.3, 0.2 - LOOP_DROP / 3.0])]
+    for joint, eye, expected in zip((through, behind_band, behind_strap), camera_level,
+                                    (False, True, True)):
+        assert hidden_joints([joint], eye, strap).tolist() == [expected]
+    with pytest.raises(ValueError, match='unknown held garment'):
+        garment_capsules('scarf', tip)
+
+
+def test_what_the_gripper_holds_comes_from_the_garment_record():
+    """The hat while held; a strap while held or being pulled up the arm; else nothing."""
+    from baxter_dressing.core.records import GarmentRecord
+    from baxter_dressing.sim.occlusion import held_garment
+    cases = [(('hat', 'held'), 'hat'), (('hat', 'falling'), None), (('hat', 'on_head'), None),
+             (('backpack', 'right strap held, left strap waiting'), 'strap'),
+             (('backpack', 'right strap threaded, left strap waiting'), 'strap'),
+             (('backpack', 'right strap on_shoulder, left strap held'), 'strap'),
+             (('backpack', 'right strap on_shoulder, left strap on_shoulder'), None),
+             (('backpack', 'right strap loose, left strap waiting'), None),
+             (('none', 'no garment'), None)]
+    for (garment, state), expected in cases:
+        assert held_garment(GarmentRecord(garment, state)) == expected, state

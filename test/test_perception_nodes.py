@@ -116,3 +116,61 @@ def test_bad_requests_do_not_stop_the_person(tmp_path):
             lambda: 'rejected request' in perception.processes[0].log(), 5), perception.logs()
     finally:
         perception.close()
+
+
+# An arm pose whose gripper tip is just under the camera's line to the head of a 1.62 m
+# person at 0.9 m: the bare arm misses that line by 2 cm, the held hat covers it by 2 cm.
+HAT_BEFORE_THE_FACE = (0.482, 0.881, 3.015, 2.618, 1.144, -1.327, -3.012)
+
+
+def test_the_hat_in_the_gripper_hides_the_head_from_the_kinect(tmp_path):
+    """With occlusion, the held hat hides the head; once it is on the head, it does not."""
+    import math
+    from baxter_dressing.core.body import JOINT_INDEX
+    from baxter_dressing.core.records import GarmentRecord
+    from baxter_dressing.robot_model import RIGHT_ARM_JOINTS
+    from baxter_dressing.nodes.common import SENSOR
+    from sensor_msgs.msg import JointState
+    node_process = NodeProcess(
+        'skeleton_publisher', {'profile': 'standing_162', 'start_override': '0.9,0.0',
+                               'limits_override': 'none', 'occlusion': True}, tmp_path,
+        extra_args=['--params-file', 'config/kinect.yaml'])
+    client = Client()
+    try:
+        frames = []
+        client.node.create_subscription(PoseArray, 'skeleton', frames.append, SENSOR)
+        arm = client.node.create_publisher(JointState, 'robot/joint_states', SENSOR)
+        garment = client.node.create_publisher(String, 'sim/garment', LATCHED)
+
+        def publish_arm():
+            arm.publish(JointState(name=list(RIGHT_ARM_JOINTS),
+                                   position=list(HAT_BEFORE_THE_FACE)))
+        client.node.create_timer(0.05, publish_arm)
+
+        def head_hidden(count=15):
+            """Spin for fresh frames; return the share of them without the head."""
+            start = len(frames)
+            assert client.spin_until(lambda: len(frames) >= start + count, 10), (
+                node_process.log())
+            head = [frames[i].poses[JOINT_INDEX['head']].position.x
+                    for i in range(start, start + count)]
+            return sum(math.isnan(x) for x in head) / count
+
+        assert client.spin_until(lambda: garment.get_subscription_count() > 0, 20), (
+            node_process.log())
+        client.spin_for(0.5)
+        assert head_hidden() == 0.0  # the bare arm: the head is seen
+        garment.publish(String(data=encode(GarmentRecord('hat', 'held', None, 0.0, True))))
+        client.spin_for(0.3)
+        assert head_hidden() == 1.0  # the hat in the gripper: hidden in every frame
+        garment.publish(String(data='{"schema": "baxter_dressing/garment/1"}'))
+        assert client.spin_until(
+            lambda: 'rejected /sim/garment record' in node_process.log(), 5), node_process.log()
+        assert head_hidden() == 1.0  # a bad record changes nothing
+        garment.publish(String(data=encode(GarmentRecord('hat', 'on_head', True, 1.0, False))))
+        client.spin_for(0.3)
+        assert head_hidden() == 0.0  # on the head, the hat hides nothing of the joints
+        assert node_process.alive()
+    finally:
+        client.close()
+        node_process.stop()

@@ -258,11 +258,43 @@ def test_a_start_touching_the_person_only_is_left_and_nothing_else_is_relaxed(sc
     assert left.feasible and left.escaped_start, left.reason
     assert scene.escape is None  # the relaxation ends with the plan
     scene.set_endpoints(at_head, back.pose.position)
-    start_depths = scene._person_depths(at_head)
+    start_depths = scene._contact_depths(at_head)
     assert start_depths[1] > 0.0  # a link behind the gripper is in the person's body
     for state in left.positions:
         if np.max(np.abs(np.asarray(state) - at_head)) > 0.1:
             assert scene.valid(state)  # beyond the escape, every check as usual
         else:  # near the start: along or out of the contact, never deeper into the person
-            depths = scene._person_depths(state)
+            depths = scene._contact_depths(state)
             assert all(d <= limit + 0.001 for d, limit in zip(depths, start_depths))
+
+
+def test_an_arm_pushed_against_the_pedestal_is_planned_out_not_refused(scene):
+    """
+    The person's hand swung into the compliant arm and pushed it onto the pedestal.
+
+    Measured in a backpack episode (the upper forearm 3.2 cm into the pedestal's capsule):
+    refusing that start as start_invalid made the executive ask the person, strap on the
+    arm, to move again and again. It is left as a contact with the person is, never deeper;
+    a start deep in the robot's own body (wrong joint states) is still refused.
+    """
+    from baxter_dressing.core.poses import PoseGoal
+    scene.set_person_voxels(np.empty((0, 3)), 0.04)
+    pushed = np.array([0.729, 0.823, -0.14, -0.048, 0.105, -1.235, 0.061])
+    back = PoseGoal(scene.tip_pose(NEUTRAL_POSITIONS), (0.03,) * 3 + (0.3,) * 4)
+    scene.set_endpoints(pushed, back.pose.position)
+    start_depths = scene._contact_depths(pushed)
+    assert 0.02 < start_depths[2] < 0.05 and not scene.valid(pushed)
+    refused = plan(scene, pushed, back, PlannerConfig(escape_radius=0.0),
+                   np.random.default_rng(0))
+    assert refused.reason == 'start_invalid'
+    left = plan(scene, pushed, back, PlannerConfig(), np.random.default_rng(0))
+    assert left.feasible and left.escaped_start, left.reason
+    scene.set_endpoints(pushed, back.pose.position)
+    for state in left.positions:
+        if np.max(np.abs(np.asarray(state) - pushed)) > 0.1:
+            assert scene.valid(state)
+        else:
+            assert scene._contact_depths(state)[2] <= start_depths[2] + 0.001
+    folded = [0.0, 0.8, 0.0, 2.6, 0.0, 2.0, 0.0]  # 0.21 m into itself
+    assert plan(scene, folded, back, PlannerConfig(),
+                np.random.default_rng(0)).reason == 'start_invalid'

@@ -127,7 +127,7 @@ def test_a_goal_at_the_hand_follows_the_hand_and_needs_it_seen():
             hand = np.asarray(points[f'{side}_hand'].position)
             # In the robot's axes, turned or not: toward the robot (-x) from the hand, where
             # a step "forwards" (toward the robot) takes the hand.
-            assert np.allclose(placed.pose.position, hand + (-0.14, 0.0, 0.19))
+            assert np.allclose(placed.pose.position, hand + (-0.18, 0.0, 0.19))
     parts = person_parts()
     with pytest.raises(MissingPointError, match='right hand, which vision does not see'):
         instantiate_goal(backpack.goals[0], parts)

@@ -7,12 +7,13 @@ Publishes what a Kinect skeleton tracker would on /skeleton, answers requests fr
 joints on /sim/user/skeleton for the simulated arm. A real tracker replaces this node.
 
 With ``occlusion`` the Kinect does not see joints behind the robot's right arm (from
-/robot/joint_states, sim/occlusion.py): they go out with all three coordinates NaN, as the
+/robot/joint_states) or behind the garment it holds (the hat or a strap, from arm_sim's
+/sim/garment; sim/occlusion.py): they go out with all three coordinates NaN, as the
 driver contract says a tracker reports a joint it does not see.
 """
 
 from baxter_dressing.core.constraints import parse_constraint
-from baxter_dressing.core.records import decode, RecordError, RequestRecord
+from baxter_dressing.core.records import decode, GarmentRecord, RecordError, RequestRecord
 from baxter_dressing.nodes.common import (
     declare, GuardedNode, LATCHED, RateLimitedLog, RELIABLE, run, SENSOR, SENSOR_IN,
     StartupError)
@@ -20,8 +21,8 @@ from baxter_dressing.nodes.conversions import joints_to_pose_array
 from baxter_dressing.nodes.vision import rotation_from_rpy
 from baxter_dressing.resources import named_config
 from baxter_dressing.robot_model import (
-    NEUTRAL_POSITIONS, right_arm_capsules, RIGHT_ARM_JOINTS)
-from baxter_dressing.sim.occlusion import hidden_joints
+    NEUTRAL_POSITIONS, right_arm_capsules, right_arm_frames, RIGHT_ARM_JOINTS)
+from baxter_dressing.sim.occlusion import garment_capsules, held_garment, hidden_joints
 from baxter_dressing.sim.simulated_user import (
     kinect_observation, load_profile, ProfileError, SimulatedUser)
 from geometry_msgs.msg import PoseArray
@@ -71,8 +72,8 @@ class SkeletonPublisher(GuardedNode):
         self.loss_duration = declare(self, 'tracking_loss_duration', 2.0,
                                      'How long tracking stays lost (s)', low=0.0, high=3600.0)
         self.occlusion = declare(self, 'occlusion', False,
-                                 "Hide the joints behind the robot's arm, as a depth camera "
-                                 'would (reported NaN)')
+                                 "Hide the joints behind the robot's arm and the garment it "
+                                 'holds, as a depth camera would (reported NaN)')
         try:
             profile = load_profile(named_config(profile_name, 'users'))
             if start_override:
@@ -100,10 +101,13 @@ class SkeletonPublisher(GuardedNode):
                                  self.on_arm_status, RELIABLE)
         self.create_subscription(String, 'dressing/state', self.on_episode_state, LATCHED)
         self.arm_capsules = right_arm_capsules(NEUTRAL_POSITIONS)
+        self.tip_frame = right_arm_frames(NEUTRAL_POSITIONS)[-1]
+        self.held = None  # what the gripper holds, by /sim/garment: hat, strap or None
         self.hidden_frames = 0
         if self.occlusion:
             self.create_subscription(JointState, 'robot/joint_states', self.on_joint_states,
                                      SENSOR_IN)
+            self.create_subscription(String, 'sim/garment', self.on_garment, LATCHED)
         self.create_timer(1.0 / rate, self.on_frame)
         self.get_logger().info(
             f'simulated user {profile.name}: {profile.height:.2f} m {profile.posture}, hips at '
@@ -146,6 +150,14 @@ class SkeletonPublisher(GuardedNode):
         if None in values or not np.all(np.isfinite(values)):
             return
         self.arm_capsules = right_arm_capsules(values)
+        self.tip_frame = right_arm_frames(values)[-1]
+
+    def on_garment(self, message):
+        """Note what the gripper holds, which hides the person too; bad records are logged."""
+        try:
+            self.held = held_garment(decode(message.data, GarmentRecord))
+        except (RecordError, ValueError) as error:
+            self._complaints.warn('garment', f'rejected /sim/garment record: {error}')
 
     def _tracked(self, now):
         since = now - self.started
@@ -169,7 +181,8 @@ class SkeletonPublisher(GuardedNode):
         seen = kinect_observation(joints, self.translation, self.rotation, self.rng,
                                   self.joint_jitter)
         if self.occlusion:
-            hidden = hidden_joints(joints, self.translation, self.arm_capsules)
+            occluders = self.arm_capsules + garment_capsules(self.held, self.tip_frame)
+            hidden = hidden_joints(joints, self.translation, occluders)
             if hidden.any():
                 self.hidden_frames += 1
                 seen[hidden] = np.nan

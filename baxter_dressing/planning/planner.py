@@ -48,7 +48,7 @@ class PlanOutcome:
     occluded_fraction: float = -1.0  # of the path's states blocking the camera; -1 unknown
     paths_tried: int = 0  # valid paths planned to choose the clearest view from
     sight_fractions: list = field(default_factory=list)  # each valid path's, in order
-    escaped_start: bool = False  # the start touched the person and the path left it
+    escaped_start: bool = False  # the start was in contact and the path left it
 
 
 @dataclass
@@ -70,10 +70,10 @@ class PlannerConfig:
     # planning has taken less than ``sight_budget`` s, and the clearest one is taken.
     sight_paths: int = 1
     sight_budget: float = 0.1
-    # A start that touches the person and nothing else (a hand came through the strap under
-    # the gripper) is left through states within this many rad of it, on every joint, that
-    # go no deeper into the person than it (PlanningScene.set_escape); 0 refuses such a
-    # start (start_invalid).
+    # A start in contact (a hand came through the strap under the gripper; the person pushed
+    # the arm against the pedestal) is left through states within this many rad of it, on
+    # every joint, that go no deeper into the person or the robot than it
+    # (PlanningScene.set_escape); 0 refuses such a start (start_invalid).
     escape_radius: float = 0.1
 
 
@@ -185,13 +185,14 @@ def plan(scene, start, goal, config, rng, sight=None):
     """
     Plan from joint positions ``start`` to the PoseGoal ``goal``; return a PlanOutcome.
 
-    As _plan; a start in contact with the person only is left as PlannerConfig's
-    ``escape_radius`` allows (``escaped_start`` says so).
+    As _plan; a start in contact (with the person, or a little with the robot's own body:
+    PlanningScene.escapable) is left as PlannerConfig's ``escape_radius`` allows
+    (``escaped_start`` says so).
     """
     clamped = within_limits(scene, start)
     scene.set_endpoints(clamped, goal.pose.position)  # validity as _plan will judge it
     escape = (config.escape_radius > 0.0 and not scene.valid(clamped)
-              and scene.valid_without_person(clamped))
+              and scene.escapable(clamped))
     if not escape:
         return _plan(scene, start, goal, config, rng, sight)
     scene.set_escape(clamped, config.escape_radius)

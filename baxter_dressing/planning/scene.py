@@ -41,6 +41,10 @@ REMEMBERED_SOLUTIONS = 64  # recent IK solutions kept as seeds for the next goal
 REMEMBERED_SEEDS = 3  # of them tried first, the nearest to the new goal
 COLLISION_BACKENDS = ('numpy', 'pybullet')
 ESCAPE_SLACK = 0.001  # m: leaving a contact, a state may be this much deeper (contact noise)
+# m: the deepest the arm may be in the robot's own body at a start that is still left
+# (set_escape). A compliant arm pushed by the person, or capsules fused a little wider than
+# the links, reads a few centimetres; deeper, the joint states are wrong, not the arm.
+ESCAPE_ROBOT_DEPTH = 0.05
 
 
 def _same(a, b):
@@ -294,35 +298,38 @@ class PlanningScene:
 
     def set_escape(self, start=None, radius=0.0):
         """
-        Let states within ``radius`` rad (every joint) of ``start`` be as deep in the person.
+        Let states within ``radius`` rad (every joint) of ``start`` be as deep in contact.
 
-        For a motion that starts in contact with the person (their hand came through the
-        strap under the gripper, or they leaned into the hat): near that start a state may
-        break the person margins, but by no more than the start does, margin by margin
-        (the grown body, the exact one), so the first stretch can only slide along or
-        leave the contact, never push into the person. The robot itself is checked as
-        always, and every state further away as usual. ``start=None`` ends it.
+        For a motion that starts in contact: with the person (their hand came through the
+        strap under the gripper, or they leaned into the hat), or with the robot's own body
+        (the person's arm pushed the compliant arm against the pedestal, or the fused
+        capsules overlap a hair where the real links do not). Near that start a state may
+        break each margin by no more than the start does, margin by margin (the grown
+        person, the exact one, the robot itself), so the first stretch can only slide along
+        or leave the contact, never push deeper. Every state further away is checked as
+        usual. ``start=None`` ends it.
         """
         if start is None:
             self.escape = None
             return
         start = np.asarray(start, float)
-        self.escape = (start, float(radius), self._person_depths(start))
+        self.escape = (start, float(radius), self._contact_depths(start))
 
     def _escaping(self, positions):
         return self.escape is not None and float(np.max(np.abs(
             np.asarray(positions, float) - self.escape[0]))) <= self.escape[1]
 
-    def _person_depths(self, positions):
+    def _contact_depths(self, positions):
         """
-        Return (grown, exact): how far (m, >= 0) the arm breaks each person margin.
+        Return (grown, exact, robot): how far (m, >= 0) the arm breaks each margin.
 
         Only what the usual rules refuse counts (the gripper may touch the exact body near
-        the goal or start); None when the robot collides with itself.
+        the goal or start); ``robot`` is the deepest contact of the arm with the robot
+        itself (its other links, torso, pedestal, other arm).
         """
         self.set_arm(positions)
         pybullet.performCollisionDetection(physicsClientId=self.client)
-        grown = exact = 0.0
+        grown = exact = robot = 0.0
         near = None
         for contact in pybullet.getContactPoints(bodyA=self.robot, physicsClientId=self.client):
             if contact[8] >= 0.0:
@@ -330,19 +337,28 @@ class PlanningScene:
             other = contact[2] if contact[1] == self.robot else contact[1]
             link = contact[3] if contact[1] == self.robot else contact[4]
             if other == self.robot:
-                return None
+                robot = max(robot, -contact[8])
+                continue
             if near is None:
                 near = self._near_endpoint()
             if other in self.grown_bodies and not near:
                 grown = max(grown, -contact[8])
             if other in self.exact_bodies and not (near and link in self.gripper_links):
                 exact = max(exact, -contact[8])
-        return grown, exact
+        return grown, exact, robot
 
     def valid_without_person(self, positions):
         """Return True when the arm at ``positions`` collides with nothing but the person."""
+        return self.within_limits(positions) and self._contact_depths(positions)[2] == 0.0
+
+    def escapable(self, positions):
+        """
+        Return True when a start at ``positions`` may be left through set_escape.
+
+        It is within the joint limits, and no deeper than ESCAPE_ROBOT_DEPTH in the robot.
+        """
         return (self.within_limits(positions)
-                and self._person_depths(positions) is not None)
+                and self._contact_depths(positions)[2] <= ESCAPE_ROBOT_DEPTH)
 
     def _near_endpoint(self):
         tip = np.asarray(pybullet.getLinkState(self.robot, self.tip,
@@ -402,11 +418,10 @@ class PlanningScene:
         if check_limits and not self.within_limits(positions):
             return False
         if self._escaping(positions):
-            depths, allowed = self._person_depths(positions), self.escape[2]
-            return (depths is not None and allowed is not None
-                    and all(depth <= limit + ESCAPE_SLACK
-                            for depth, limit in zip(depths, allowed)))
-        return self._person_depths(positions) == (0.0, 0.0)
+            allowed = self.escape[2]
+            return all(depth <= limit + ESCAPE_SLACK
+                       for depth, limit in zip(self._contact_depths(positions), allowed))
+        return self._contact_depths(positions) == (0.0, 0.0, 0.0)
 
     def clearance_to_person(self, positions, limit=1.0):
         """Return the smallest distance from the arm to the exact person (m), up to limit."""

@@ -12,12 +12,11 @@ import math
 
 from baxter_dressing.core.occupancy import BODY_CAPSULES, body_capsules, HEAD_RADIUS
 from baxter_dressing.robot_model import ARM_JOINTS, NEUTRAL_POSITIONS
+from baxter_dressing.sim.hat_shape import HAT_HEIGHT, HAT_RADIUS
 from baxter_dressing.sim.human_model import BASE_HEIGHT
 import numpy as np
 import pybullet
 
-HAT_RADIUS = 0.085
-HAT_HEIGHT = 0.08
 HAT_MASS = 0.08
 HAT_WALL_SEGMENTS = 12
 HOLDING_TORQUE = 500.0  # N m: the joints hold their commanded positions rigidly

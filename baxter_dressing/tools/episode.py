@@ -337,6 +337,9 @@ def build_parser():
     parser.add_argument('--tracking-loss-after-motion', type=float, default=-1.0,
                         help='lose tracking for 2 s this many simulated seconds after the '
                              'arm first starts moving (the arm occluding the Kinect)')
+    parser.add_argument('--occlusion', action='store_true',
+                        help='the simulated Kinect loses the joints behind the arm and the '
+                             'garment it holds, as a depth camera does')
     parser.add_argument('--reachability-cache', default='',
                         help='folder of cached maps (default: $ROS_HOME/baxter_dressing/...)')
     parser.add_argument('--timeout', type=float, default=300.0, help='wall seconds at most')
@@ -427,6 +430,7 @@ def run(args):
         'seed': args.seed, 'reachability_cache': args.reachability_cache,
         'tracking_loss_after_motion': (args.tracking_loss_after_motion
                                        if args.tracking_loss_after_motion >= 0 else ''),
+        'occlusion': True if args.occlusion else '',
         'web_port': web_port(args),
         'language': args.language,
         # Without an audio device every utterance is a WAV beside the report.

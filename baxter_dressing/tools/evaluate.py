@@ -524,6 +524,9 @@ def main(argv=None):
                              'distributions, a hat episode each and the backpack for those '
                              'who stand')
     parser.add_argument('--seed', type=int, default=0, help='seed of the population')
+    parser.add_argument('--occlusion', action='store_true',
+                        help='every episode with the simulated Kinect losing the joints '
+                             'behind the arm and the garment it holds')
     parser.add_argument('--jobs', type=int, default=1, metavar='N',
                         help='episodes at once, each in its own ROS domain (default 1)')
     parser.add_argument('--shard', type=parse_shard, default=None, metavar='K/N',
@@ -556,6 +559,10 @@ def main(argv=None):
     cache = output / 'reachability'
     began = time.monotonic()
     units = population_units(args, output) if args.population else paper_units(args, output)
+    if args.occlusion:
+        for unit in units:
+            for episode in unit.episodes:
+                episode['extra'] = [*episode['extra'], '--occlusion']
     if args.shard:
         units = shard_of(units, args.shard)
     rows = run_units(units, args.jobs, cache, args.real_time_factor)

@@ -3,9 +3,13 @@
 # lets go of it there. The shoulder goals are in the person's heading frame (x out of the
 # chest, y to the person's left, z up), so they turn with the person. The strap goals sit
 # at the hand (at: hand), wherever the arm is held: hanging, bent, crossed or raised, the loop
-# (0.15 m under the gripper) hangs 0.14 m from the hand toward the robot and 0.04 m above
-# it, where the hand's swing (about 0.15 m for the arm's centre to move 0.10 m) takes it,
-# and where half of that swing still passes through the loop (0.10 m across).
+# (0.15 m under the gripper) hangs 0.18 m from the hand toward the robot and 0.04 m above
+# it, where the hand's swing takes it: about 0.15 m (bent) to 0.25 m (hanging) for the
+# arm's centre to move 0.10 m, and the loop is 0.10 m across. The gripper points down at
+# 45 degrees, so its wrist and forearm are above and behind the loop, out of the way of a
+# hand that swings on past it (measured on the simulated people: 5 cm or more between the
+# hand and any link behind the gripper at the asked step, 1 cm at a 40 % overshoot; held
+# level 0.14 m away, a hanging arm's hand swung into the wrist and pushed the arm).
 # The strap's loop hangs 0.15 m under the gripper (sim/backpack.py): at the shoulder goals
 # the gripper is 0.15 m above the shoulder (the torso joint + 0.21 m to the side, 0.21 m
 # up for a 1.62 m person), just in front of it.
@@ -19,9 +23,9 @@ goals:
     # In the robot's axes: the hand goes through toward the robot (a "forwards" step is
     # toward it, along -x, whichever way the person is turned), so the loop waits there.
     frame: base
-    offset: [-0.14, 0.0, 0.19]
-    # Gripper z pointing at the person (+x, away from the robot): a quarter turn about y.
-    orientation: [0.0, 0.7071068, 0.0, 0.7071068]
+    offset: [-0.18, 0.0, 0.19]
+    # Gripper z pointing at the person and down (+x and -z, 45 degrees): 135 degrees about y.
+    orientation: [0.0, 0.9238795, 0.0, 0.3826834]
     tolerance: [0.04, 0.04, 0.04, 0.25, 0.25, 0.25, 0.25]
     user_step:
       action: forwards
@@ -39,8 +43,8 @@ goals:
     body_part: left_arm
     at: hand
     frame: base
-    offset: [-0.14, 0.0, 0.19]
-    orientation: [0.0, 0.7071068, 0.0, 0.7071068]
+    offset: [-0.18, 0.0, 0.19]
+    orientation: [0.0, 0.9238795, 0.0, 0.3826834]
     tolerance: [0.04, 0.04, 0.04, 0.25, 0.25, 0.25, 0.25]
     user_step:
       action: forwards
