@@ -426,3 +426,91 @@ def test_a_step_done_the_wrong_way_places_the_strap_again_before_asking_again():
     (again,) = [c for c in commands if isinstance(c, AskUser)]
     assert again.request.wording == 'plain'  # in other words: it was misunderstood
     assert 'right arm' in again.request.text
+
+
+def backpack_step_asked():
+    """Start the backpack on the map and reach its first goal; return (executive, see, ask)."""
+    executive = Executive()
+    points = person_points(0.85, 0.0)
+    now = [0.0]
+
+    def see(parts, dt=0.1, hidden=()):
+        now[0] += dt
+        return (executive.handle(BodyParts(now[0], parts, hidden))
+                + executive.handle(Motion(now[0], 'stopped')) + executive.handle(Tick(now[0])))
+
+    executive.handle(BodyParts(0.0, points))
+    executive.handle(Motion(0.0, 'stopped'))
+    commands = executive.handle(Start(0.0, 'u', BACKPACK, feasible_set(0.58))) + see(points)
+    (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
+    executive.handle(PlanResult(plan.token, True, duration=1.0))
+    executive.handle(ExecutionAccepted(plan.token))
+    commands = executive.handle(ExecutionFinished(plan.token, True))
+    (ask,) = [c for c in commands if isinstance(c, AskUser)]
+    return executive, see, ask, points, now
+
+
+def swing_hand(executive, see, points, hand_offset, hidden=(), frames=6):
+    """Move the right arm and hand toward ``hand_offset`` over ``frames`` frames; return parts."""
+    parts = dict(points)
+    for step in range(1, frames + 1):
+        share = step / frames
+        parts = dict(points)
+        parts['right_hand'] = points['right_hand'].translated(tuple(
+            share * np.asarray(hand_offset)))
+        parts['right_arm'] = points['right_arm'].translated(tuple(
+            share * np.asarray(hand_offset) / 2.0))
+        see(parts, hidden=hidden)
+    return parts
+
+
+def complied(ask, parts, now):
+    """Return vision's verdict that the step was done as asked."""
+    actual = {name: pose for name, pose in parts.items() if not name.endswith('_hand')}
+    return Verdict(now[0], VerdictRecord(ask.request.id, 'complied', actual, [], now[0]))
+
+
+def test_a_hand_that_went_past_the_strap_is_not_a_step_done():
+    """
+    Vision says the arm moved as asked, but the hand never came near the loop: not done.
+
+    The loop hangs 0.15 m under the gripper; the hand went 0.3 m aside as it came forwards
+    and passed 0.17 m from the loop's centre. The strap is held again where the hand is
+    now and the step asked again, in other words.
+    """
+    executive, see, ask, points, now = backpack_step_asked()
+    parts = swing_hand(executive, see, points, (-0.20, 0.30, 0.0))
+    commands = executive.handle(complied(ask, parts, now))
+    assert not [c for c in commands if isinstance(c, (AskUser, PlanGoal))]
+    assert any('right hand did not pass through' in line for line in executive.transcript)
+    assert executive.counts['failed_requests'] == 1
+    (replan,) = [c for c in see(parts) if isinstance(c, PlanGoal)]
+    assert replan.goal.name == 'right_strap_at_hand'  # not on to the shoulder
+    assert np.allclose(replan.goal.pose.position,
+                       np.asarray(parts['right_hand'].position) + (-0.18, 0.0, 0.19))
+    executive.handle(PlanResult(replan.token, True, duration=1.0))
+    executive.handle(ExecutionAccepted(replan.token))
+    (again,) = [c for c in executive.handle(ExecutionFinished(replan.token, True))
+                if isinstance(c, AskUser)]
+    assert again.request.wording == 'plain'
+
+
+def test_a_hand_seen_through_the_strap_is_a_step_done():
+    """The hand came within 0.14 m of the loop's centre: on to the shoulder."""
+    executive, see, ask, points, now = backpack_step_asked()
+    parts = swing_hand(executive, see, points, (-0.20, 0.0, 0.03))
+    commands = executive.handle(complied(ask, parts, now))
+    assert any('The person did as asked' in line for line in executive.transcript)
+    commands += see(parts)
+    (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
+    assert plan.goal.name == 'right_strap_at_shoulder'
+    assert executive.counts['failed_requests'] == 0
+
+
+def test_a_hand_the_camera_did_not_see_is_not_judged():
+    """Hidden (held where last seen by vision) the whole step: done as vision says."""
+    executive, see, ask, points, now = backpack_step_asked()
+    parts = swing_hand(executive, see, points, (-0.20, 0.30, 0.0), hidden=('right_hand',))
+    commands = executive.handle(complied(ask, parts, now)) + see(parts)
+    (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
+    assert plan.goal.name == 'right_strap_at_shoulder'

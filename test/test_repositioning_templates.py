@@ -146,6 +146,18 @@ def test_a_goal_at_the_hand_follows_the_hand_and_needs_it_seen():
     (lambda t: t['goals'][0].update(offset=[0, 0, float('nan')]), 'finite'),
     (lambda t: t['goals'][0].update(user_step={'action': 'fly', 'body_part': 'torso',
                                                'amount': 1}), 'unknown motion action'),
+    (lambda t: t['goals'][0].update(user_step={
+        'action': 'forwards', 'body_part': 'torso', 'amount': 0.1,
+        'through': {'below_gripper': 0.15, 'within': 0.1}}), 'only a step of an arm'),
+    (lambda t: t['goals'][0].update(user_step={
+        'action': 'forwards', 'body_part': 'left_arm', 'amount': 0.1,
+        'through': {'below_gripper': 0.15}}), "missing required key 'within'"),
+    (lambda t: t['goals'][0].update(user_step={
+        'action': 'forwards', 'body_part': 'left_arm', 'amount': 0.1,
+        'through': {'below_gripper': 0.15, 'within': 0.0}}), 'within 0-0.5 m'),
+    (lambda t: t['goals'][0].update(user_step={
+        'action': 'forwards', 'body_part': 'left_arm', 'amount': 0.1,
+        'through': [0.15, 0.1]}), 'through: expected a mapping'),
 ])
 def test_invalid_templates_are_refused_with_the_reason(change, message):
     """Every malformed template names what is wrong."""

@@ -9,7 +9,10 @@ with fakes and a node can map events to topics and commands to publishers and se
 Algorithm 1: instantiate the template from vision; plan and execute goals (Algorithm 2);
 when a goal is infeasible choose a new pose for the person that satisfies the active
 constraints, plan the repositioning requests (x, y, z, rotation), ask them one at a time,
-learn from vision's verdicts, and loop until every goal is done.
+learn from vision's verdicts, and loop until every goal is done. A user step whose template
+says what the hand passes through (``through``: a strap's loop under the gripper) is done
+only if vision saw the hand come that near while it was done; otherwise the goal is placed
+again where the hand is now and the step asked again in other words.
 
 Algorithm 2 and the safety rules: the arm moves only while the person is stopped. When
 vision says moving or lost, or its body parts or motion stream stop arriving (watchdog), the
@@ -29,7 +32,7 @@ from dataclasses import dataclass, field
 import random
 
 from baxter_dressing.core.actions import dimension_value, expectations_for, misunderstanding
-from baxter_dressing.core.body import BODY_PARTS
+from baxter_dressing.core.body import BODY_PARTS, HAND_POINTS
 from baxter_dressing.core.constraints import (
     active_constraints, apply_evidence, Evidence, evidence_from_verdict)
 from baxter_dressing.core.motion import LOST, MOVING, STOPPED
@@ -55,6 +58,9 @@ FINAL_STATES = (SUCCEEDED, FAILED)
 
 # Poses set aside in one repositioning because no axis of the move exceeds the tolerance.
 MAX_UNASKABLE_POSES = 20
+# Frames with the hand seen, at least, before a step's hand is judged not to have passed
+# through (a hand hidden the whole time, by the garment, say, is not judged: done as vision says).
+THROUGH_MIN_FRAMES = 3
 
 
 @dataclass
@@ -158,10 +164,11 @@ class Start:
 
 @dataclass
 class BodyParts:
-    """Vision's latest body parts in ``base``."""
+    """Vision's latest body parts in ``base`` (and hands); ``hidden``: joints not seen now."""
 
     stamp: float
     parts: dict
+    hidden: tuple = ()
 
 
 @dataclass
@@ -353,6 +360,8 @@ class Executive:
         self.deadline = None       # (time, what runs out) of the current state's wait
         self.waiting_since = None  # when the person was last asked to hold still
         self.unseen_point = ''  # why the current goal cannot be placed yet (a hand not seen)
+        self.planned_tip = None  # where the current goal puts the gripper tip (base)
+        self.step_through = None  # [hand, point, within, closest, frames] of the asked step
         self.plan_duration = 0.0
         self.retry_after = None    # a trajectory the arm refused or stopped: not before this
         self.plan_failures = 0     # plans the planner did not answer in time, in a row
@@ -413,6 +422,13 @@ class Executive:
     def _on_bodyparts(self, event, commands):
         self.parts = event.parts
         self.parts_stamp = event.stamp
+        check = self.step_through
+        if (self.state == REQUESTING and check is not None and check[0] in event.parts
+                and check[0] not in event.hidden):
+            hand = np.asarray(event.parts[check[0]].position, dtype=float)
+            if np.all(np.isfinite(hand)):  # a hand not seen is no evidence either way
+                check[3] = min(check[3], float(np.linalg.norm(hand - check[1])))
+                check[4] += 1
 
     def _on_motion(self, event, commands):
         previous, self.motion = self.motion, event.state
@@ -517,6 +533,15 @@ class Executive:
             self.constraints, self.config.shortfall_threshold, self.config.relax_margin)
         if evidence:
             self._learn(evidence, commands)
+        missed_through = record.complied and self.request_is_step and self._missed_through()
+        if missed_through:
+            self.counts['failed_requests'] += 1
+            self._say(commands, missed_through)
+            self.plain_words = True
+            self.current_request = None
+            self._wait_for_still()
+            self._try_plan(commands)
+            return
         if record.complied:
             self._say(commands, 'The person did as asked.')
             if self.request_is_step:
@@ -555,6 +580,20 @@ class Executive:
         self.reposition_reason = TRY_ANOTHER_PLACE
         self._wait_for_still()
         self._try_plan(commands)
+
+    def _missed_through(self):
+        """
+        Return why a step's hand did not pass through what it was for, or ''.
+
+        The template's ``through`` (a strap's loop under the gripper): vision saw the hand in
+        THROUGH_MIN_FRAMES frames or more while the step was done, and never that near.
+        """
+        check, self.step_through = self.step_through, None
+        if check is None or check[4] < THROUGH_MIN_FRAMES or check[3] <= check[2]:
+            return ''
+        return (f'The {check[0].replace("_", " ")} did not pass through (it came within '
+                f'{check[3]:.2f} m, not {check[2]:.2f} m). I will hold it where you are now '
+                f'and ask again.')
 
     def _step_part_moved(self, request, actual):
         """Return True when the step's body part moved more than the position tolerance."""
@@ -741,6 +780,7 @@ class Executive:
         self.state = PLANNING
         self.waiting_since = None
         self.deadline = (self.clock + self.config.plan_timeout, 'plan')
+        self.planned_tip = np.asarray(goal.pose.position, dtype=float)
         commands.append(PlanGoal(self._token, self.goal_index, goal, replan=replan))
 
     def _check_passed_constraints(self, commands):
@@ -875,6 +915,12 @@ class Executive:
         self.request_start_parts = {name: pose for name, pose in self.parts.items()
                                     if name in BODY_PARTS}
         self.request_is_step = is_step
+        self.step_through = None
+        through = self.template.goals[self.goal_index].user_step_through if is_step else None
+        if through is not None and self.planned_tip is not None:
+            self.step_through = [HAND_POINTS[request.body_part],
+                                 through.point(self.planned_tip), through.within,
+                                 float('inf'), 0]
         self.state = REQUESTING
         self.deadline = (self.clock + self.config.request_timeout + self.config.verdict_margin,
                          'verdict')

@@ -18,7 +18,11 @@ hand, which vision publishes beside the parts: a strap is held in front of the h
 whichever way the arm is held (hanging, bent, crossed).
 
 A goal may name a ``user_step``: a request the person is asked to do once the arm is there
-(put an arm through a strap), before the next goal.
+(put an arm through a strap), before the next goal. A step of an arm may say what it is
+for with ``through``: the arm's hand must pass within ``within`` m of the point
+``below_gripper`` m under the gripper tip (a strap's loop), as vision sees the hand while
+the step is done; a step that vision judges done but whose hand never came that near is
+not done (StepThrough).
 """
 
 from dataclasses import dataclass
@@ -42,6 +46,18 @@ class TemplateError(ValueError):
 
 
 @dataclass(frozen=True)
+class StepThrough:
+    """What a user step's hand must pass through: a point under the gripper tip."""
+
+    below_gripper: float  # m under the tip (a strap's loop hangs there)
+    within: float  # m: the hand counts as through within this of the point
+
+    def point(self, tip_position):
+        """Return where the hand must pass (base), for the gripper tip at ``tip_position``."""
+        return np.asarray(tip_position, dtype=float) - (0.0, 0.0, self.below_gripper)
+
+
+@dataclass(frozen=True)
 class TemplateGoal:
     """One goal of a template, relative to a body part."""
 
@@ -55,6 +71,7 @@ class TemplateGoal:
     user_step: MotionRequest = None
     user_step_text: str = ''
     at: str = 'centre'
+    user_step_through: StepThrough = None
 
     @property
     def point(self):
@@ -126,12 +143,13 @@ def _parse_goal(data, index):
                          f'{where} tolerance ({", ".join(POSE_DIMENSIONS)})')
     if any(t <= 0.0 for t in tolerance):
         raise TemplateError(f'{where}: tolerances must be positive')
-    step, step_text = None, ''
+    step, step_text, through = None, '', None
     if data.get('user_step') is not None:
         step_data = data['user_step']
         if not isinstance(step_data, dict):
             raise TemplateError(f'{where} user_step: expected a mapping')
-        _check_keys(step_data, ('action', 'body_part', 'amount', 'text'), f'{where} user_step')
+        _check_keys(step_data, ('action', 'body_part', 'amount', 'text', 'through'),
+                    f'{where} user_step')
         try:
             step = MotionRequest(str(_require(step_data, 'action', f'{where} user_step')),
                                  str(_require(step_data, 'body_part', f'{where} user_step')),
@@ -139,12 +157,32 @@ def _parse_goal(data, index):
         except (TypeError, ValueError) as error:
             raise TemplateError(f'{where} user_step: {error}') from None
         step_text = str(step_data.get('text', ''))
+        through = _parse_through(step_data.get('through'), step, f'{where} user_step')
     release = data.get('release', False)
     if not isinstance(release, bool):
         raise TemplateError(f'{where}: release must be true or false')
     return TemplateGoal(name, body_part,
                         _numbers(_require(data, 'offset', where), 3, f'{where} offset'),
-                        orientation, tolerance, frame, release, step, step_text, at)
+                        orientation, tolerance, frame, release, step, step_text, at, through)
+
+
+def _parse_through(data, step, where):
+    """Return the StepThrough of a user step's ``through`` mapping, or None without one."""
+    if data is None:
+        return None
+    where = f'{where} through'
+    if not isinstance(data, dict):
+        raise TemplateError(f'{where}: expected a mapping with below_gripper and within')
+    _check_keys(data, ('below_gripper', 'within'), where)
+    if step.body_part not in HAND_POINTS:
+        raise TemplateError(f'{where}: only a step of an arm has a hand to pass through '
+                            f'(the step moves {step.body_part})')
+    below, within = _numbers([_require(data, 'below_gripper', where),
+                              _require(data, 'within', where)], 2, where)
+    if not 0.0 <= below <= 1.0 or not 0.0 < within <= 0.5:
+        raise TemplateError(f'{where}: below_gripper must be 0-1 m and within 0-0.5 m, got '
+                            f'{below} and {within}')
+    return StepThrough(below, within)
 
 
 def parse_template(data, source='template'):

@@ -499,7 +499,10 @@ class ExecutiveNode(GuardedNode):
             self._complaints.warn('body parts', f'rejected body parts: {error}')
             return
         parts = self.hands.with_hands(parts, stamp_seconds(message.header.stamp))
-        self.dispatch(BodyParts(self.now(), parts))
+        # Vision holds a joint the camera lost where it was last seen: such a hand is there,
+        # but not seen (a step's hand passing behind the strap is not seen to stop short).
+        hidden = tuple(self.occlusion.hidden_joints) if self.occlusion is not None else ()
+        self.dispatch(BodyParts(self.now(), parts, hidden))
         if self.auto_start and self.executive.state == 'idle' and self.map_request is None:
             self.auto_start = False
             self.on_start(None, Trigger.Response())
@@ -608,7 +611,7 @@ class ExecutiveNode(GuardedNode):
             self.garment = record
 
     def on_occlusion(self, message):
-        """Note vision's counts of frames with joints hidden (for the episode report)."""
+        """Note vision's hidden joints and its counts of frames with joints hidden."""
         record = self._decode(message, OcclusionRecord, 'occlusion record')
         if record is not None:
             self.occlusion = record

@@ -32,6 +32,10 @@ goals:
       body_part: right_arm
       amount: 0.10  # the arm's centre; the hand swings about twice as far, into the loop
       text: Please put your right hand through the strap I am holding.
+      # Done only if vision sees the hand come within 0.14 m of the loop's centre, 0.15 m
+      # under the gripper (the loop is 0.10 m across; 4 cm for vision and the goal's
+      # tolerance); else the strap is held where the hand is now and the step asked again.
+      through: {below_gripper: 0.15, within: 0.14}
   - name: right_strap_at_shoulder
     body_part: torso
     frame: heading
@@ -51,6 +55,10 @@ goals:
       body_part: left_arm
       amount: 0.10  # the arm's centre; the hand swings about twice as far, into the loop
       text: Please put your left hand through the strap I am holding.
+      # Done only if vision sees the hand come within 0.14 m of the loop's centre, 0.15 m
+      # under the gripper (the loop is 0.10 m across; 4 cm for vision and the goal's
+      # tolerance); else the strap is held where the hand is now and the step asked again.
+      through: {below_gripper: 0.15, within: 0.14}
   - name: left_strap_at_shoulder
     body_part: torso
     frame: heading
