@@ -514,3 +514,17 @@ def test_a_hand_the_camera_did_not_see_is_not_judged():
     commands = executive.handle(complied(ask, parts, now)) + see(parts)
     (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
     assert plan.goal.name == 'right_strap_at_shoulder'
+
+
+def test_a_hand_through_the_strap_is_a_step_done_though_the_arm_stopped_short():
+    """Cut short with the hand already in the loop: done, and no limit learned from it."""
+    executive, see, ask, points, now = backpack_step_asked()
+    parts = swing_hand(executive, see, points, (-0.17, 0.0, 0.03))
+    actual = {name: pose for name, pose in parts.items() if not name.endswith('_hand')}
+    record = VerdictRecord(ask.request.id, 'missed', actual, [], now[0])
+    commands = executive.handle(Verdict(now[0], record)) + see(parts)
+    assert any('The hand is through' in line for line in executive.transcript)
+    (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
+    assert plan.goal.name == 'right_strap_at_shoulder'
+    assert not [c for c in commands if isinstance(c, SendEvidence)]
+    assert executive.counts['failed_requests'] == 0 and not executive.learned

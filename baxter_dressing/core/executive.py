@@ -11,7 +11,8 @@ when a goal is infeasible choose a new pose for the person that satisfies the ac
 constraints, plan the repositioning requests (x, y, z, rotation), ask them one at a time,
 learn from vision's verdicts, and loop until every goal is done. A user step whose template
 says what the hand passes through (``through``: a strap's loop under the gripper) is done
-only if vision saw the hand come that near while it was done; otherwise the goal is placed
+when vision saw the hand come that near while it was done, even if the arm stopped short,
+and not done when it did not, even if the arm moved as asked; then the goal is placed
 again where the hand is now and the step asked again in other words.
 
 Algorithm 2 and the safety rules: the arm moves only while the person is stopped. When
@@ -362,6 +363,7 @@ class Executive:
         self.unseen_point = ''  # why the current goal cannot be placed yet (a hand not seen)
         self.planned_tip = None  # where the current goal puts the gripper tip (base)
         self.step_through = None  # [hand, point, within, closest, frames] of the asked step
+        self._through_miss = None  # (hand, closest, within) of the last step judged
         self.plan_duration = 0.0
         self.retry_after = None    # a trajectory the arm refused or stopped: not before this
         self.plan_failures = 0     # plans the planner did not answer in time, in a row
@@ -525,25 +527,32 @@ class Executive:
                       again=True)
             return
         self.parts = record.actual
-        misunderstood = '' if record.complied else misunderstanding(
+        through = self._step_through_result() if self.request_is_step else None
+        # A hand seen through the loop has done the step, whatever the arm's centre did (a
+        # move cut short with the hand already through): no limit is learned from it.
+        complied = record.complied or through is True
+        misunderstood = '' if complied else misunderstanding(
             request, self.request_start_parts, record.actual, self.config.shortfall_threshold)
         evidence = evidence_from_verdict(
             request, self.request_start_parts, record.actual,
-            record.complied or bool(misunderstood),  # a misunderstanding reveals no limit
+            complied or bool(misunderstood),  # a misunderstanding reveals no limit
             self.constraints, self.config.shortfall_threshold, self.config.relax_margin)
         if evidence:
             self._learn(evidence, commands)
-        missed_through = record.complied and self.request_is_step and self._missed_through()
-        if missed_through:
+        if complied and through is False:
             self.counts['failed_requests'] += 1
-            self._say(commands, missed_through)
+            hand, closest, within = self._through_miss
+            self._say(commands, f'The {hand.replace("_", " ")} did not pass through (it came '
+                                f'within {closest:.2f} m, not {within:.2f} m). I will hold '
+                                f'it where you are now and ask again.')
             self.plain_words = True
             self.current_request = None
             self._wait_for_still()
             self._try_plan(commands)
             return
-        if record.complied:
-            self._say(commands, 'The person did as asked.')
+        if complied:
+            self._say(commands, 'The person did as asked.' if record.complied else
+                      'The hand is through, though the arm stopped short of where I asked.')
             if self.request_is_step:
                 self.current_request = None
                 self._next_goal(commands)
@@ -581,19 +590,18 @@ class Executive:
         self._wait_for_still()
         self._try_plan(commands)
 
-    def _missed_through(self):
+    def _step_through_result(self):
         """
-        Return why a step's hand did not pass through what it was for, or ''.
+        Return whether the asked step's hand passed through what it was for: True or False.
 
-        The template's ``through`` (a strap's loop under the gripper): vision saw the hand in
-        THROUGH_MIN_FRAMES frames or more while the step was done, and never that near.
+        None when the step's template says nothing (no ``through``) or vision saw the hand in
+        fewer than THROUGH_MIN_FRAMES frames while it was done (hidden by the strap, say).
         """
         check, self.step_through = self.step_through, None
-        if check is None or check[4] < THROUGH_MIN_FRAMES or check[3] <= check[2]:
-            return ''
-        return (f'The {check[0].replace("_", " ")} did not pass through (it came within '
-                f'{check[3]:.2f} m, not {check[2]:.2f} m). I will hold it where you are now '
-                f'and ask again.')
+        if check is None or check[4] < THROUGH_MIN_FRAMES:
+            return None
+        self._through_miss = (check[0], check[3], check[2])
+        return check[3] <= check[2]
 
     def _step_part_moved(self, request, actual):
         """Return True when the step's body part moved more than the position tolerance."""
