@@ -528,3 +528,35 @@ def test_a_hand_through_the_strap_is_a_step_done_though_the_arm_stopped_short():
     assert plan.goal.name == 'right_strap_at_shoulder'
     assert not [c for c in commands if isinstance(c, SendEvidence)]
     assert executive.counts['failed_requests'] == 0 and not executive.learned
+
+
+def test_a_strap_that_cannot_follow_the_hand_is_asked_for_from_where_it_is():
+    """
+    The arm went the other way, out of the robot's reach: the step is asked again from there.
+
+    Population person_000: the hand went 0.2 m back, the strap's new place had no IK, and
+    moving the whole person kept the hand as far from the strap: 12 requests, then "gave
+    up". The arm has not moved, so the step is asked again by what takes the arm back
+    (0.10 m asked + 0.10 m the other way), in other words, with the strap where it was.
+    """
+    executive, see, ask, points, now = backpack_step_asked()
+    back = swing_hand(executive, see, points, (0.20, 0.0, 0.0))
+    actual = {name: pose for name, pose in back.items() if not name.endswith('_hand')}
+    record = VerdictRecord(ask.request.id, 'missed', actual, [], now[0])
+    commands = executive.handle(Verdict(now[0], record)) + see(back)
+    (replan,) = [c for c in commands if isinstance(c, PlanGoal)]
+    assert replan.goal.name == 'right_strap_at_hand'
+    commands = executive.handle(PlanResult(replan.token, False, 'no_ik'))
+    (again,) = [c for c in commands if isinstance(c, AskUser)]
+    assert (again.request.action, again.request.body_part) == ('forwards', 'right_arm')
+    assert again.request.amount == pytest.approx(0.20)
+    assert again.request.wording == 'plain'
+    # The hand comes back through the strap, which is still where it was: done.
+    for step in range(1, 7):
+        parts = dict(points)
+        parts['right_hand'] = back['right_hand'].translated((-0.37 * step / 6, 0.0, 0.03))
+        parts['right_arm'] = back['right_arm'].translated((-0.19 * step / 6, 0.0, 0.0))
+        see(parts)
+    commands = executive.handle(complied(again, parts, now)) + see(parts)
+    (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
+    assert plan.goal.name == 'right_strap_at_shoulder'

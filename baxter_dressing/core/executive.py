@@ -32,7 +32,8 @@ jumps back (a restarted simulator) ends the episode.
 from dataclasses import dataclass, field
 import random
 
-from baxter_dressing.core.actions import dimension_value, expectations_for, misunderstanding
+from baxter_dressing.core.actions import (
+    dimension_value, expectations_for, misunderstanding, MotionRequest, progress)
 from baxter_dressing.core.body import BODY_PARTS, HAND_POINTS
 from baxter_dressing.core.constraints import (
     active_constraints, apply_evidence, Evidence, evidence_from_verdict)
@@ -62,6 +63,9 @@ MAX_UNASKABLE_POSES = 20
 # Frames with the hand seen, at least, before a step's hand is judged not to have passed
 # through (a hand hidden the whole time, by the garment, say, is not judged: done as vision says).
 THROUGH_MIN_FRAMES = 3
+# m: the amounts of a step asked again from where the garment still is (see
+# _on_planresult): at least a small move, at most what one request asks of an arm.
+STEP_AGAIN_AMOUNT = (0.05, 0.40)
 
 
 @dataclass
@@ -361,7 +365,11 @@ class Executive:
         self.deadline = None       # (time, what runs out) of the current state's wait
         self.waiting_since = None  # when the person was last asked to hold still
         self.unseen_point = ''  # why the current goal cannot be placed yet (a hand not seen)
-        self.planned_tip = None  # where the current goal puts the gripper tip (base)
+        self.planned_tip = None  # where the last goal reached put the gripper tip (base)
+        self.pending_tip = None  # where the goal being planned or executed puts it
+        # (request, progress, goal index) of a user step done wrong, while its goal is
+        # placed again where the part is now
+        self.replacing_step = None
         self.step_through = None  # [hand, point, within, closest, frames] of the asked step
         self._through_miss = None  # (hand, closest, within) of the last step judged
         self.plan_duration = 0.0
@@ -459,8 +467,29 @@ class Executive:
             commands.append(ExecutePlan(event.token))
             return
         self._say(commands, f'Goal {goal.name} is out of reach ({event.reason}).')
+        if self.replacing_step is not None and self.replacing_step[2] == self.goal_index:
+            self._step_again_from_the_garment(commands)
+            return
         reason, self.reposition_reason = self.reposition_reason, CANNOT_REACH
         self._reposition(commands, reason)
+
+    def _step_again_from_the_garment(self, commands):
+        """
+        A user step done wrong, whose goal cannot be placed where the part went: ask it again.
+
+        The arm has not moved: the garment is still where the step began, so the step is
+        asked again by the amount that takes the part back there (what it asked, less how
+        far the part went the way asked: more after a move the other way), in other words.
+        Moving the whole person instead keeps the part as far from the garment as it went.
+        """
+        request, went, _ = self.replacing_step
+        self.replacing_step = None
+        low, high = STEP_AGAIN_AMOUNT
+        amount = float(np.clip(request.amount - went, low, high))
+        self._say(commands, 'I cannot hold it there; I will ask from where it is.')
+        self.plain_words = True
+        self._ask(commands, MotionRequest(request.action, request.body_part, round(amount, 2)),
+                  '', is_step=True, again=True)
 
     def _on_executionaccepted(self, event, commands):
         if self.state != EXECUTING or event.token != self._token:
@@ -483,6 +512,7 @@ class Executive:
             self._try_plan(commands)
             return
         goal = self.template.goals[self.goal_index]
+        self.planned_tip, self.replacing_step = self.pending_tip, None
         self._say(commands, f'Reached goal {goal.name}.')
         if goal.release:
             self.state = RELEASING
@@ -576,6 +606,9 @@ class Executive:
                 # wrong way or part of the way, the part is now elsewhere, and the same step
                 # from there would miss it. The goal is placed and reached again first.
                 self._say(commands, 'I will hold it where you are now and ask again.')
+                self.replacing_step = (request, progress(
+                    request, self.request_start_parts[request.body_part],
+                    record.actual[request.body_part]), self.goal_index)
                 self.current_request = None
                 self._wait_for_still()
                 self._try_plan(commands)
@@ -788,7 +821,7 @@ class Executive:
         self.state = PLANNING
         self.waiting_since = None
         self.deadline = (self.clock + self.config.plan_timeout, 'plan')
-        self.planned_tip = np.asarray(goal.pose.position, dtype=float)
+        self.pending_tip = np.asarray(goal.pose.position, dtype=float)
         commands.append(PlanGoal(self._token, self.goal_index, goal, replan=replan))
 
     def _check_passed_constraints(self, commands):
