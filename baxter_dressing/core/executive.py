@@ -475,7 +475,7 @@ class Executive:
 
     def _step_again_from_the_garment(self, commands):
         """
-        A user step done wrong, whose goal cannot be placed where the part went: ask it again.
+        Ask a user step again that was done wrong and whose goal cannot follow the part.
 
         The arm has not moved: the garment is still where the step began, so the step is
         asked again by the amount that takes the part back there (what it asked, less how
