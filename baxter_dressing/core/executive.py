@@ -459,6 +459,7 @@ class Executive:
             return
         goal = self.template.goals[self.goal_index]
         if event.feasible:
+            self.replacing_step = None  # the arm moves: the garment leaves where it was
             self.state = EXECUTING
             self.plan_duration = max(0.0, event.duration)
             self.deadline = (self.clock + self.config.accept_timeout, 'accept')
