@@ -14,8 +14,8 @@ Each goal's ``offset`` and ``orientation`` are given in one of two frames:
   person's left, z up), centred on the body part, so the goal turns with the person.
 
 A goal sits at its body part's centre, or with ``at: hand`` (an arm only) at that arm's
-hand, which vision publishes beside the parts: a strap is held in front of the hand
-whichever way the arm is held (hanging, bent, crossed).
+hand, which vision publishes beside the parts: a strap is held near the hand whichever
+way the arm is held (hanging, bent, crossed).
 
 A goal may name a ``user_step``: a request the person is asked to do once the arm is there
 (put an arm through a strap), before the next goal. A step of an arm may say what it is

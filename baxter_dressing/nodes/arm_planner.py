@@ -109,9 +109,10 @@ class ArmPlanner(GuardedNode):
                                  'Seconds of planning after which no further path is tried '
                                  'for a clearer view', low=0.0, high=60.0),
             escape_radius=declare(self, 'escape_radius', 0.1,
-                                  'From a start touching the person (and nothing else), '
-                                  'states within this many rad of it on every joint may go '
-                                  'no deeper into the person than it; 0: start_invalid',
+                                  'From a start touching the person, or up to 5 cm into the '
+                                  "robot's own body, states within this many rad of it on "
+                                  'every joint may go no deeper into either than it; 0: '
+                                  'start_invalid',
                                   low=0.0, high=0.5))
         camera = declare(self, 'kinect_translation', [0.10, 0.0, 0.80],
                          "The camera's position in base (m), from config/kinect.yaml: the "

@@ -1,15 +1,15 @@
-# A backpack worn on the front: the robot holds each strap loop in front of a hand, the
+# A backpack worn on the front: the robot holds each strap loop near a hand, the
 # person puts that hand through, the robot slides the strap up the arm to the shoulder and
 # lets go of it there. The shoulder goals are in the person's heading frame (x out of the
 # chest, y to the person's left, z up), so they turn with the person. The strap goals sit
 # at the hand (at: hand), wherever the arm is held: hanging, bent, crossed or raised, the loop
 # (0.15 m under the gripper) hangs 0.18 m from the hand toward the robot and 0.04 m above
 # it, where the hand's swing takes it: about 0.15 m (bent) to 0.25 m (hanging) for the
-# arm's centre to move 0.10 m, and the loop is 0.10 m across. The gripper points down at
+# arm's centre to move 0.10 m, and the loop's radius is 0.10 m. The gripper points down at
 # 45 degrees, so its wrist and forearm are above and behind the loop, out of the way of a
 # hand that swings on past it (measured on the simulated people: 5 cm or more between the
-# hand and any link behind the gripper at the asked step, 1 cm at a 40 % overshoot; held
-# level 0.14 m away, a hanging arm's hand swung into the wrist and pushed the arm).
+# hand and any link behind the gripper at the asked step, 1 cm at a 40 % overshoot;
+# formerly held level 0.14 m away, a hanging arm's hand swung into the wrist and pushed it).
 # The strap's loop hangs 0.15 m under the gripper (sim/backpack.py): at the shoulder goals
 # the gripper is 0.15 m above the shoulder (the torso joint + 0.21 m to the side, 0.21 m
 # up for a 1.62 m person), just in front of it.
@@ -33,7 +33,7 @@ goals:
       amount: 0.10  # the arm's centre; the hand swings about twice as far, into the loop
       text: Please put your right hand through the strap I am holding.
       # Done only if vision sees the hand come within 0.14 m of the loop's centre, 0.15 m
-      # under the gripper (the loop is 0.10 m across; 4 cm for vision and the goal's
+      # under the gripper (the loop's radius is 0.10 m; 4 cm for vision and the goal's
       # tolerance); else the strap is held where the hand is now and the step asked again.
       through: {below_gripper: 0.15, within: 0.14}
   - name: right_strap_at_shoulder
@@ -56,7 +56,7 @@ goals:
       amount: 0.10  # the arm's centre; the hand swings about twice as far, into the loop
       text: Please put your left hand through the strap I am holding.
       # Done only if vision sees the hand come within 0.14 m of the loop's centre, 0.15 m
-      # under the gripper (the loop is 0.10 m across; 4 cm for vision and the goal's
+      # under the gripper (the loop's radius is 0.10 m; 4 cm for vision and the goal's
       # tolerance); else the strap is held where the hand is now and the step asked again.
       through: {below_gripper: 0.15, within: 0.14}
   - name: left_strap_at_shoulder
