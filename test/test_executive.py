@@ -390,23 +390,7 @@ def test_a_garment_of_several_steps_is_begun_only_where_every_step_can_be_reache
 
 def test_a_step_done_the_wrong_way_places_the_strap_again_before_asking_again():
     """The arm went back, not through: the strap goal is reached anew at the hand, then asked."""
-    executive = Executive()
-    points = person_points(0.85, 0.0)
-    now = [0.0]
-
-    def see(parts, dt=0.1):
-        now[0] += dt
-        return (executive.handle(BodyParts(now[0], parts))
-                + executive.handle(Motion(now[0], 'stopped')) + executive.handle(Tick(now[0])))
-
-    executive.handle(BodyParts(0.0, points))
-    executive.handle(Motion(0.0, 'stopped'))
-    commands = executive.handle(Start(0.0, 'u', BACKPACK, feasible_set(0.58))) + see(points)
-    (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
-    executive.handle(PlanResult(plan.token, True, duration=1.0))
-    executive.handle(ExecutionAccepted(plan.token))
-    commands = executive.handle(ExecutionFinished(plan.token, True))
-    (ask,) = [c for c in commands if isinstance(c, AskUser)]
+    executive, see, ask, points, now = backpack_step_asked()
     assert ask.request.wording == 'step'
     # The right arm went 0.17 m the other way (away from the robot, +x).
     moved = dict(points)
