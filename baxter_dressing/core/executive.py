@@ -573,9 +573,10 @@ class Executive:
         if complied and through is False:
             self.counts['failed_requests'] += 1
             hand, closest, within = self._through_miss
+            # Three decimals: 0.1404 m against 0.14 m must not read "0.14 m, not 0.14 m".
             self._say(commands, f'The {hand.replace("_", " ")} did not pass through (it came '
-                                f'within {closest:.2f} m, not {within:.2f} m). I will hold '
-                                f'it where you are now and ask again.')
+                                f'no nearer than {closest:.3f} m; {within:.3f} m needed). I '
+                                f'will hold it where you are now and ask again.')
             self.plain_words = True
             self.current_request = None
             self._wait_for_still()
