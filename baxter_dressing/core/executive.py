@@ -959,7 +959,9 @@ class Executive:
                                     if name in BODY_PARTS}
         self.request_is_step = is_step
         self.step_through = None
-        through = self.template.goals[self.goal_index].user_step_through if is_step else None
+        goals = self.template.goals if self.template is not None else ()
+        through = (goals[self.goal_index].user_step_through
+                   if is_step and self.goal_index < len(goals) else None)
         if through is not None and self.planned_tip is not None:
             self.step_through = [HAND_POINTS[request.body_part],
                                  through.point(self.planned_tip), through.within,
