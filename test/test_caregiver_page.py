@@ -250,10 +250,12 @@ def test_the_stop_button_halts_the_arm(session):
     session.client.spin_for(1.5)
     after = [q for t, q in session.joints if t > halted + 0.2]
     assert len(after) > 5
-    # Moving, the arm turned more than 0.01 rad in 0.3 s; halted, it holds its pose (the
-    # simulator's position control settles by a few milliradians at most) for a second.
+    # Moving, the arm turned more than 0.01 rad in 0.3 s (over 0.04 rad in the 1.3 s
+    # watched); halted, it holds its pose but for the simulated arm's settling, which
+    # is compliant (the person's body and gravity move it): up to 7.8 mrad measured
+    # in CI on a loaded machine, so the bound is 15 mrad, a third of a moving arm's.
     drift = np.abs(np.array(after) - after[0]).max()
-    assert drift < 5e-3, f'the arm kept moving: {drift:.4f} rad in 1 s'
+    assert drift < 0.015, f'the arm kept moving: {drift:.4f} rad in 1.3 s'
     assert session.client.spin_until(lambda: len(session.client.reports) > reports, 15)
     report = session.client.reports[-1]
     assert not report.success and 'abort' in report.reason, report.reason
