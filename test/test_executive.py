@@ -8,8 +8,8 @@ from baxter_dressing.core.actions import Expectation, verify_expectation
 from baxter_dressing.core.constraints import Constraint
 from baxter_dressing.core.executive import (
     Abort, AskUser, BodyParts, ExecutePlan, ExecutionAccepted, ExecutionFinished, Executive,
-    ExecutiveConfig, Finished, GripperReleased, HaltArm, Motion, OpenGripper, PlanGoal,
-    PlanResult, SendEvidence, Start, Tick, Verdict)
+    ExecutiveConfig, Finished, GripperPose, GripperReleased, HaltArm, Motion, OpenGripper,
+    PlanGoal, PlanResult, SendEvidence, Start, Tick, Verdict)
 from baxter_dressing.core.poses import PoseGoal
 from baxter_dressing.core.records import VerdictRecord
 from baxter_dressing.core.repositioning import FeasibleSet
@@ -412,8 +412,13 @@ def test_a_step_done_the_wrong_way_places_the_strap_again_before_asking_again():
     assert 'right arm' in again.request.text
 
 
-def backpack_step_asked():
-    """Start the backpack on the map and reach its first goal; return (executive, see, ask)."""
+def backpack_step_asked(measured_tip=None):
+    """
+    Start the backpack on the map and reach its first goal; return (executive, see, ask...).
+
+    ``measured_tip``: (dx, dy, dz) from the goal reached, where the driver then measures
+    the gripper tip (robot/right_gripper/pose); None: a driver that does not publish it.
+    """
     executive = Executive()
     points = person_points(0.85, 0.0)
     now = [0.0]
@@ -429,16 +434,24 @@ def backpack_step_asked():
     (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
     executive.handle(PlanResult(plan.token, True, duration=1.0))
     executive.handle(ExecutionAccepted(plan.token))
+    if measured_tip is not None:
+        executive.handle(GripperPose(now[0], tuple(
+            np.asarray(plan.goal.pose.position) + measured_tip)))
     commands = executive.handle(ExecutionFinished(plan.token, True))
     (ask,) = [c for c in commands if isinstance(c, AskUser)]
     return executive, see, ask, points, now
 
 
-def swing_hand(executive, see, points, hand_offset, hidden=(), frames=6):
-    """Move the right arm and hand toward ``hand_offset`` over ``frames`` frames; return parts."""
+def swing_hand(executive, see, points, hand_offset, hidden=(), frames=6, hold=5):
+    """
+    Move the right arm and hand by ``hand_offset`` over ``frames`` frames; return the parts.
+
+    Then ``hold`` frames where it stopped: vision's verdict waits for the person to be
+    still, and the executive averages the hand over a few frames.
+    """
     parts = dict(points)
-    for step in range(1, frames + 1):
-        share = step / frames
+    for step in range(1, frames + hold + 1):
+        share = min(step / frames, 1.0)
         parts = dict(points)
         parts['right_hand'] = points['right_hand'].translated(tuple(
             share * np.asarray(hand_offset)))
@@ -536,11 +549,97 @@ def test_a_strap_that_cannot_follow_the_hand_is_asked_for_from_where_it_is():
     assert again.request.amount == pytest.approx(0.20)
     assert again.request.wording == 'plain'
     # The hand comes back through the strap, which is still where it was: done.
-    for step in range(1, 7):
+    for step in range(1, 12):
+        share = min(step / 6, 1.0)
         parts = dict(points)
-        parts['right_hand'] = back['right_hand'].translated((-0.37 * step / 6, 0.0, 0.03))
-        parts['right_arm'] = back['right_arm'].translated((-0.19 * step / 6, 0.0, 0.0))
+        parts['right_hand'] = back['right_hand'].translated((-0.37 * share, 0.0, 0.03))
+        parts['right_arm'] = back['right_arm'].translated((-0.19 * share, 0.0, 0.0))
         see(parts)
     commands = executive.handle(complied(again, parts, now)) + see(parts)
     (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
     assert plan.goal.name == 'right_strap_at_shoulder'
+
+
+def test_a_hand_beside_the_measured_loop_is_not_through():
+    """
+    Measured, the loop is where it is: a hand 0.10 m from its centre did not pass into it.
+
+    Population person_069: the hand came within 0.14 m of the loop as placed by the goal,
+    but not within the loop's 0.10 m, and the strap ended loose. With the gripper's pose
+    measured the check is 0.09 m; without it, the goal's 0.04 m tolerance is added (0.13).
+    """
+    beside = (-0.18, 0.12, 0.04)  # the loop's centre is 0.18 m forwards and 0.04 m up
+    executive, see, ask, points, now = backpack_step_asked(measured_tip=(0.0, 0.0, 0.0))
+    parts = swing_hand(executive, see, points, beside)
+    executive.handle(complied(ask, parts, now))
+    assert any('did not pass through' in line and '0.090 m needed' in line
+               for line in executive.transcript)
+    executive, see, ask, points, now = backpack_step_asked()
+    parts = swing_hand(executive, see, points, beside)
+    executive.handle(complied(ask, parts, now))
+    assert any('The person did as asked' in line for line in executive.transcript)
+
+
+def test_the_loop_is_judged_where_the_gripper_is_measured():
+    """The compliant arm stands 0.22 m aside of the goal it reached: the loop is there too."""
+    aside = (0.0, 0.22, 0.0)
+    executive, see, ask, points, now = backpack_step_asked(measured_tip=aside)
+    parts = swing_hand(executive, see, points, np.add((-0.18, 0.0, 0.04), aside))
+    commands = executive.handle(complied(ask, parts, now)) + see(parts)
+    (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
+    assert plan.goal.name == 'right_strap_at_shoulder'
+    # Judged at the goal instead (no pose from the driver), the same hand missed the loop.
+    executive, see, ask, points, now = backpack_step_asked()
+    parts = swing_hand(executive, see, points, np.add((-0.18, 0.0, 0.04), aside))
+    executive.handle(complied(ask, parts, now))
+    assert any('did not pass through' in line for line in executive.transcript)
+
+
+def test_a_backpack_is_not_begun_after_a_move_cut_short_off_the_map():
+    """
+    Asked onto the map, the person stopped short: asked again, the strap not yet placed.
+
+    Population person_098 stopped 0.09 m short, was given the strap there, and the
+    shoulder could not be reached: they walked toward the robot with the strap on the arm.
+    """
+    executive, commands = start_backpack(1.5)
+    (ask,) = [c for c in commands if isinstance(c, AskUser)]
+    short = person_points(1.2, 0.0)  # asked to 1.0 or nearer; the map ends at x = 1.0
+    actual = {name: pose for name, pose in short.items() if not name.endswith('_hand')}
+    record = VerdictRecord(ask.request.id, 'missed', actual, [], 1.0)
+    commands = executive.handle(Verdict(1.0, record))
+    commands += executive.handle(BodyParts(1.1, short)) + executive.handle(Motion(1.1, 'stopped'))
+    commands += executive.handle(Tick(1.2))
+    assert not [c for c in commands if isinstance(c, PlanGoal)]
+    (again,) = [c for c in commands if isinstance(c, AskUser)]
+    assert again.request.action == 'forwards'  # once more, in other words (a move cut short?)
+    assert sum('Not every step of the backpack' in line for line in executive.transcript) == 2
+
+
+def test_a_person_with_a_strap_on_is_not_walked_into_the_gripper():
+    """
+    The shoulder is out of reach with the strap on: the nearest pose is not one toward it.
+
+    The driver measures the gripper 0.13 m in front of the right arm; walking 0.10 m
+    forwards (the nearest pose) would bring the arm within 0.03 m of it.
+    """
+    executive, see, ask, points, now = backpack_step_asked()
+    parts = swing_hand(executive, see, points, (-0.20, 0.0, 0.03))
+    commands = executive.handle(complied(ask, parts, now)) + see(parts)
+    (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
+    tip = np.asarray(executive.parts['right_arm'].position) - (0.13, 0.0, 0.0)
+    executive.handle(GripperPose(now[0], tuple(tip)))
+    commands = executive.handle(PlanResult(plan.token, False, 'no_ik'))
+    (reposition,) = [c for c in commands if isinstance(c, AskUser)]
+    assert reposition.request.action != 'forwards'
+    move = np.asarray(executive.target) - np.asarray(executive.parts['head'].position)
+    for name, pose in executive.parts.items():
+        assert np.linalg.norm(np.asarray(pose.position) + move - tip) >= 0.12
+    # Without the measured gripper, the goal reached places it; forwards is then clear.
+    executive, see, ask, points, now = backpack_step_asked()
+    parts = swing_hand(executive, see, points, (-0.20, 0.0, 0.03))
+    commands = executive.handle(complied(ask, parts, now)) + see(parts)
+    (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
+    (reposition,) = [c for c in executive.handle(PlanResult(plan.token, False, 'no_ik'))
+                     if isinstance(c, AskUser)]
+    assert reposition.request.action == 'forwards'

@@ -62,6 +62,34 @@ def test_select_pose_excludes_failed_poses_and_tiny_moves():
                        excluded=[(head[0] - 0.2, head[1], head[2])]) is None
 
 
+def test_select_pose_keeps_the_person_clear_of_a_held_gripper():
+    """
+    A garment held on the person: no pose that walks a part nearer the gripper than allowed.
+
+    The gripper is 0.10 m in front of the head (toward the robot, -x): the nearest pose,
+    0.05 m forwards, would bring the head to 0.05 m of it, so one no nearer is taken.
+    """
+    parts = person_parts(x=1.2)
+    head = np.asarray(parts['head'].position)
+    feasible = grid((0.9, 1.4), (0.0, 0.0), head[2])
+    tip = head - (0.10, 0.0, 0.0)
+    free = select_pose(feasible, parts, [], random.Random(0), min_move=0.04)
+    assert free[0] == pytest.approx(head[0] - 0.05)
+    held = select_pose(feasible, parts, [], random.Random(0), min_move=0.04,
+                       keep_clear=(tip, 0.12))
+    assert held[0] >= head[0] - 1e-9
+    # Already nearer than the clearance (0.05 m): moves that keep the nearest part as far.
+    near_tip = head - (0.05, 0.0, 0.0)
+    for seed in range(5):
+        target = select_pose(feasible, parts, [], random.Random(seed), strategy='uniform',
+                             min_move=0.04, keep_clear=(near_tip, 0.12))
+        assert target[0] >= head[0] - 1e-9
+    # Nothing but poses toward the gripper or past it (the head would go through it): none.
+    toward = grid((0.9, 1.1), (0.0, 0.0), head[2])
+    assert select_pose(toward, parts, [], random.Random(0), min_move=0.04,
+                       keep_clear=(tip, 0.12)) is None
+
+
 def test_uniform_strategy_samples_all_qualifying_poses():
     """The paper's uniform sampling reaches many poses and is repeatable with a seed."""
     parts = person_parts(x=1.4)

@@ -29,6 +29,7 @@ episode tries again or ends with a reason that names what did not answer. A cloc
 jumps back (a restarted simulator) ends the episode.
 """
 
+from collections import deque
 from dataclasses import dataclass, field
 import random
 
@@ -37,6 +38,7 @@ from baxter_dressing.core.actions import (
 from baxter_dressing.core.body import BODY_PARTS, HAND_POINTS
 from baxter_dressing.core.constraints import (
     active_constraints, apply_evidence, Evidence, evidence_from_verdict)
+from baxter_dressing.core.geometry import matrix_from_quaternion
 from baxter_dressing.core.motion import LOST, MOVING, STOPPED
 from baxter_dressing.core.records import (
     EpisodeReportRecord, ExpectationRecord, RequestRecord, VerdictRecord)
@@ -63,6 +65,23 @@ MAX_UNASKABLE_POSES = 20
 # Frames with the hand seen, at least, before a step's hand is judged not to have passed
 # through (a hand hidden the whole time, by the garment, say, is not judged: done as vision says).
 THROUGH_MIN_FRAMES = 3
+# Frames of the hand averaged before its distance to the loop is taken: the tracker's jitter
+# (5 mm a coordinate) would otherwise bring the nearest of some 60 noisy frames about 1 cm
+# nearer than the hand came; five frames of a hand swinging at 0.2 m/s lag it 1.3 cm, which
+# moves when it is nearest, not how near.
+THROUGH_SMOOTHING = 5
+# s: a gripper pose measured (robot/right_gripper/pose) at most this long ago is where the
+# gripper is; an older one, or none (a driver that does not publish it), is replaced by
+# the goal the arm reached, uncertain by that goal's position tolerance.
+TIP_FRESH = 0.5
+# m: while a garment is on the person (a multi-step template past its first goal), a
+# repositioning keeps every body part and hand this far from the gripper that holds it, or
+# no nearer than it is already: walking into the arm that holds a strap on your arm is how
+# a wrist touched a person in the 100-person run.
+HELD_CLEARANCE = 0.12
+# m behind the tip, along the gripper's axis, of the points kept clear: the tip, Baxter's
+# right_hand (0.120 m behind it) and right_wrist (0.234 m).
+HELD_POINTS_BEHIND = (0.0, 0.120, 0.234)
 # m: the amounts of a step asked again from where the garment still is (see
 # _on_planresult): at least a small move, at most what one request asks of an arm.
 STEP_AGAIN_AMOUNT = (0.05, 0.40)
@@ -174,6 +193,14 @@ class BodyParts:
     stamp: float
     parts: dict
     hidden: tuple = ()
+
+
+@dataclass
+class GripperPose:
+    """Where the arm driver measures the gripper tip (base, m): robot/right_gripper/pose."""
+
+    stamp: float
+    position: tuple
 
 
 @dataclass
@@ -327,6 +354,28 @@ class Finished:
     report: EpisodeReportRecord
 
 
+class _ThroughCheck:
+    """The watch on an asked step's hand: how near it came to where it must pass."""
+
+    def __init__(self, hand, spec, point, within, measured):
+        """Watch ``hand`` against ``point`` (from ``spec``, a StepThrough), within ``within``."""
+        self.hand, self.spec, self.point = hand, spec, point
+        self.within, self.measured = within, measured
+        self.closest = float('inf')
+        self.frames = 0
+        self.recent = deque(maxlen=THROUGH_SMOOTHING)
+
+    def see(self, position):
+        """Take one frame's hand position (a hand not seen, NaN, is no evidence either way)."""
+        hand = np.asarray(position, dtype=float)
+        if hand.shape != (3,) or not np.all(np.isfinite(hand)):
+            return
+        self.recent.append(hand)
+        self.frames += 1
+        mean = np.mean(self.recent, axis=0)
+        self.closest = min(self.closest, float(np.linalg.norm(mean - self.point)))
+
+
 class Executive:
     """Algorithm 1 with Algorithm 2 inside it; see the module docstring."""
 
@@ -342,6 +391,7 @@ class Executive:
         self.alive = {}  # supervised node -> when it was last heard
         self.silent_ticks = 0  # consecutive ticks that found a supervision stream silent
         self.clock = None
+        self.measured_tip = None  # (when, position) the driver last measured the gripper tip
         self.constraints = []
         self._token = 0
         self._reset_episode()
@@ -367,10 +417,12 @@ class Executive:
         self.unseen_point = ''  # why the current goal cannot be placed yet (a hand not seen)
         self.planned_tip = None  # where the last goal reached put the gripper tip (base)
         self.pending_tip = None  # where the goal being planned or executed puts it
+        self.planned_axis = None  # the gripper's axis (base) at the last goal reached
+        self.pending_axis = None
         # (request, progress, goal index) of a user step done wrong, while its goal is
         # placed again where the part is now
         self.replacing_step = None
-        self.step_through = None  # [hand, point, within, closest, frames] of the asked step
+        self.step_through = None  # the _ThroughCheck of the asked step
         self._through_miss = None  # (hand, closest, within) of the last step judged
         self.plan_duration = 0.0
         self.retry_after = None    # a trajectory the arm refused or stopped: not before this
@@ -382,7 +434,6 @@ class Executive:
         self.learned = []
         self.learned_keys = []   # constraints first learned in this episode
         self.retried_keys = set()  # of them, those the person was asked to try once more
-        self.whole_template_checked = False  # where the person stands, before the first goal
         self.transcript = []
         self.report = None
 
@@ -433,12 +484,25 @@ class Executive:
         self.parts = event.parts
         self.parts_stamp = event.stamp
         check = self.step_through
-        if (self.state == REQUESTING and check is not None and check[0] in event.parts
-                and check[0] not in event.hidden):
-            hand = np.asarray(event.parts[check[0]].position, dtype=float)
-            if np.all(np.isfinite(hand)):  # a hand not seen is no evidence either way
-                check[3] = min(check[3], float(np.linalg.norm(hand - check[1])))
-                check[4] += 1
+        if (self.state == REQUESTING and check is not None and check.hand in event.parts
+                and check.hand not in event.hidden):
+            check.see(event.parts[check.hand].position)
+
+    def _on_gripperpose(self, event, commands):
+        position = np.asarray(event.position, dtype=float)
+        if position.shape != (3,) or not np.all(np.isfinite(position)):
+            return
+        self.measured_tip = (self.clock, position)
+        check = self.step_through
+        if self.state == REQUESTING and check is not None and check.measured:
+            # A compliant arm pushed by the person carries the loop with it.
+            check.point = check.spec.point(position)
+
+    def _tip(self):
+        """Return (position, measured) of the gripper tip now, or (None, False) if unknown."""
+        if self.measured_tip is not None and self.clock - self.measured_tip[0] <= TIP_FRESH:
+            return self.measured_tip[1], True
+        return self.planned_tip, False
 
     def _on_motion(self, event, commands):
         previous, self.motion = self.motion, event.state
@@ -514,6 +578,7 @@ class Executive:
             return
         goal = self.template.goals[self.goal_index]
         self.planned_tip, self.replacing_step = self.pending_tip, None
+        self.planned_axis = self.pending_axis
         self._say(commands, f'Reached goal {goal.name}.')
         if goal.release:
             self.state = RELEASING
@@ -633,10 +698,10 @@ class Executive:
         fewer than THROUGH_MIN_FRAMES frames while it was done (hidden by the strap, say).
         """
         check, self.step_through = self.step_through, None
-        if check is None or check[4] < THROUGH_MIN_FRAMES:
+        if check is None or check.frames < THROUGH_MIN_FRAMES:
             return None
-        self._through_miss = (check[0], check[3], check[2])
-        return check[3] <= check[2]
+        self._through_miss = (check.hand, check.closest, check.within)
+        return check.closest <= check.within
 
     def _step_part_moved(self, request, actual):
         """Return True when the step's body part moved more than the position tolerance."""
@@ -800,16 +865,16 @@ class Executive:
             self.unseen_point = str(error)
             return
         self.unseen_point = ''
-        if self.goal_index == 0 and not self.whole_template_checked:
-            self.whole_template_checked = True
-            if len(self.template.goals) > 1 and not self._anchor_on_map():
-                # A garment of several steps is begun only where every step can be reached
-                # (the map is built for all of them): asking the person to move halfway, a
-                # strap on their arm, walks them into the arm that holds it.
-                self._say(commands, f'Not every step of the {self.template.name} can be '
-                                    f'reached from here.')
-                self._reposition(commands, CANNOT_REACH)
-                return
+        if (self.goal_index == 0 and self.planned_tip is None and len(self.template.goals) > 1
+                and not self._anchor_on_map()):
+            # A garment of several steps is begun only where every step can be reached (the
+            # map is built for all of them), however often the person stops short of it:
+            # asking them to move halfway, a strap on their arm, walks them into the arm
+            # that holds it (population person_098, begun after a move cut short).
+            self._say(commands, f'Not every step of the {self.template.name} can be '
+                                f'reached from here.')
+            self._reposition(commands, CANNOT_REACH)
+            return
         self.retry_after = None
         replan = self.needs_replan
         if replan:
@@ -824,6 +889,7 @@ class Executive:
         self.waiting_since = None
         self.deadline = (self.clock + self.config.plan_timeout, 'plan')
         self.pending_tip = np.asarray(goal.pose.position, dtype=float)
+        self.pending_axis = matrix_from_quaternion(goal.pose.orientation)[:, 2]
         commands.append(PlanGoal(self._token, self.goal_index, goal, replan=replan))
 
     def _check_passed_constraints(self, commands):
@@ -911,16 +977,32 @@ class Executive:
                 if c.key in self.learned_keys and c.key not in self.retried_keys
                 and c.n_satisfied == 0 and c.n_failed == 0}
 
+    def _held_clear(self):
+        """
+        Return select_pose's keep_clear while a garment is on the person, else None.
+
+        A multi-step template past its first goal holds the garment on them: the gripper
+        tip and the wrist behind it (HELD_POINTS_BEHIND along the gripper's axis) are kept
+        HELD_CLEARANCE from every part the repositioning moves.
+        """
+        tip, _ = self._tip()
+        if (tip is None or self.planned_axis is None or self.goal_index == 0
+                or len(self.template.goals) < 2):
+            return None
+        points = [np.asarray(tip) - behind * self.planned_axis for behind in HELD_POINTS_BEHIND]
+        return np.array(points), HELD_CLEARANCE
+
     def _choose_pose(self, ignored=()):
         """Return a target for the anchor part, or None when no known pose fits."""
         constraints = [c for c in self.constraints if c.key not in ignored]
+        keep_clear = self._held_clear()
         # Another draw can only help while some constraint is neither certain nor dismissed.
         uncertain = any(0.0 < c.confidence < 1.0 for c in constraints)
         for _ in range(self.config.max_selection_attempts if uncertain else 1):
             active = active_constraints(constraints, self.rng)
             target = select_pose(self.feasible, self.parts, active, self.rng,
                                  self.config.selection_strategy, self.config.min_move,
-                                 excluded=self.excluded)
+                                 excluded=self.excluded, keep_clear=keep_clear)
             if target is not None:
                 return target
         return None
@@ -962,10 +1044,13 @@ class Executive:
         goals = self.template.goals if self.template is not None else ()
         through = (goals[self.goal_index].user_step_through
                    if is_step and self.goal_index < len(goals) else None)
-        if through is not None and self.planned_tip is not None:
-            self.step_through = [HAND_POINTS[request.body_part],
-                                 through.point(self.planned_tip), through.within,
-                                 float('inf'), 0]
+        tip, measured = self._tip()
+        if through is not None and tip is not None:
+            within = through.within
+            if not measured:
+                within += float(max(goals[self.goal_index].tolerance[:3]))
+            self.step_through = _ThroughCheck(HAND_POINTS[request.body_part], through,
+                                              through.point(tip), within, measured)
         self.state = REQUESTING
         self.deadline = (self.clock + self.config.request_timeout + self.config.verdict_margin,
                          'verdict')

@@ -59,14 +59,32 @@ def moved_whole_body(parts, anchor_part, target_position):
     return {name: pose.translated(offset) for name, pose in parts.items()}
 
 
+def _nearest_on_the_way(points, moves, target):
+    """
+    Return, for each of the (n, 3) ``moves``, how near any of ``points`` comes to ``target``.
+
+    Every point goes in a straight line from where it is to where the move puts it, so a
+    part that would pass through the target is as near as zero, wherever it ends.
+    """
+    to_target = np.asarray(target, dtype=float) - points  # (m, 3)
+    lengths = np.maximum((moves ** 2).sum(axis=1), 1e-12)  # (n,)
+    along = np.clip(np.einsum('nk,mk->nm', moves, to_target) / lengths[:, None], 0.0, 1.0)
+    gaps = to_target[None, :, :] - along[:, :, None] * moves[:, None, :]  # (n, m, 3)
+    return np.sqrt((gaps ** 2).sum(axis=2)).min(axis=1)
+
+
 def select_pose(feasible, parts, active, rng, strategy='nearest', min_move=0.08,
-                z_weight=3.0, excluded=(), exclusion_radius=0.05):
+                z_weight=3.0, excluded=(), exclusion_radius=0.05, keep_clear=None):
     """
     Pick a target position for the anchor part, or return None when none fits.
 
     A candidate qualifies when the person moved there satisfies every active constraint,
     it is at least ``min_move`` from where the anchor is now, and it is further than
     ``exclusion_radius`` from every ``excluded`` position (poses that already failed).
+    With ``keep_clear`` = (points, clearance), every part and hand of the moved person must
+    also stay ``clearance`` from each point (one, or (k, 3)) all the way there, or no nearer
+    than the nearest is now: a gripper and wrist holding a garment on the person, who is not
+    walked into or past them.
     ``nearest`` picks the qualifying interior pose with the smallest move (z weighted by
     ``z_weight``, since changing height is hard for a seated person); ``uniform`` samples
     uniformly among them, as the paper does. Both fall back to edge poses when no interior
@@ -82,8 +100,18 @@ def select_pose(feasible, parts, active, rng, strategy='nearest', min_move=0.08,
     moves = np.sqrt((((feasible.positions - current) * weights) ** 2).sum(axis=1))
     qualifies = np.zeros(len(feasible.positions), dtype=bool)
     excluded = [np.asarray(position, dtype=float) for position in excluded]
+    clear = np.ones(len(feasible.positions), dtype=bool)
+    seen = np.array([pose.position for pose in parts.values()], dtype=float).reshape(-1, 3)
+    seen = seen[np.all(np.isfinite(seen), axis=1)]
+    if keep_clear is not None and len(seen):
+        held = np.asarray(keep_clear[0], dtype=float).reshape(-1, 3)
+        clearance = float(keep_clear[1])
+        nearest_now = float(np.linalg.norm(seen[:, None] - held[None], axis=2).min())
+        nearest = np.min([_nearest_on_the_way(seen, feasible.positions - current, point)
+                          for point in held], axis=0)
+        clear = nearest >= min(clearance, nearest_now) - 1e-9
     for index, position in enumerate(feasible.positions):
-        if moves[index] < min_move:
+        if moves[index] < min_move or not clear[index]:
             continue
         if any(np.linalg.norm(position - other) <= exclusion_radius for other in excluded):
             continue

@@ -19,8 +19,8 @@ import time
 from baxter_dressing.core.constraints import apply_evidence
 from baxter_dressing.core.executive import (
     Abort, AskUser, BodyParts, Constraints, ExecutePlan, ExecutionAccepted, ExecutionFinished,
-    Executive, ExecutiveConfig, Fault, Finished, GripperReleased, HaltArm, Motion, NodeAlive,
-    OpenGripper, PlanGoal, PlanResult, Say, SendEvidence, Start, Tick, Verdict)
+    Executive, ExecutiveConfig, Fault, Finished, GripperPose, GripperReleased, HaltArm, Motion,
+    NodeAlive, OpenGripper, PlanGoal, PlanResult, Say, SendEvidence, Start, Tick, Verdict)
 from baxter_dressing.core.motion import MOTION_STATES
 from baxter_dressing.core.phrasing import shown_text
 from baxter_dressing.core.records import (
@@ -41,7 +41,7 @@ from baxter_dressing.storage.constraint_store import default_database_path
 from baxter_dressing.storage.outbox import Outbox, OutboxError
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import Point, PoseArray
+from geometry_msgs.msg import Point, PoseArray, PoseStamped
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 
@@ -238,6 +238,10 @@ class ExecutiveNode(GuardedNode):
         self.create_subscription(String, 'sim/garment', self.on_garment, LATCHED)
         self.create_subscription(String, 'sim/safety', self.on_safety, RELIABLE)
         self.create_subscription(String, 'user/occlusion', self.on_occlusion, RELIABLE)
+        # Optional for a driver: where a step's hand must pass is then measured, not planned.
+        self.create_subscription(PoseStamped, 'robot/right_gripper/pose', self.on_gripper_pose,
+                                 SENSOR_IN)
+        self.last_gripper_pose = None  # when the last one was passed on (ROS clock, s)
         self.release_client = self.create_client(Trigger, 'robot/right_gripper/release')
         self.halt_client = self.create_client(Trigger, 'robot/limb/right/halt')
         self.create_service(Trigger, '~/start', self.on_start)
@@ -506,6 +510,25 @@ class ExecutiveNode(GuardedNode):
         if self.auto_start and self.executive.state == 'idle' and self.map_request is None:
             self.auto_start = False
             self.on_start(None, Trigger.Response())
+
+    def on_gripper_pose(self, message):
+        """Take the driver's measured gripper tip (frame base), ten times a second at most."""
+        if message.header.frame_id not in ('base', ''):
+            self._complaints.warn('gripper pose', 'ignored robot/right_gripper/pose in frame '
+                                                  f'{message.header.frame_id[:40]!r}; expected '
+                                                  'base')
+            return
+        position = message.pose.position
+        tip = (position.x, position.y, position.z)
+        if not all(np.isfinite(tip)):
+            self._complaints.warn('gripper pose', 'ignored a robot/right_gripper/pose that is '
+                                                  'not finite')
+            return
+        now = self.now()
+        if self.last_gripper_pose is not None and 0.0 <= now - self.last_gripper_pose < 0.1:
+            return
+        self.last_gripper_pose = now
+        self.dispatch(GripperPose(now, tip))
 
     def on_motion(self, message):
         """Take the motion state from vision."""

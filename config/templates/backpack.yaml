@@ -32,10 +32,11 @@ goals:
       body_part: right_arm
       amount: 0.10  # the arm's centre; the hand swings about twice as far, into the loop
       text: Please put your right hand through the strap I am holding.
-      # Done only if vision sees the hand come within 0.14 m of the loop's centre, 0.15 m
-      # under the gripper (the loop's radius is 0.10 m; 4 cm for vision and the goal's
-      # tolerance); else the strap is held where the hand is now and the step asked again.
-      through: {below_gripper: 0.15, within: 0.14}
+      # Done only if vision sees the hand come within 0.09 m of the loop's centre, 0.15 m
+      # under the gripper as the driver measures it (the loop's radius is 0.10 m; 1 cm for
+      # vision); else the strap is held where the hand is now and the step asked again.
+      # A driver that does not publish the gripper's pose: the goal reached, and 0.04 m more.
+      through: {below_gripper: 0.15, within: 0.09}
   - name: right_strap_at_shoulder
     body_part: torso
     frame: heading
@@ -55,10 +56,11 @@ goals:
       body_part: left_arm
       amount: 0.10  # the arm's centre; the hand swings about twice as far, into the loop
       text: Please put your left hand through the strap I am holding.
-      # Done only if vision sees the hand come within 0.14 m of the loop's centre, 0.15 m
-      # under the gripper (the loop's radius is 0.10 m; 4 cm for vision and the goal's
-      # tolerance); else the strap is held where the hand is now and the step asked again.
-      through: {below_gripper: 0.15, within: 0.14}
+      # Done only if vision sees the hand come within 0.09 m of the loop's centre, 0.15 m
+      # under the gripper as the driver measures it (the loop's radius is 0.10 m; 1 cm for
+      # vision); else the strap is held where the hand is now and the step asked again.
+      # A driver that does not publish the gripper's pose: the goal reached, and 0.04 m more.
+      through: {below_gripper: 0.15, within: 0.09}
   - name: left_strap_at_shoulder
     body_part: torso
     frame: heading
