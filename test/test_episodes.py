@@ -273,3 +273,22 @@ def test_backpack_both_straps_end_on_the_shoulders(tmp_path, maps, person):
     log = (output / 'logs' / 'arm_sim.log').read_text()
     assert 'arm touching the person' not in log
     assert 'right strap threaded' in log and 'left strap on_shoulder' in log
+
+
+def test_a_strap_is_brought_over_a_hand_that_cannot_come_forward(tmp_path, maps):
+    """
+    The right arm cannot come 0.10 m forward (a limit): the robot puts the strap round it.
+
+    Stopped short with the hand outside the loop, the step is done by the robot: the
+    gripper goes straight above the hand, the loop round it, and the backpack is worn.
+    """
+    person = profile(tmp_path, name='stiff_right_arm', start=[1.2, -0.15],
+                     limits=['right_arm.x > 1.10'])
+    code, report, output = episode(tmp_path, maps, '--profile', person,
+                                   '--template', 'backpack')
+    assert code == 0 and report['success'], report
+    assert report['garment_worn'] is True, report
+    transcript = '\n'.join(report['transcript'])
+    assert 'I will bring the strap over the right hand' in transcript, transcript
+    assert 'The strap is over the right hand' in transcript, transcript
+    assert 'arm touching the person' not in (output / 'logs' / 'arm_sim.log').read_text()

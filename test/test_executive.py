@@ -643,3 +643,64 @@ def test_a_person_with_a_strap_on_is_not_walked_into_the_gripper():
     (reposition,) = [c for c in executive.handle(PlanResult(plan.token, False, 'no_ik'))
                      if isinstance(c, AskUser)]
     assert reposition.request.action == 'forwards'
+
+
+def stopped_short(executive, see, ask, points, now, hand_offset=(-0.02, 0.0, 0.0)):
+    """Move the step's arm hardly (an arm held straight out); vision says it stopped short."""
+    parts = swing_hand(executive, see, points, hand_offset)
+    actual = {name: pose for name, pose in parts.items() if not name.endswith('_hand')}
+    record = VerdictRecord(ask.request.id, 'missed', actual, [], now[0])
+    return parts, executive.handle(Verdict(now[0], record)) + see(parts)
+
+
+def test_a_hand_that_cannot_come_further_gets_the_strap_brought_over_it():
+    """
+    Stopped short, the hand not through: the robot brings the loop round the hand itself.
+
+    The gripper goes straight above the hand by the loop's drop (0.15 m); the hand then
+    within 0.09 m of the loop's centre, the step is done and the shoulder goal is next.
+    """
+    executive, see, ask, points, now = backpack_step_asked(measured_tip=(0.0, 0.0, 0.0))
+    parts, commands = stopped_short(executive, see, ask, points, now)
+    assert any('bring the strap over the right hand' in line for line in executive.transcript)
+    (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
+    hand = np.asarray(parts['right_hand'].position)
+    assert np.allclose(plan.goal.pose.position, hand + (0.0, 0.0, 0.15))
+    executive.handle(PlanResult(plan.token, True, duration=1.0))
+    executive.handle(ExecutionAccepted(plan.token))
+    executive.handle(GripperPose(now[0], tuple(hand + (0.01, 0.0, 0.15))))
+    commands = executive.handle(ExecutionFinished(plan.token, True)) + see(parts)
+    assert any('The strap is over the right hand' in line for line in executive.transcript)
+    (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
+    assert plan.goal.name == 'right_strap_at_shoulder'
+    assert not [c for c in commands if isinstance(c, AskUser)]
+
+
+def test_a_strap_that_did_not_go_over_the_hand_is_asked_for_again():
+    """The hand moved away while the loop came (0.2 m from it): the step is asked again."""
+    executive, see, ask, points, now = backpack_step_asked(measured_tip=(0.0, 0.0, 0.0))
+    parts, commands = stopped_short(executive, see, ask, points, now)
+    (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
+    executive.handle(PlanResult(plan.token, True, duration=1.0))
+    executive.handle(ExecutionAccepted(plan.token))
+    goal = np.asarray(plan.goal.pose.position)
+    executive.handle(GripperPose(now[0], tuple(goal + (0.0, 0.2, 0.0))))
+    (again,) = [c for c in executive.handle(ExecutionFinished(plan.token, True))
+                if isinstance(c, AskUser)]
+    assert any('did not go over the right hand' in line for line in executive.transcript)
+    assert again.request.wording == 'plain'
+    # Stopped short once more: not brought again (once a goal), the step is asked again.
+    parts, commands = stopped_short(executive, see, again, points, now)
+    assert [c for c in commands if isinstance(c, AskUser)]
+    assert sum('bring the strap over' in line for line in executive.transcript) == 1
+
+
+def test_a_loop_that_cannot_be_brought_over_the_hand_is_asked_for_once_more():
+    """No IK above the hand: the person is asked the step again, in other words."""
+    executive, see, ask, points, now = backpack_step_asked()
+    parts, commands = stopped_short(executive, see, ask, points, now)
+    (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
+    (again,) = [c for c in executive.handle(PlanResult(plan.token, False, 'no_ik'))
+                if isinstance(c, AskUser)]
+    assert (again.request.action, again.request.body_part) == ('forwards', 'right_arm')
+    assert again.request.wording == 'plain'

@@ -30,7 +30,7 @@ jumps back (a restarted simulator) ends the episode.
 """
 
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import random
 
 from baxter_dressing.core.actions import (
@@ -423,6 +423,10 @@ class Executive:
         # placed again where the part is now
         self.replacing_step = None
         self.step_through = None  # the _ThroughCheck of the asked step
+        # The goal index whose loop the robot brings over the hand itself (a step with
+        # ``through`` stopped short: the hand cannot come further), and those it has tried.
+        self.threading = None
+        self.threaded_goals = set()
         self._through_miss = None  # (hand, closest, within) of the last step judged
         self.plan_duration = 0.0
         self.retry_after = None    # a trajectory the arm refused or stopped: not before this
@@ -532,6 +536,12 @@ class Executive:
             commands.append(ExecutePlan(event.token))
             return
         self._say(commands, f'Goal {goal.name} is out of reach ({event.reason}).')
+        if self.threading == self.goal_index:
+            # The loop cannot be brought over the hand: the person is asked once more.
+            self.threading = None
+            self.plain_words = True
+            self._ask(commands, goal.user_step, goal.user_step_text, is_step=True, again=True)
+            return
         if self.replacing_step is not None and self.replacing_step[2] == self.goal_index:
             self._step_again_from_the_garment(commands)
             return
@@ -580,6 +590,9 @@ class Executive:
         self.planned_tip, self.replacing_step = self.pending_tip, None
         self.planned_axis = self.pending_axis
         self._say(commands, f'Reached goal {goal.name}.')
+        if self.threading == self.goal_index:
+            self._threaded(commands)
+            return
         if goal.release:
             self.state = RELEASING
             self.deadline = (self.clock + self.config.release_timeout, 'release')
@@ -668,6 +681,10 @@ class Executive:
         else:
             self._say(commands, 'The person stopped short of where I asked.')
         if self.request_is_step:
+            if (through is False and not misunderstood
+                    and self.goal_index not in self.threaded_goals):
+                self._thread_over_hand(commands, request)
+                return
             if self._step_part_moved(request, record.actual):
                 # The garment is held where the part was (a strap at the hand): moved the
                 # wrong way or part of the way, the part is now elsewhere, and the same step
@@ -859,7 +876,7 @@ class Executive:
         if self.retry_after is not None and self.clock < self.retry_after:
             return
         try:
-            goal = instantiate_goal(self.template.goals[self.goal_index], self.parts)
+            goal = instantiate_goal(self._goal_spec(), self.parts)
         except MissingPointError as error:
             # Wait for vision to see it (still_timeout bounds the wait and names it).
             self.unseen_point = str(error)
@@ -891,6 +908,58 @@ class Executive:
         self.pending_tip = np.asarray(goal.pose.position, dtype=float)
         self.pending_axis = matrix_from_quaternion(goal.pose.orientation)[:, 2]
         commands.append(PlanGoal(self._token, self.goal_index, goal, replan=replan))
+
+    def _goal_spec(self):
+        """
+        Return the template goal to plan now: the current one, or its loop over the hand.
+
+        Bringing the loop over the hand, the gripper goes straight above the hand by the
+        loop's drop (``through.below_gripper``), so the loop hanging under it is round the
+        hand; the orientation and tolerance are the goal's.
+        """
+        goal = self.template.goals[self.goal_index]
+        if self.threading != self.goal_index:
+            return goal
+        return replace(goal, frame='base', at='hand',
+                       offset=(0.0, 0.0, goal.user_step_through.below_gripper))
+
+    def _thread_over_hand(self, commands, request):
+        """Bring the loop over the hand of a step stopped short with the hand not through."""
+        self.threading = self.goal_index
+        self.threaded_goals.add(self.goal_index)
+        hand = HAND_POINTS[request.body_part].replace('_', ' ')
+        self._say(commands, f'I will bring the strap over the {hand}; please hold still.')
+        self.current_request = None
+        self._wait_for_still()
+        self._try_plan(commands)
+
+    def _threaded(self, commands):
+        """
+        Judge the loop the robot brought over the hand: on to the next goal, or ask the step.
+
+        The hand (as vision last saw it: the person held still while the arm moved) must be
+        within the step's ``within`` of the loop, as for a step the person did.
+        """
+        goal = self.template.goals[self.goal_index]
+        self.threading = None
+        through, request = goal.user_step_through, goal.user_step
+        hand_name = HAND_POINTS[request.body_part]
+        tip, measured = self._tip()
+        within = through.within + (0.0 if measured else float(max(goal.tolerance[:3])))
+        hand = self.parts.get(hand_name) if self.parts is not None else None
+        distance = (float(np.linalg.norm(np.asarray(hand.position, dtype=float)
+                                         - through.point(tip)))
+                    if hand is not None and tip is not None else float('inf'))
+        if distance <= within:
+            self._say(commands, f'The strap is over the {hand_name.replace("_", " ")} '
+                                f'({distance:.3f} m from the centre of the loop).')
+            self._next_goal(commands)
+            return
+        self._say(commands, f'The strap did not go over the {hand_name.replace("_", " ")} '
+                            f'({distance:.3f} m from the centre of the loop; {within:.3f} m '
+                            f'needed).')
+        self.plain_words = True
+        self._ask(commands, request, goal.user_step_text, is_step=True, again=True)
 
     def _check_passed_constraints(self, commands):
         """Relax constraints the person now stands beyond (they were too strict)."""
