@@ -367,6 +367,42 @@ def test_a_move_cut_short_that_leaves_no_pose_is_tried_once_more_not_learned_for
     assert [e.kind for e in world.evidence].count('shortfall') >= 2
 
 
+class CutShortTwiceWorld(FakeWorld):
+    """A person without limits whose first two x moves stop short, the second further on."""
+
+    def __init__(self, x, y, stops):
+        """Place the hips at (x, y); the first x moves end at ``stops``, in turn."""
+        super().__init__(x, y)
+        self.stops = list(stops)
+
+    def _obey(self, request):
+        if request.dimension == 'x' and self.stops:
+            self.x = self.stops.pop(0)
+            return
+        super()._obey(request)
+
+
+def test_a_retry_that_gets_further_but_stops_short_again_is_tried_once_more():
+    """
+    Tried once more, the person got 0.10 m further, still short: a limit it was not.
+
+    Population person_017 (hat) stopped short twice, the second time 0.10 m past the
+    first; that stop was "confirmed" and the episode failed. A stop past the limit taught
+    before is as doubtful as the first: the person is asked once more, and dressed.
+    """
+    world = CutShortTwiceWorld(1.5, 0.0, stops=(1.42, 1.32))
+    report = world.run(Executive())
+    assert report.success, report.reason
+    assert report.interactions == 3
+    executive = Executive()
+    # A real limit still ends it: the same stop twice is confirmed, not retried for ever.
+    world = CutShortTwiceWorld(1.5, 0.0, stops=(1.42, 1.32, 1.32, 1.32, 1.32))
+    report = world.run(executive)
+    assert not report.success and 'no known feasible pose' in report.reason
+    assert report.interactions == 3
+    assert any('Moved past' in line for line in executive.transcript)
+
+
 def start_backpack(x):
     """Start a backpack episode with the person's hips at (x, 0); return (executive, commands)."""
     executive = Executive()

@@ -50,6 +50,31 @@ def test_every_node_stops_cleanly(tmp_path, signals):
             process.stop()
 
 
+@pytest.mark.parametrize('signals', [(signal.SIGINT, signal.SIGINT), (signal.SIGTERM,)],
+                         ids=['twice', 'sigterm'])
+def test_every_node_stops_cleanly_with_the_events_executor(tmp_path, monkeypatch, signals):
+    """
+    BAXTER_DRESSING_EXECUTOR=events: the same clean stops, though it swallows exceptions.
+
+    The EventsExecutor logs a KeyboardInterrupt raised in a callback and spins on, so it is
+    spun in steps that look for the signal between them (nodes/common.py).
+    """
+    monkeypatch.setenv('BAXTER_DRESSING_EXECUTOR', 'events')
+    test_every_node_stops_cleanly(tmp_path, signals)
+
+
+def test_an_unknown_executor_ends_the_node_with_the_reason(tmp_path, monkeypatch):
+    """BAXTER_DRESSING_EXECUTOR names no executor: exit code 2, and the log says why."""
+    monkeypatch.setenv('BAXTER_DRESSING_EXECUTOR', 'fastest')
+    process = NodeProcess('constraint_kb', parameters('constraint_kb', tmp_path), tmp_path)
+    try:
+        assert process.process.wait(timeout=30.0) == 2, process.log()
+        assert "BAXTER_DRESSING_EXECUTOR must be events or single, got 'fastest'" in (
+            process.log())
+    finally:
+        process.stop()
+
+
 @pytest.mark.parametrize('name', ['constraint_kb', 'arm_sim', 'executive'])
 def test_a_ctrl_c_while_the_node_starts_ends_it_cleanly(tmp_path, name):
     """

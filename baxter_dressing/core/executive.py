@@ -74,10 +74,10 @@ THROUGH_SMOOTHING = 5
 # gripper is; an older one, or none (a driver that does not publish it), is replaced by
 # the goal the arm reached, uncertain by that goal's position tolerance.
 TIP_FRESH = 0.5
-# m: while a garment is on the person (a multi-step template past its first goal), a
-# repositioning keeps every body part and hand this far from the gripper that holds it, or
-# no nearer than it is already: walking into the arm that holds a strap on your arm is how
-# a wrist touched a person in the 100-person run.
+# m: once the arm has reached a goal at the person (it holds the garment there or on them),
+# a repositioning keeps every body part and hand this far from the gripper, or no nearer
+# than it is already: walking into the arm that holds a strap on your arm is how a wrist
+# touched a person in the 100-person run.
 HELD_CLEARANCE = 0.12
 # m behind the tip, along the gripper's axis, of the points kept clear: the tip, Baxter's
 # right_hand (0.120 m behind it) and right_wrist (0.234 m).
@@ -438,6 +438,9 @@ class Executive:
         self.learned = []
         self.learned_keys = []   # constraints first learned in this episode
         self.retried_keys = set()  # of them, those the person was asked to try once more
+        # Of them, those whose last stop was further than the limit they had stopped at
+        # before (a retry that got further): that stop is as doubtful as a first one.
+        self.progressed_keys = set()
         self.transcript = []
         self.report = None
 
@@ -984,7 +987,14 @@ class Executive:
                 self.learned.append(after.describe())
                 self.learned_keys.append(item.key)
                 self._say(commands, f'Learned: {after.describe()}.')
+            elif item.kind == 'shortfall' and self._went_past(before, item):
+                # Tried once more, the person got further than the limit: it was a move cut
+                # short, and so may this stop be; they may be asked once more from here.
+                self.progressed_keys.add(item.key)
+                self.retried_keys.discard(item.key)
+                self._say(commands, f'Moved past {before.value:.3f} m: {after.describe()}.')
             elif item.kind == 'shortfall':
+                self.progressed_keys.discard(item.key)
                 self._say(commands, f'Confirmed: {after.describe()} '
                                     f'(confidence {after.confidence:.2f}).')
             else:
@@ -1040,23 +1050,36 @@ class Executive:
         distances = np.linalg.norm(positions[:, :2] - anchor[:2], axis=1)
         return bool(distances.min() <= self.feasible.resolution)
 
+    def _went_past(self, before, item):
+        """Return True when shortfall ``item`` stopped beyond the limit ``before`` said."""
+        if before is None or item.key not in self.learned_keys:
+            return False
+        beyond = before.value - item.value if before.relation == '>' else item.value - before.value
+        return beyond > self.config.shortfall_threshold
+
     def _doubtful_limits(self):
-        """Return the keys of limits learned this episode from one stop, not yet retried."""
+        """
+        Return the keys of limits learned this episode from one stop, not yet retried.
+
+        One stop: the first, or one further on than the stop before it (a retry that got
+        further shows the limit was a move cut short, and this stop may be one too). Every
+        retry is a request, so ``max_requests`` bounds them.
+        """
         return {c.key for c in self.constraints
                 if c.key in self.learned_keys and c.key not in self.retried_keys
-                and c.n_satisfied == 0 and c.n_failed == 0}
+                and c.n_failed == 0 and (c.n_satisfied == 0 or c.key in self.progressed_keys)}
 
     def _held_clear(self):
         """
-        Return select_pose's keep_clear while a garment is on the person, else None.
+        Return select_pose's keep_clear once the arm has reached a goal this episode.
 
-        A multi-step template past its first goal holds the garment on them: the gripper
-        tip and the wrist behind it (HELD_POINTS_BEHIND along the gripper's axis) are kept
-        HELD_CLEARANCE from every part the repositioning moves.
+        The gripper then holds the garment at or on the person (a strap in front of the
+        hand, or on the arm): its tip and the hand and wrist behind it (HELD_POINTS_BEHIND
+        along the axis of the goal reached) are kept HELD_CLEARANCE from every part the
+        repositioning moves. Before the first goal is reached the arm is not near them.
         """
         tip, _ = self._tip()
-        if (tip is None or self.planned_axis is None or self.goal_index == 0
-                or len(self.template.goals) < 2):
+        if tip is None or self.planned_tip is None or self.planned_axis is None:
             return None
         points = [np.asarray(tip) - behind * self.planned_axis for behind in HELD_POINTS_BEHIND]
         return np.array(points), HELD_CLEARANCE

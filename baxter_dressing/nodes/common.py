@@ -270,6 +270,10 @@ class GuardedNode(Node):
 _signalled = []  # set once Ctrl-C or SIGTERM arrived
 _starting = []  # set while rclpy, the node and its executor are being built
 _stopping = []  # when the KeyboardInterrupt that ends the spin was raised (monotonic s)
+# Set while an executor that swallows a callback's exceptions (the EventsExecutor: a
+# KeyboardInterrupt raised in a callback would be logged, and the spin go on) is spun in
+# steps that look at _signalled between them.
+_spun_in_steps = []
 RESTOP_AFTER = 2.0  # s: still spinning this long after the stop was raised, raise it again
 
 
@@ -278,8 +282,8 @@ def _interrupt(signum, frame):
     # A stop that lands inside a constructor would leave a half-built object whose
     # destructor complains ('Exception ignored in ... Executor.__del__'): during start-up
     # the first one waits for the node to be whole (a second one stops at once).
-    if _starting and len(_signalled) == 1:
-        return
+    if (_starting and len(_signalled) == 1) or _spun_in_steps:
+        return  # spun in steps (_spin): the loop sees the signal within WAKE_PERIOD
     _stop_once()
 
 
@@ -335,7 +339,7 @@ def run(node_class, args=None, executor_class=None):
         signal.signal(signal.SIGINT, _interrupt)
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = node_class()
-        executor = (executor_class or SingleThreadedExecutor)()
+        executor = (executor_class or default_executor_class())()
         executor.add_node(node)
         _starting.clear()
         if _signalled:
@@ -346,7 +350,7 @@ def run(node_class, args=None, executor_class=None):
         if profile_dir:
             _spin_profiled(executor, node, profile_dir)
         else:
-            executor.spin()
+            _spin(executor)
     except StartupError as error:
         rclpy.logging.get_logger(getattr(node_class, 'NODE_NAME', 'baxter_dressing')).fatal(
             str(error))
@@ -364,9 +368,40 @@ def run(node_class, args=None, executor_class=None):
         sys.exit(exit_code)
 
 
+# Which executor spins a node that does not ask for its own: 'events' (rclpy's experimental
+# EventsExecutor, C++, far less overhead a callback) or 'single' (SingleThreadedExecutor).
+EXECUTOR = 'BAXTER_DRESSING_EXECUTOR'
+
+
+def default_executor_class():
+    """Return the executor class the environment's BAXTER_DRESSING_EXECUTOR names."""
+    name = os.environ.get(EXECUTOR, 'single')
+    if name == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor
+    if name != 'single':
+        raise StartupError(f'{EXECUTOR} must be events or single, got {name!r}')
+    return SingleThreadedExecutor
+
+
 # Set to a folder: every node spins under cProfile and writes <node>.prof into it when it
 # stops (where an episode's CPU time goes: python -m pstats, or snakeviz).
 PROFILE_DIR = 'BAXTER_DRESSING_PROFILE_DIR'
+
+
+def _spin(executor):
+    """Spin until a signal: SingleThreadedExecutor and the like at once, others in steps."""
+    if isinstance(executor, rclpy.executors.Executor):
+        executor.spin()  # a signal raises KeyboardInterrupt out of it
+        return
+    _spun_in_steps.append(True)
+    try:
+        while not _signalled and rclpy.ok():
+            executor.spin_once(timeout_sec=WAKE_PERIOD)
+    finally:
+        _spun_in_steps.clear()
+    if _signalled:
+        raise KeyboardInterrupt
 
 
 def _spin_profiled(executor, node, folder):
@@ -374,7 +409,7 @@ def _spin_profiled(executor, node, folder):
     profile = cProfile.Profile()
     profile.enable()
     try:
-        executor.spin()
+        _spin(executor)
     finally:
         profile.disable()
         os.makedirs(folder, exist_ok=True)

@@ -32,10 +32,12 @@ goals:
       body_part: right_arm
       amount: 0.10  # the arm's centre; the hand swings about twice as far, into the loop
       text: Please put your right hand through the strap I am holding.
-      # Done only if vision sees the hand come within 0.09 m of the loop's centre, 0.15 m
-      # under the gripper as the driver measures it (the loop's radius is 0.10 m; 1 cm for
-      # vision); else the strap is held where the hand is now and the step asked again.
-      # A driver that does not publish the gripper's pose: the goal reached, and 0.04 m more.
+      # The hand must come within 0.09 m of the loop's centre, 0.15 m under the gripper as
+      # the driver measures it (the loop's radius is 0.10 m; 1 cm for vision), whatever
+      # the arm's centre did: not, the strap is held where the hand is now and the step
+      # asked again; stopped short, the robot brings the loop over the hand (once). A hand
+      # seen in fewer than 3 frames: vision's verdict on the arm decides. A driver that does
+      # not publish the gripper's pose: the goal reached, and 0.04 m more (docs/interfaces.md).
       through: {below_gripper: 0.15, within: 0.09}
   - name: right_strap_at_shoulder
     body_part: torso
@@ -56,10 +58,12 @@ goals:
       body_part: left_arm
       amount: 0.10  # the arm's centre; the hand swings about twice as far, into the loop
       text: Please put your left hand through the strap I am holding.
-      # Done only if vision sees the hand come within 0.09 m of the loop's centre, 0.15 m
-      # under the gripper as the driver measures it (the loop's radius is 0.10 m; 1 cm for
-      # vision); else the strap is held where the hand is now and the step asked again.
-      # A driver that does not publish the gripper's pose: the goal reached, and 0.04 m more.
+      # The hand must come within 0.09 m of the loop's centre, 0.15 m under the gripper as
+      # the driver measures it (the loop's radius is 0.10 m; 1 cm for vision), whatever
+      # the arm's centre did: not, the strap is held where the hand is now and the step
+      # asked again; stopped short, the robot brings the loop over the hand (once). A hand
+      # seen in fewer than 3 frames: vision's verdict on the arm decides. A driver that does
+      # not publish the gripper's pose: the goal reached, and 0.04 m more (docs/interfaces.md).
       through: {below_gripper: 0.15, within: 0.09}
   - name: left_strap_at_shoulder
     body_part: torso
