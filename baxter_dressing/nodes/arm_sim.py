@@ -156,6 +156,7 @@ class ArmSim(GuardedNode):
         self.peers = {}  # node name -> (its clock when it said alive, wall time heard)
         self.waiting_since = None
         self.waited = 0.0  # wall seconds spent waiting for lagging nodes
+        self.waited_for = {}  # node -> wall seconds the world waited while it lagged
         self.clock_publisher = (self.create_publisher(ClockMsg, '/clock', 10)
                                 if self.publish_clock else None)
         self.joint_publisher = self.create_publisher(JointState, 'robot/joint_states', SENSOR)
@@ -200,7 +201,8 @@ class ArmSim(GuardedNode):
         values = {'trajectory': self.execution.id if self.execution else 'none',
                   'permission': refusal or 'granted', 'world time (s)': f'{self.sim_time:.1f}',
                   'achieved real-time factor': f'{self.sim_time / max(wall, 1e-6):.2f}',
-                  'waited for lagging nodes (s)': f'{self.waited:.1f}'}
+                  'waited for lagging nodes (s)': f'{self.waited:.1f}',
+                  'waited for each (s)': self._waited_for_each()}
         moving = 'following a trajectory' if self.execution else 'still'
         return DiagnosticStatus.OK, f'{moving}; {refusal or "may move"}', values
 
@@ -211,6 +213,16 @@ class ArmSim(GuardedNode):
     def on_shutdown(self):
         """Stop the arm and say so: the node is shutting down."""
         self.halt('arm_sim is shutting down')
+        if self.publish_clock:
+            wall = time.monotonic() - self.started_wall
+            self.get_logger().info(
+                f'world time {self.sim_time:.1f} s in {wall:.1f} s of wall time; waited '
+                f'{self.waited:.1f} s for lagging nodes ({self._waited_for_each()})')
+
+    def _waited_for_each(self):
+        """Return 'node 1.2 s, ...': how long the world waited while each node lagged."""
+        ranked = sorted(self.waited_for.items(), key=lambda item: -item[1])
+        return ', '.join(f'{name} {seconds:.1f} s' for name, seconds in ranked) or 'none'
 
     def destroy_node(self):
         """Disconnect pybullet with the node."""
@@ -252,11 +264,14 @@ class ArmSim(GuardedNode):
         now = time.monotonic()
         elapsed = now - self.last_tick
         self.last_tick = now
-        if self.publish_clock and self._lagging(now):
+        lagging = self._lagging(now) if self.publish_clock else ()
+        if lagging:
             if self.waiting_since is None:
                 self.waiting_since = now
             if now - self.waiting_since < self.sync_wait:
                 self.waited += elapsed
+                for name in lagging:
+                    self.waited_for[name] = self.waited_for.get(name, 0.0) + elapsed
                 return
         self.waiting_since = None
         advance = min(self.max_step,

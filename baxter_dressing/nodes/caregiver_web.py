@@ -38,6 +38,7 @@ from baxter_dressing.storage.constraint_store import default_database_path
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseArray, PoseStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -347,7 +348,9 @@ def _json(people):
 
 def main(args=None):
     """Run the caregiver_web node."""
-    run(CaregiverWeb, args)
+    # The page's thread wakes the executor through a guard condition, which rclpy's
+    # EventsExecutor does not support: this node keeps the standard one.
+    run(CaregiverWeb, args, SingleThreadedExecutor)
 
 
 if __name__ == '__main__':
