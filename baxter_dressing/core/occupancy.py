@@ -63,7 +63,7 @@ def occupancy_voxels(joints, voxel_size):
     if voxel_size <= 0.0:
         raise ValueError('voxel_size must be positive')
     margin = voxel_size * (np.sqrt(3.0) - 1.0) / 2.0
-    occupied = set()
+    occupied = []
     for start, end, radius in body_capsules(joints):
         reach = radius + margin
         low = np.floor((np.minimum(start, end) - reach) / voxel_size).astype(int)
@@ -72,7 +72,8 @@ def occupancy_voxels(joints, voxel_size):
         cells = np.stack(np.meshgrid(*axes, indexing='ij'), axis=-1).reshape(-1, 3)
         centres = (cells + 0.5) * voxel_size
         inside = _distance_to_segment(centres, start, end) <= reach
-        occupied.update(map(tuple, cells[inside]))
-    if not occupied:
+        occupied.append(cells[inside])
+    cells = np.unique(np.concatenate(occupied), axis=0)  # sorted rows, as x, y, z tuples sort
+    if not len(cells):
         return np.zeros((0, 3))
-    return (np.array(sorted(occupied), dtype=float) + 0.5) * voxel_size
+    return (cells.astype(float) + 0.5) * voxel_size
