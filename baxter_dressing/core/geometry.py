@@ -86,7 +86,10 @@ def frame_from_axes(primary_z, secondary_y):
     z_axis = normalize(primary_z)
     y_axis = np.asarray(secondary_y, dtype=float)
     y_axis = normalize(y_axis - np.dot(y_axis, z_axis) * z_axis)
-    x_axis = np.cross(y_axis, z_axis)
+    # y x z written out: np.cross costs some 15 us on two 3-vectors, vision does 4 a frame.
+    x_axis = np.array([y_axis[1] * z_axis[2] - y_axis[2] * z_axis[1],
+                       y_axis[2] * z_axis[0] - y_axis[0] * z_axis[2],
+                       y_axis[0] * z_axis[1] - y_axis[1] * z_axis[0]])
     return np.column_stack([x_axis, y_axis, z_axis])
 
 
