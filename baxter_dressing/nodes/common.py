@@ -270,9 +270,10 @@ class GuardedNode(Node):
 _signalled = []  # set once Ctrl-C or SIGTERM arrived
 _starting = []  # set while rclpy, the node and its executor are being built
 _stopping = []  # when the KeyboardInterrupt that ends the spin was raised (monotonic s)
-# Set while an executor that swallows a callback's exceptions (the EventsExecutor: a
-# KeyboardInterrupt raised in a callback would be logged, and the spin go on) is spun in
-# steps that look at _signalled between them.
+# Set while the executor is spun in steps that look at _signalled between them: a
+# KeyboardInterrupt raised by the handler wherever the main thread happens to be could land
+# in rclpy's own constructors (a Task left half-built, whose __del__ then prints a
+# traceback), and the EventsExecutor logs one raised in a callback and spins on.
 _spun_in_steps = []
 RESTOP_AFTER = 2.0  # s: still spinning this long after the stop was raised, raise it again
 
@@ -282,8 +283,14 @@ def _interrupt(signum, frame):
     # A stop that lands inside a constructor would leave a half-built object whose
     # destructor complains ('Exception ignored in ... Executor.__del__'): during start-up
     # the first one waits for the node to be whole (a second one stops at once).
-    if (_starting and len(_signalled) == 1) or _spun_in_steps:
-        return  # spun in steps (_spin): the loop sees the signal within WAKE_PERIOD
+    if _spun_in_steps:
+        # Spun in steps (_spin): the loop sees the signal within WAKE_PERIOD; a raise here
+        # could land inside rclpy's own objects (a half-built Task, found by a test).
+        if not _stopping:
+            _stopping.append(time.monotonic())
+        return
+    if _starting and len(_signalled) == 1:
+        return
     _stop_once()
 
 
@@ -390,10 +397,7 @@ PROFILE_DIR = 'BAXTER_DRESSING_PROFILE_DIR'
 
 
 def _spin(executor):
-    """Spin until a signal: SingleThreadedExecutor and the like at once, others in steps."""
-    if isinstance(executor, rclpy.executors.Executor):
-        executor.spin()  # a signal raises KeyboardInterrupt out of it
-        return
+    """Spin in steps of WAKE_PERIOD until a signal, then raise KeyboardInterrupt here."""
     _spun_in_steps.append(True)
     try:
         while not _signalled and rclpy.ok():
