@@ -15,7 +15,7 @@ from baxter_dressing.core.records import check_user_id
 from baxter_dressing.nodes.conversions import joints_to_pose_array
 from baxter_dressing.storage.constraint_store import ConstraintStore
 from builtin_interfaces.msg import Duration, Time
-from geometry_msgs.msg import PoseArray
+from geometry_msgs.msg import PoseArray, PoseStamped
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -156,6 +156,15 @@ def test_bad_inputs_on_every_topic(tmp_path):
                        Header(stamp=Time(sec=2 ** 31 - 1), frame_id='arm_planner')):
             for publisher in headers:
                 publisher.publish(header)
+        tip = node.create_publisher(PoseStamped, 'robot/right_gripper/pose', ANY)
+        matched(client, tip)
+        for frame, point in (('base', (math.nan, 0.0, 0.5)), ('base', (1e300, 0.0, 0.5)),
+                             ('kinect', (0.8, 0.0, 0.5)), ('x' * 5000, (0.8, 0.0, 0.5))):
+            message = PoseStamped()
+            message.header.frame_id = frame
+            message.pose.position.x, message.pose.position.y, message.pose.position.z = point
+            tip.publish(message)
+            client.spin_for(0.05)
         joints = node.create_publisher(JointState, 'robot/joint_states', ANY)
         occupancy = node.create_publisher(PointCloud2, 'user/occupancy', ANY)
         arm = node.create_publisher(JointTrajectory, 'robot/limb/right/joint_trajectory', ANY)
@@ -191,7 +200,8 @@ def test_bad_inputs_on_every_topic(tmp_path):
                 ('arm_planner', ('rejected plan request', 'rejected reachability request',
                                  'rejected occupancy', 'rejected joints')),
                 ('executive', ('rejected plan result', 'rejected trajectory status',
-                               'rejected verdict', 'rejected body parts', 'rejected joints')),
+                               'rejected verdict', 'rejected body parts', 'rejected joints',
+                               'ignored a robot/right_gripper/pose')),
                 ('skeleton_publisher', ('rejected request',))):
             for text in expected:
                 assert text in logs[name], (name, text, logs[name][-3000:])

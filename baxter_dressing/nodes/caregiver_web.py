@@ -220,7 +220,12 @@ class CaregiverWeb(GuardedNode):
     def on_tip(self, message):
         """Keep the gripper's position, for the live gripper-to-head distance."""
         position = message.pose.position
-        self.tip = (position.x, position.y, position.z)
+        tip = (position.x, position.y, position.z)
+        if not all(math.isfinite(value) for value in tip):
+            self._complaints.warn('gripper pose', 'ignored a robot/right_gripper/pose that is '
+                                                  'not finite')
+            return
+        self.tip = tip
         self._push_distance()
 
     def _push_distance(self):

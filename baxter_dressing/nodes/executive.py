@@ -100,6 +100,10 @@ def image_message(pixels, stamp):
                  data=np.ascontiguousarray(pixels).tobytes())
 
 
+# m: a measured gripper tip further than this from the base on any axis is not Baxter's.
+MAX_TIP_DISTANCE = 5.0
+
+
 class ExecutiveNode(GuardedNode):
     """The dressing executive."""
 
@@ -520,9 +524,10 @@ class ExecutiveNode(GuardedNode):
             return
         position = message.pose.position
         tip = (position.x, position.y, position.z)
-        if not all(np.isfinite(tip)):
+        if not all(np.isfinite(tip)) or max(abs(value) for value in tip) > MAX_TIP_DISTANCE:
             self._complaints.warn('gripper pose', 'ignored a robot/right_gripper/pose that is '
-                                                  'not finite')
+                                                  f'not finite or beyond {MAX_TIP_DISTANCE:g} m '
+                                                  'of the base (Baxter reaches about 1.3 m)')
             return
         now = self.now()
         if self.last_gripper_pose is not None and 0.0 <= now - self.last_gripper_pose < 0.1:
