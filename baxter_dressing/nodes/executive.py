@@ -686,9 +686,19 @@ class ExecutiveNode(GuardedNode):
             if garment is not None and garment.garment == self.template.name != 'hat':
                 settled = garment.worn is not None  # the last strap let go of
             else:
-                settled = (not self.released
-                           or self.hat_state in ('on_head', 'off_head', None))
-            if settled or now - self.report_wait_since > HAT_SETTLE_SECONDS:
+                # Under load the hat's first state can come after the release: with a
+                # simulator publishing /sim/hat, its state is waited for, not taken as absent.
+                hat_expected = (self.hat_state is not None
+                                or self.count_publishers('sim/hat') > 0)
+                settled = (not self.released or not hat_expected
+                           or self.hat_state in ('on_head', 'off_head'))
+            if settled:
+                self._publish_report()
+            elif now - self.report_wait_since > HAT_SETTLE_SECONDS:
+                self.get_logger().warning(
+                    f'episode {self.report.episode_id}: the garment had not settled '
+                    f'{HAT_SETTLE_SECONDS:g} s after the episode ended (hat: '
+                    f'{self.hat_state}); the report leaves where it ended empty')
                 self._publish_report()
 
     # ------------------------------------------------------------------ commands
