@@ -60,6 +60,8 @@ BONES = (('head', 'neck'), ('neck', 'torso'), ('left_shoulder', 'left_elbow'),
          ('right_elbow', 'right_hand'), ('left_hip', 'left_knee'), ('left_knee', 'left_foot'),
          ('right_hip', 'right_knee'), ('right_knee', 'right_foot'))
 MIN_BONE = 0.001  # m
+_BONE_STARTS = [JOINT_INDEX[start] for start, _ in BONES]
+_BONE_ENDS = [JOINT_INDEX[end] for _, end in BONES]
 
 
 def _joint_array(joints):
@@ -77,13 +79,15 @@ def _joint_array(joints):
 def validate_skeleton(joints):
     """Return the joints as a (15, 3) float array, or raise SkeletonError saying what is wrong."""
     array = _joint_array(joints)
-    bad = [SKELETON_JOINTS[i] for i in range(len(array)) if not np.all(np.isfinite(array[i]))]
-    if bad:
+    finite = np.isfinite(array).all(axis=1)
+    if not finite.all():
+        bad = [SKELETON_JOINTS[i] for i in np.flatnonzero(~finite)]
         raise SkeletonError(f'NaN or infinite coordinates in joints: {", ".join(bad)}')
-    for start, end in BONES:
-        if np.linalg.norm(array[JOINT_INDEX[start]] - array[JOINT_INDEX[end]]) < MIN_BONE:
-            raise SkeletonError(f'degenerate skeleton: {start} and {end} coincide (closer than '
-                                f'{MIN_BONE * 1000:g} mm)')
+    bones = np.linalg.norm(array[_BONE_STARTS] - array[_BONE_ENDS], axis=1)
+    if (bones < MIN_BONE).any():
+        start, end = BONES[int(np.argmax(bones < MIN_BONE))]
+        raise SkeletonError(f'degenerate skeleton: {start} and {end} coincide (closer than '
+                            f'{MIN_BONE * 1000:g} mm)')
     distances = np.linalg.norm(array - array[JOINT_INDEX['torso']], axis=1)
     far = [SKELETON_JOINTS[i] for i in np.flatnonzero(distances > MAX_JOINT_DISTANCE_FROM_TORSO)]
     if far:

@@ -11,7 +11,8 @@ IDENTITY_QUATERNION = (0.0, 0.0, 0.0, 1.0)
 def normalize(vector):
     """Return ``vector`` scaled to unit length; raise ValueError for a zero vector."""
     vector = np.asarray(vector, dtype=float)
-    norm = float(np.linalg.norm(vector))
+    # math.hypot of a short vector costs a fraction of np.linalg.norm's call.
+    norm = math.hypot(*vector) if vector.ndim == 1 else float(np.linalg.norm(vector))
     if not math.isfinite(norm) or norm < 1e-12:
         raise ValueError(f'cannot normalize vector {vector.tolist()}')
     return vector / norm

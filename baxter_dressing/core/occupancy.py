@@ -73,7 +73,15 @@ def occupancy_voxels(joints, voxel_size):
         centres = (cells + 0.5) * voxel_size
         inside = _distance_to_segment(centres, start, end) <= reach
         occupied.append(cells[inside])
-    cells = np.unique(np.concatenate(occupied), axis=0)  # sorted rows, as x, y, z tuples sort
+    cells = np.concatenate(occupied)
     if not len(cells):
         return np.zeros((0, 3))
+    # Each row as one integer that sorts as the (x, y, z) tuple does: np.unique of integers
+    # is several times quicker than of rows (axis=0), with the same sorted cells.
+    low = cells.min(axis=0)
+    size = cells.max(axis=0) - low + 1
+    shifted = cells - low
+    keys = np.unique((shifted[:, 0] * size[1] + shifted[:, 1]) * size[2] + shifted[:, 2])
+    cells = np.stack((keys // (size[1] * size[2]), keys // size[2] % size[1], keys % size[2]),
+                     axis=1) + low
     return (cells.astype(float) + 0.5) * voxel_size
