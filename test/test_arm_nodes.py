@@ -276,6 +276,21 @@ def test_plan_request_errors(arm):
     assert 'rejected plan request' in arm.processes[1].log()
 
 
+def test_a_flood_of_plan_requests_drops_the_oldest_and_answers_the_newest(arm):
+    """40 requests at once: at most 16 wait for the worker; the oldest go with a log line."""
+    (goal,) = instantiate(HAT, body_parts_from_skeleton(arm.joints))
+    for index in range(40):
+        arm.requests.publish(String(data=encode(PlanRequestRecord(
+            f'flood{index}', {'pose': goal.pose, 'tolerance': list(goal.tolerance)}))))
+    assert arm.client.spin_until(lambda: any(r.id == 'flood39' for r in arm.results), 60), \
+        arm.logs()
+    arm.client.spin_for(0.5)
+    answered = {r.id for r in arm.results if r.id.startswith('flood')}
+    assert len(answered) < 40
+    assert 'requests were waiting for the planner' in arm.processes[1].log()
+    assert arm.plan(goal, 'after-the-flood').feasible
+
+
 def test_a_move_timed_too_fast_is_capped_at_the_gripper_speed(arm):
     """0.8 rad of s0 asked in 1 ms: followed on its path, the gripper never above 0.25 m/s."""
     arm.place(1.5)

@@ -9,11 +9,19 @@ Reachability maps for a template are built for the person now seen, or loaded fr
 cache, on /arm_planner/reachability_request. A request names a template; the planner knows
 those of the package's config/templates and the one its operator gave at start-up (the
 ``template`` parameter), and never reads a file a message names.
+
+Planning and maps run one at a time on a worker thread of the node's own, with what the
+callbacks last received copied when the request came; the executor thread only takes
+messages in. So the node is spun like every other (BAXTER_DRESSING_EXECUTOR), not by a
+MultiThreadedExecutor, whose every wake-up costs about a millisecond of CPU: the planner
+hears /robot/joint_states at 100 Hz and vision's frames at 30 Hz (both times the real-time
+factor in simulation).
 """
 
 import collections
 import math
 import pathlib
+import threading
 
 from baxter_dressing.core.poses import PoseGoal
 from baxter_dressing.core.records import (
@@ -32,9 +40,6 @@ from baxter_dressing.resources import config_path, named_config, urdf_path
 from baxter_dressing.storage.constraint_store import default_database_path
 from geometry_msgs.msg import PoseArray
 import numpy as np
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
-
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
 
@@ -44,6 +49,10 @@ HEAD_STILL_DISTANCE = 0.03  # m between frames: the head moved, start the averag
 MAX_OCCUPANCY_POINTS = 200_000
 MAX_COORDINATE = 5.0  # m: nothing the arm can meet is further from the base
 MAX_MAP_ANSWERS = 32  # repeated map requests answered from memory
+# Requests waiting for the worker at most; a flood drops the oldest, as a keep-last reader
+# would (the executive asks again for what it still needs).
+MAX_WAITING_REQUESTS = 16
+WORKER_STOP_SECONDS = 3.0  # s a plan or map under way is waited for at shutdown
 
 
 def load_templates(extra=''):
@@ -155,7 +164,9 @@ class ArmPlanner(GuardedNode):
         self.voxels = None
         self.parts = None
         self._complaints = RateLimitedLog(self.get_logger())
-        planning = MutuallyExclusiveCallbackGroup()
+        self._requests = collections.deque()  # (what, job) for the worker, oldest first
+        self._requests_changed = threading.Condition()
+        self._stopping = False
         self.result_publisher = self.create_publisher(String, 'arm_planner/result', RELIABLE)
         self.map_publisher = self.create_publisher(String, 'arm_planner/reachability', LATCHED)
         self.create_subscription(JointState, 'robot/joint_states', self.on_joint_states,
@@ -164,20 +175,52 @@ class ArmPlanner(GuardedNode):
         self.hands = HandMatcher()
         self.create_subscription(PoseArray, 'user/joints', self.on_joints, SENSOR_IN)
         self.create_subscription(PoseArray, 'user/body_parts', self.on_body_parts, SENSOR_IN)
-        self.create_subscription(String, 'arm_planner/request', self.on_request, RELIABLE,
-                                 callback_group=planning)
+        self.create_subscription(String, 'arm_planner/request', self.on_request, RELIABLE)
         self.create_subscription(String, 'arm_planner/reachability_request',
-                                 self.on_reachability_request, RELIABLE,
-                                 callback_group=planning)
+                                 self.on_reachability_request, RELIABLE)
+        self._worker = threading.Thread(target=self._work, name='arm_planner worker',
+                                        daemon=True)
+        self._worker.start()
         self.get_logger().info(f'arm planner for the {arm} arm, {self.urdf}, '
                                f'{backend} collision checks')
 
     def destroy_node(self):
-        """Disconnect pybullet with the node."""
+        """Stop the worker (a plan under way may finish), then disconnect pybullet."""
+        worker = getattr(self, '_worker', None)
+        if worker is not None:
+            with self._requests_changed:
+                self._stopping = True
+                self._requests.clear()
+                self._requests_changed.notify()
+            worker.join(WORKER_STOP_SECONDS)
         scene = getattr(self, 'scene', None)
-        if scene is not None:
-            scene.close()
+        if scene is not None and (worker is None or not worker.is_alive()):
+            scene.close()  # else the worker still uses it: the process's exit frees it
         return super().destroy_node()
+
+    # ------------------------------------------------------------------ the worker
+
+    def _submit(self, what, job):
+        """Queue ``job()`` for the worker; ``what`` names it in the log."""
+        with self._requests_changed:
+            if len(self._requests) >= MAX_WAITING_REQUESTS:
+                dropped, _ = self._requests.popleft()
+                self._complaints.warn('queue', f'dropped {dropped}: {MAX_WAITING_REQUESTS} '
+                                               f'requests were waiting for the planner')
+            self._requests.append((what, job))
+            self._requests_changed.notify()
+
+    def _work(self):
+        """Run the queued jobs one at a time until the node stops."""
+        while True:
+            with self._requests_changed:
+                while not self._requests and not self._stopping:
+                    self._requests_changed.wait()
+                if self._stopping:
+                    return
+                what, job = self._requests.popleft()
+            # Guarded as a callback is: a job that raises is logged, and the worker goes on.
+            self._guard(job, what)()
 
     def on_joint_states(self, message):
         """Keep the arm's latest joint positions (finite ones of every joint it plans)."""
@@ -235,10 +278,14 @@ class ArmPlanner(GuardedNode):
         return np.mean(self.heads, axis=0)
 
     def _answer(self, record):
-        self.result_publisher.publish(String(data=encode(record)))
+        self._publish(self.result_publisher, record)
+
+    def _publish(self, publisher, record):
+        if not self._stopping:  # a plan that ends after shutdown began goes unsaid
+            publisher.publish(String(data=encode(record)))
 
     def on_request(self, message):
-        """Plan one request and publish the result."""
+        """Check a plan request; the worker plans it with what is known now."""
         try:
             request = decode(message.data, PlanRequestRecord)
             goal = PoseGoal(request.goal['pose'], tuple(request.goal['tolerance']))
@@ -252,17 +299,22 @@ class ArmPlanner(GuardedNode):
         if len(start) != len(self.scene.joints):
             self._answer(PlanResultRecord(request.id, False, 'start_invalid'))
             return
-        if self.voxels is not None:
-            self.scene.set_person_voxels(self.voxels, self.voxel_size, self.head_estimate())
+        voxels, head, parts = self.voxels, self.head_estimate(), self.parts
+        self._submit(f'plan request {request.id}',
+                     lambda: self._plan(request, goal, start, voxels, head, parts))
+
+    def _plan(self, request, goal, start, voxels, head, parts):
+        """Plan one request (on the worker) and publish the result."""
+        if voxels is not None:
+            self.scene.set_person_voxels(voxels, self.voxel_size, head)
         config = self.config
         if request.time_budget > 0.0:
             config = PlannerConfig(**{**config.__dict__, 'time_budget': request.time_budget})
         sight = None
-        if self.parts is not None:
-            head = self.head_estimate()
+        if parts is not None:
             sight = (self.camera, np.array([
-                self.parts['head'].position if head is None else head,
-                self.parts['torso'].position], dtype=float))
+                parts['head'].position if head is None else head,
+                parts['torso'].position], dtype=float))
         outcome = plan(self.scene, start, goal, config, self.rng, sight)
         view = (f', {outcome.occluded_fraction:.0%} of it blocking the camera view of the '
                 f'person (clearest of {outcome.paths_tried})'
@@ -279,46 +331,52 @@ class ArmPlanner(GuardedNode):
             outcome.length, outcome.checks))
 
     def on_reachability_request(self, message):
-        """Publish the reachability map of a template for the person now seen."""
+        """Check a map request; the worker answers it for the person now seen."""
         try:
             request = decode(message.data, ReachabilityRequestRecord)
         except RecordError as error:
             self._complaints.warn('reachability', f'rejected reachability request: {error}')
             return
+        parts, voxels = self.parts, self.voxels
+        self._submit(f'reachability request {request.id}',
+                     lambda: self._map(request, parts, voxels))
+
+    def _map(self, request, parts, voxels):
+        """Publish the reachability map of a template for ``parts`` (on the worker)."""
         if request.template not in self.templates:
             self._complaints.warn('template', f'rejected reachability request: no template '
                                               f'named {request.template!r} (known: '
                                               f'{", ".join(sorted(self.templates))})')
-            self.map_publisher.publish(String(data=encode(ReachabilityRecord(
+            self._publish(self.map_publisher, ReachabilityRecord(
                 request.id, 'head', self.grid.resolution, [],
-                detail=f'unknown template {request.template!r}'))))
+                detail=f'unknown template {request.template!r}'))
             return
         template, template_text = self.templates[request.template]
         if request.id in self.map_answers:
             # A repeated request (the executive resends until it hears an answer).
-            self.map_publisher.publish(String(data=encode(self.map_answers[request.id])))
+            self._publish(self.map_publisher, self.map_answers[request.id])
             return
-        if self.parts is None or self.voxels is None:
-            self.map_publisher.publish(String(data=encode(ReachabilityRecord(
+        if parts is None or voxels is None:
+            self._publish(self.map_publisher, ReachabilityRecord(
                 request.id, template.anchor_part, self.grid.resolution, [],
-                detail='nobody seen yet'))))
+                detail='nobody seen yet'))
             return
-        unseen = sorted({goal.point for goal in template.goals} - set(self.parts))
+        unseen = sorted({goal.point for goal in template.goals} - set(parts))
         if unseen:
             # A goal at a hand, and no /user/joints from vision yet: asked again like this.
-            self.map_publisher.publish(String(data=encode(ReachabilityRecord(
+            self._publish(self.map_publisher, ReachabilityRecord(
                 request.id, template.anchor_part, self.grid.resolution, [],
                 detail=f'nobody seen yet with the {", ".join(unseen).replace("_", " ")} '
-                       f'(/user/joints)'))))
+                       f'(/user/joints)'))
             return
-        signature = person_signature(self.parts, self.voxels, template.anchor_part)
+        signature = person_signature(parts, voxels, template.anchor_part)
         key = cache_key(self.urdf.read_text(), template_text, self.grid, signature,
                         self.scene.goal_settings())
         feasible = load_cached(self.cache_dir, key)
         cached = feasible is not None
         seconds = 0.0
         if not cached:
-            feasible, statistics = build_map(self.scene, template, self.parts, self.voxels,
+            feasible, statistics = build_map(self.scene, template, parts, voxels,
                                              self.voxel_size, self.grid, self.rng,
                                              self.map_ik_attempts)
             seconds = statistics['seconds']
@@ -337,12 +395,12 @@ class ArmPlanner(GuardedNode):
         self.map_answers[request.id] = answer
         while len(self.map_answers) > MAX_MAP_ANSWERS:
             del self.map_answers[next(iter(self.map_answers))]
-        self.map_publisher.publish(String(data=encode(answer)))
+        self._publish(self.map_publisher, answer)
 
 
 def main(args=None):
-    """Run the arm_planner node; planning has its own callback group and thread."""
-    run(ArmPlanner, args, MultiThreadedExecutor)
+    """Run the arm_planner node; planning has its own worker thread."""
+    run(ArmPlanner, args)
 
 
 if __name__ == '__main__':
