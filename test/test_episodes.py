@@ -294,9 +294,9 @@ def test_a_strap_is_brought_over_a_hand_that_cannot_come_forward(tmp_path, maps)
     assert 'arm touching the person' not in (output / 'logs' / 'arm_sim.log').read_text()
 
 
-def test_an_episode_with_the_events_executor_dresses(tmp_path, maps, monkeypatch):
-    """BAXTER_DRESSING_EXECUTOR=events (every node but arm_planner): the hat goes on."""
-    monkeypatch.setenv('BAXTER_DRESSING_EXECUTOR', 'events')
+def test_an_episode_with_the_standard_executor_dresses(tmp_path, maps, monkeypatch):
+    """BAXTER_DRESSING_EXECUTOR=single (rclpy's SingleThreadedExecutor): the hat goes on."""
+    monkeypatch.setenv('BAXTER_DRESSING_EXECUTOR', 'single')
     code, report, output = episode(tmp_path, maps, '--profile', 'standing_162',
                                    '--start', '0.9,0.0', '--limits', 'none')
     assert_dressed_without_contact(code, report, output)

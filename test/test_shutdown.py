@@ -52,14 +52,14 @@ def test_every_node_stops_cleanly(tmp_path, signals):
 
 @pytest.mark.parametrize('signals', [(signal.SIGINT, signal.SIGINT), (signal.SIGTERM,)],
                          ids=['twice', 'sigterm'])
-def test_every_node_stops_cleanly_with_the_events_executor(tmp_path, monkeypatch, signals):
+def test_every_node_stops_cleanly_with_the_standard_executor(tmp_path, monkeypatch, signals):
     """
-    BAXTER_DRESSING_EXECUTOR=events: the same clean stops, though it swallows exceptions.
+    BAXTER_DRESSING_EXECUTOR=single: the same clean stops as with the default EventsExecutor.
 
-    The EventsExecutor logs a KeyboardInterrupt raised in a callback and spins on, so it is
-    spun in steps that look for the signal between them (nodes/common.py).
+    (The EventsExecutor logs a KeyboardInterrupt raised in a callback and spins on, so every
+    executor is spun in steps that look for the signal between them: nodes/common.py.)
     """
-    monkeypatch.setenv('BAXTER_DRESSING_EXECUTOR', 'events')
+    monkeypatch.setenv('BAXTER_DRESSING_EXECUTOR', 'single')
     test_every_node_stops_cleanly(tmp_path, signals)
 
 

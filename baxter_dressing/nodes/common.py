@@ -376,13 +376,15 @@ def run(node_class, args=None, executor_class=None):
 
 
 # Which executor spins a node that does not ask for its own: 'events' (rclpy's experimental
-# EventsExecutor, C++, far less overhead a callback) or 'single' (SingleThreadedExecutor).
+# EventsExecutor, C++, far less overhead a callback; the default) or 'single'
+# (SingleThreadedExecutor, rclpy's standard one).
 EXECUTOR = 'BAXTER_DRESSING_EXECUTOR'
+DEFAULT_EXECUTOR = 'events'
 
 
 def default_executor_class():
     """Return the executor class the environment's BAXTER_DRESSING_EXECUTOR names."""
-    name = os.environ.get(EXECUTOR, 'single')
+    name = os.environ.get(EXECUTOR, '') or DEFAULT_EXECUTOR
     if name == 'events':
         from rclpy.experimental import EventsExecutor
         return EventsExecutor

@@ -34,6 +34,7 @@ from baxter_dressing.robot_model import (
     VELOCITY_LIMITS)
 from builtin_interfaces.msg import Duration
 import numpy as np
+from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
@@ -238,7 +239,9 @@ class Ros2ControlBridge(GuardedNode):
 
 def main(args=None):
     """Run the ros2_control bridge."""
-    run(Ros2ControlBridge, args)
+    # Its release service is a coroutine (it awaits the gripper's), which the EventsExecutor
+    # of this rclpy does not run (ros2/rclpy#1473, fixed later): the standard executor.
+    run(Ros2ControlBridge, args, SingleThreadedExecutor)
 
 
 if __name__ == '__main__':
