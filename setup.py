@@ -44,7 +44,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
-        ('share/' + PACKAGE + '/config', share('config/*.yaml')),
+        ('share/' + PACKAGE + '/config', share('config/*.yaml') + share('config/*.xml')),
         ('share/' + PACKAGE + '/config/templates', share('config/templates/*.yaml')),
         ('share/' + PACKAGE + '/config/users', share('config/users/*.yaml')),
         ('share/' + PACKAGE + '/urdf', share('urdf/*.urdf')),

@@ -38,6 +38,10 @@ class ArgumentSpec:
 
 
 ARGUMENT_KINDS = ('string', 'integer', 'double', 'bool')
+# Fast DDS reads its default participant profile from the first (2.x, ROS 2 Jazzy) or the
+# second (3.x) of these.
+DDS_PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+SIMULATION_DDS_PROFILE = 'fastdds_simulation.xml'  # in config/
 
 
 def _read(path, required='nodes'):
@@ -206,3 +210,16 @@ def camera_pose(path):
     if len(translation) != 3 or len(rpy) != 3:
         raise DescriptionError(f'{path}: kinect_translation and kinect_rpy need three numbers')
     return translation, rpy, frame
+
+
+def simulation_dds_environment(config_folder, environment):
+    """
+    Return {variable: path}: the DDS profile a simulated episode's nodes start with.
+
+    config/fastdds_simulation.xml makes participants announce themselves every 0.5 s, so
+    processes that start together find each other without waiting out Fast DDS's 3 s
+    period. An ``environment`` that names a profile already keeps it: {} is returned.
+    """
+    if any(environment.get(name) for name in DDS_PROFILE_VARIABLES):
+        return {}
+    return {DDS_PROFILE_VARIABLES[0]: str(pathlib.Path(config_folder) / SIMULATION_DDS_PROFILE)}

@@ -19,13 +19,14 @@ record:=PATH records every topic with ros2 bag (MCAP) into PATH. web:=false leav
 caregiver page and speech:=false the voice (both on by default, as in config/bringup.yaml).
 """
 
+import os
 import pathlib
 
 from ament_index_python.packages import (
     get_package_prefix, get_package_share_directory, PackageNotFoundError)
 from baxter_dressing.bringup_description import (
     argument_specs, camera_pose, default_text, load_bridge, load_description, load_switches,
-    node_overrides, switched_on, typed_value)
+    node_overrides, simulation_dds_environment, switched_on, typed_value)
 from launch import LaunchDescription
 from launch.actions import (
     DeclareLaunchArgument, EmitEvent, ExecuteProcess, LogInfo, OpaqueFunction,
@@ -81,9 +82,11 @@ def _nodes(context, description, specs):
     if not sim and _switch(context, 'bridge'):
         chosen.append(load_bridge(description))
     actions = []
+    # Simulation: quick DDS discovery (config/fastdds_simulation.xml) unless a profile is set.
+    environment = (simulation_dds_environment(description.parent, os.environ) if sim else {})
     for node in chosen:
         action = Node(package='baxter_dressing', executable=node.name, name=node.name,
-                      output='screen',
+                      output='screen', additional_env=environment,
                       parameters=[str(path) for path in node.parameter_files]
                       + [{'use_sim_time': sim and not node.clock_source},
                          overrides.get(node.name, {})])

@@ -4,9 +4,12 @@
 import ast
 import pathlib
 
+from xml.etree import ElementTree
+
 from baxter_dressing.bringup_description import (
-    argument_specs, default_text, DescriptionError, load_bridge, load_description,
-    load_switches, node_overrides, switched_on, typed_value)
+    argument_specs, DDS_PROFILE_VARIABLES, default_text, DescriptionError, load_bridge,
+    load_description, load_switches, node_overrides, simulation_dds_environment, switched_on,
+    typed_value)
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -31,6 +34,26 @@ def test_every_node_is_an_entry_point():
     setup = (ROOT / 'setup.py').read_text()
     for node in load_description(ROOT / 'config' / 'bringup.yaml')[0]:
         assert f"'{node.name}': 'baxter_dressing.nodes.{node.name}:main'" in setup
+
+
+def test_a_simulated_episode_brings_its_dds_profile_unless_one_is_set():
+    """config/fastdds_simulation.xml: announcements every 0.5 s; a profile already set wins."""
+    config = ROOT / 'config'
+    environment = simulation_dds_environment(config, {})
+    assert environment == {'FASTRTPS_DEFAULT_PROFILES_FILE':
+                           str(config / 'fastdds_simulation.xml')}
+    for name in DDS_PROFILE_VARIABLES:
+        assert simulation_dds_environment(config, {name: '/etc/my_dds.xml'}) == {}
+    assert simulation_dds_environment(config, {DDS_PROFILE_VARIABLES[0]: ''}) == environment
+    space = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
+    profile = ElementTree.parse(config / 'fastdds_simulation.xml').getroot()
+    (participant,) = profile.findall(f'{space}participant')
+    assert participant.get('is_default_profile') == 'true'
+    period = participant.find(f'{space}rtps/{space}builtin/{space}discovery_config/'
+                              f'{space}leaseAnnouncement')
+    assert (int(period.find(f'{space}sec').text), int(period.find(f'{space}nanosec').text)) \
+        == (0, 500_000_000)
+    assert "share('config/*.xml')" in (ROOT / 'setup.py').read_text()
 
 
 def test_overrides_and_errors(tmp_path):

@@ -20,7 +20,8 @@ import sys
 import time
 
 from baxter_dressing.bringup_description import (
-    load_bridge, load_description, load_switches, node_overrides, switched_on)
+    DDS_PROFILE_VARIABLES, load_bridge, load_description, load_switches, node_overrides,
+    simulation_dds_environment, switched_on)
 from baxter_dressing.core.records import encode
 from baxter_dressing.resources import config_path, named_config
 from baxter_dressing.storage.private_files import (
@@ -440,11 +441,14 @@ def run(args):
     }
     env = dict(os.environ)
     if not args.hardware:
-        # A simulated episode is a world of its own: its own domain, this machine only.
+        # A simulated episode is a world of its own: its own domain, this machine only, and
+        # quick discovery (config/fastdds_simulation.xml) unless a DDS profile is set.
         env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-        os.environ.update({'ROS_DOMAIN_ID': env['ROS_DOMAIN_ID'],
-                           'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+        env.update(simulation_dds_environment(description.parent, env))
+        os.environ.update({name: env[name] for name in (
+            'ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', *DDS_PROFILE_VARIABLES)
+            if name in env})
     # With --hardware the driver and the tracker may run on the robot's computer: the
     # environment's ROS_DOMAIN_ID and discovery range are used as they are.
     overrides = node_overrides(arguments, values)
