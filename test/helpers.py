@@ -3,14 +3,14 @@
 
 import math
 
-from baxter_dressing.core.body import body_parts_from_skeleton, hand_points
+from baxter_dressing.core.body import arm_points, body_parts_from_skeleton
 from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
 
 
 def person_points(x=0.9, y=0.0, heading_angle=math.pi, height=1.62, posture='standing'):
-    """Body parts and hands (for goals at a hand) in base, as person_parts places them."""
+    """Body parts, hands and shoulders (for goals at them) in base, as person_parts places."""
     joints = skeleton_in_base(local_skeleton(height, posture), (x, y), heading_angle)
-    return {**body_parts_from_skeleton(joints), **hand_points(joints)}
+    return {**body_parts_from_skeleton(joints), **arm_points(joints)}
 
 
 def person_parts(x=0.9, y=0.0, heading_angle=math.pi, height=1.62, posture='standing'):

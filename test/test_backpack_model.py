@@ -7,6 +7,7 @@ from baxter_dressing.core.body import JOINT_INDEX
 from baxter_dressing.sim.backpack import Backpack, LOOP_DROP
 from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
 import numpy as np
+import pytest
 
 
 def person():
@@ -34,6 +35,7 @@ def test_both_straps_on_the_shoulders_is_worn():
             backpack.update(tip_over(hand + fraction * (shoulder - hand)), joints)
         backpack.let_go(joints)
         assert backpack.states[side] == 'on_shoulder'
+        assert backpack.shoulder_distance[side] == pytest.approx(0.0, abs=1e-9)
     assert backpack.worn
 
 
@@ -46,6 +48,9 @@ def test_a_strap_left_at_the_elbow_slides_off():
     backpack.update(tip_over(joints[JOINT_INDEX['right_elbow']]), joints)
     backpack.let_go(joints)
     assert backpack.states == {'right': 'loose', 'left': 'held'}
+    elbow, shoulder = (joints[JOINT_INDEX[f'right_{name}']] for name in ('elbow', 'shoulder'))
+    assert backpack.shoulder_distance['right'] == pytest.approx(
+        float(np.linalg.norm(elbow - shoulder)))
     assert not backpack.worn
 
 

@@ -5,6 +5,7 @@ from collections import deque
 import pathlib
 
 from baxter_dressing.core.actions import Expectation, verify_expectation
+from baxter_dressing.core.body import BODY_PARTS
 from baxter_dressing.core.constraints import Constraint
 from baxter_dressing.core.executive import (
     Abort, AskUser, BodyParts, ExecutePlan, ExecutionAccepted, ExecutionFinished, Executive,
@@ -432,7 +433,7 @@ def test_a_step_done_the_wrong_way_places_the_strap_again_before_asking_again():
     moved = dict(points)
     moved['right_arm'] = points['right_arm'].translated((0.17, 0.0, 0.0))
     moved['right_hand'] = points['right_hand'].translated((0.25, 0.0, 0.0))
-    actual = {name: pose for name, pose in moved.items() if not name.endswith('_hand')}
+    actual = {name: pose for name, pose in moved.items() if name in BODY_PARTS}
     record = VerdictRecord(ask.request.id, 'missed', actual, [], now[0])
     commands = executive.handle(Verdict(now[0], record))
     assert not [c for c in commands if isinstance(c, AskUser)]
@@ -499,7 +500,7 @@ def swing_hand(executive, see, points, hand_offset, hidden=(), frames=6, hold=5)
 
 def complied(ask, parts, now):
     """Return vision's verdict that the step was done as asked."""
-    actual = {name: pose for name, pose in parts.items() if not name.endswith('_hand')}
+    actual = {name: pose for name, pose in parts.items() if name in BODY_PARTS}
     return Verdict(now[0], VerdictRecord(ask.request.id, 'complied', actual, [], now[0]))
 
 
@@ -553,7 +554,7 @@ def test_a_hand_through_the_strap_is_a_step_done_though_the_arm_stopped_short():
     """Cut short with the hand already in the loop: done, and no limit learned from it."""
     executive, see, ask, points, now = backpack_step_asked()
     parts = swing_hand(executive, see, points, (-0.17, 0.0, 0.03))
-    actual = {name: pose for name, pose in parts.items() if not name.endswith('_hand')}
+    actual = {name: pose for name, pose in parts.items() if name in BODY_PARTS}
     record = VerdictRecord(ask.request.id, 'missed', actual, [], now[0])
     commands = executive.handle(Verdict(now[0], record)) + see(parts)
     assert any('The hand is through' in line for line in executive.transcript)
@@ -574,7 +575,7 @@ def test_a_strap_that_cannot_follow_the_hand_is_asked_for_from_where_it_is():
     """
     executive, see, ask, points, now = backpack_step_asked()
     back = swing_hand(executive, see, points, (0.20, 0.0, 0.0))
-    actual = {name: pose for name, pose in back.items() if not name.endswith('_hand')}
+    actual = {name: pose for name, pose in back.items() if name in BODY_PARTS}
     record = VerdictRecord(ask.request.id, 'missed', actual, [], now[0])
     commands = executive.handle(Verdict(now[0], record)) + see(back)
     (replan,) = [c for c in commands if isinstance(c, PlanGoal)]
@@ -641,7 +642,7 @@ def test_a_backpack_is_not_begun_after_a_move_cut_short_off_the_map():
     executive, commands = start_backpack(1.5)
     (ask,) = [c for c in commands if isinstance(c, AskUser)]
     short = person_points(1.2, 0.0)  # asked to 1.0 or nearer; the map ends at x = 1.0
-    actual = {name: pose for name, pose in short.items() if not name.endswith('_hand')}
+    actual = {name: pose for name, pose in short.items() if name in BODY_PARTS}
     record = VerdictRecord(ask.request.id, 'missed', actual, [], 1.0)
     commands = executive.handle(Verdict(1.0, record))
     commands += executive.handle(BodyParts(1.1, short)) + executive.handle(Motion(1.1, 'stopped'))
@@ -684,7 +685,7 @@ def test_a_person_with_a_strap_on_is_not_walked_into_the_gripper():
 def stopped_short(executive, see, ask, points, now, hand_offset=(-0.02, 0.0, 0.0)):
     """Move the step's arm hardly (an arm held straight out); vision says it stopped short."""
     parts = swing_hand(executive, see, points, hand_offset)
-    actual = {name: pose for name, pose in parts.items() if not name.endswith('_hand')}
+    actual = {name: pose for name, pose in parts.items() if name in BODY_PARTS}
     record = VerdictRecord(ask.request.id, 'missed', actual, [], now[0])
     return parts, executive.handle(Verdict(now[0], record)) + see(parts)
 

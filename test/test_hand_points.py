@@ -48,15 +48,17 @@ def test_malformed_joints_are_refused_with_the_reason(points, reason):
 
 
 def test_hands_join_the_parts_of_their_own_moment_only():
-    """Hands within 0.1 s of the parts' stamp are added; older ones, or none, add nothing."""
+    """Hands and shoulders within 0.1 s of the parts' stamp are added; older ones, none."""
     matcher = HandMatcher()
     parts = person_parts()
     assert matcher.with_hands(parts, 5.0) is parts
     points = joints()
     matcher.joints(message(points, 5.0))
     joined = matcher.with_hands(parts, 5.033)
-    assert set(joined) == set(parts) | {'left_hand', 'right_hand'}
-    assert joined['right_hand'].position == pytest.approx(points[JOINT_INDEX['right_hand']])
+    assert set(joined) == set(parts) | {'left_hand', 'right_hand', 'left_shoulder',
+                                        'right_shoulder'}
+    for name in ('right_hand', 'left_shoulder'):
+        assert joined[name].position == pytest.approx(points[JOINT_INDEX[name]])
     assert set(matcher.with_hands(parts, 5.2)) == set(parts)  # the tracker stopped sending
     with pytest.raises(ValueError):
         matcher.joints(message(points[:3], 6.0))

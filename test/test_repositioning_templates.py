@@ -9,6 +9,7 @@ from baxter_dressing.core.constraints import Constraint
 from baxter_dressing.core.repositioning import FeasibleSet, plan_interactions, select_pose
 from baxter_dressing.core.templates import (
     instantiate, instantiate_goal, load_template, MissingPointError, parse_template, TemplateError)
+from baxter_dressing.sim.backpack import LOOP_DROP, SHOULDER_REACH
 from helpers import person_parts, person_points
 import numpy as np
 import pytest
@@ -128,26 +129,43 @@ def test_shipped_templates_load_and_instantiate():
 
 
 def test_heading_frame_goals_turn_with_the_person():
-    """A heading-frame goal beside the shoulder stays there when the person turns."""
+    """A heading-frame goal above the shoulder stays there when the person turns."""
     backpack = load_template(CONFIG / 'backpack.yaml')
     shoulder_goal = backpack.goals[1]
-    assert shoulder_goal.frame == 'heading' and shoulder_goal.body_part == 'torso'
+    assert (shoulder_goal.frame, shoulder_goal.body_part, shoulder_goal.at) == (
+        'heading', 'right_arm', 'shoulder')
     facing_points = person_points()
     facing = instantiate_goal(shoulder_goal, facing_points)
     turned_points = person_points(heading_angle=math.pi / 2)
     turned = instantiate_goal(shoulder_goal, turned_points)
-    torso = np.asarray(turned_points['torso'].position)
-    # Facing +y now: "in front" is +y of the torso, the person's right (-y of them) is +x.
-    assert turned.pose.position[1] - torso[1] == pytest.approx(0.05, abs=1e-6)
-    assert turned.pose.position[0] - torso[0] == pytest.approx(0.21, abs=1e-6)
-    facing_torso = np.asarray(facing_points['torso'].position)
-    assert facing.pose.position[0] - facing_torso[0] == pytest.approx(-0.05, abs=1e-6)
+    shoulder = np.asarray(turned_points['right_shoulder'].position)
+    # Facing +y now: "in front" is +y of the shoulder.
+    assert np.allclose(turned.pose.position - shoulder, (0.0, 0.05, 0.15), atol=1e-6)
+    facing_shoulder = np.asarray(facing_points['right_shoulder'].position)
+    assert np.allclose(facing.pose.position - facing_shoulder, (-0.05, 0.0, 0.15), atol=1e-6)
+    # For the 1.62 m person it is where the goal placed from the torso was.
+    torso = np.asarray(facing_points['torso'].position)
+    assert np.allclose(facing.pose.position - torso, (-0.05, 0.21, 0.36), atol=0.002)
+
+
+@pytest.mark.parametrize('height', [1.45, 1.62, 1.83, 2.0])
+@pytest.mark.parametrize('posture', ['standing', 'seated'])
+def test_the_straps_are_let_go_on_the_shoulders_of_any_size(height, posture):
+    """The shoulder goals follow the shoulder joints: each loop is let go 5 cm in front."""
+    backpack = load_template(CONFIG / 'backpack.yaml')
+    points = person_points(height=height, posture=posture)
+    for goal, side in ((backpack.goals[1], 'right'), (backpack.goals[3], 'left')):
+        placed = instantiate_goal(goal, points)
+        loop = np.asarray(placed.pose.position) - (0.0, 0.0, LOOP_DROP)
+        shoulder = np.asarray(points[f'{side}_shoulder'].position)
+        assert np.linalg.norm(loop - shoulder) == pytest.approx(0.05, abs=1e-6)
+        assert np.linalg.norm(loop - shoulder) < SHOULDER_REACH
 
 
 def test_a_goal_at_the_hand_follows_the_hand_and_needs_it_seen():
     """``at: hand`` starts the offset at the arm's hand; without the hand it says so."""
     backpack = load_template(CONFIG / 'backpack.yaml')
-    assert [goal.at for goal in backpack.goals] == ['hand', 'centre', 'hand', 'centre']
+    assert [goal.at for goal in backpack.goals] == ['hand', 'shoulder', 'hand', 'shoulder']
     for heading_angle in (math.pi, math.pi * 0.8):
         points = person_points(heading_angle=heading_angle)
         for goal, side in ((backpack.goals[0], 'right'), (backpack.goals[2], 'left')):
@@ -159,7 +177,10 @@ def test_a_goal_at_the_hand_follows_the_hand_and_needs_it_seen():
     parts = person_parts()
     with pytest.raises(MissingPointError, match='right hand, which vision does not see'):
         instantiate_goal(backpack.goals[0], parts)
-    instantiate_goal(backpack.goals[1], parts)  # the shoulder goals need no hand
+    with pytest.raises(MissingPointError, match='right shoulder, which vision does not see'):
+        instantiate_goal(backpack.goals[1], parts)
+    shoulders = {name: pose for name, pose in person_points().items() if 'hand' not in name}
+    instantiate_goal(backpack.goals[1], shoulders)  # the shoulder goals need no hand
 
 
 @pytest.mark.parametrize('change, message', [
@@ -170,6 +191,8 @@ def test_a_goal_at_the_hand_follows_the_hand_and_needs_it_seen():
     (lambda t: t['goals'][0].update(frame='world'), 'frame must be'),
     (lambda t: t['goals'][0].update(at='elbow'), 'at must be one of'),
     (lambda t: t['goals'][0].update(body_part='head', at='hand'), 'at: hand needs an arm'),
+    (lambda t: t['goals'][0].update(body_part='torso', at='shoulder'),
+     'at: shoulder needs an arm'),
     (lambda t: t['goals'][0].update(colour='red'), 'unknown keys'),
     (lambda t: t['goals'][0].update(offset=[0, 0, float('nan')]), 'finite'),
     (lambda t: t['goals'][0].update(user_step={'action': 'fly', 'body_part': 'torso',

@@ -35,9 +35,12 @@ PART_JOINTS = {
     'right_arm': ('right_shoulder', 'right_elbow', 'right_hand'),
 }
 
-# Points of the body a template goal may be placed at besides a part's centre: the hand of
-# an arm (a strap held in front of the hand). Kept beside the parts under these keys.
+# Points of the body a template goal may be placed at besides a part's centre, by arm: the
+# hand (a strap held in front of it) and the shoulder (a strap let go on it, wherever a
+# person of any size has it). Kept beside the parts under these keys.
 HAND_POINTS = {'left_arm': 'left_hand', 'right_arm': 'right_hand'}
+SHOULDER_POINTS = {'left_arm': 'left_shoulder', 'right_arm': 'right_shoulder'}
+ARM_POINTS = {'hand': HAND_POINTS, 'shoulder': SHOULDER_POINTS}
 
 # Further than this from the torso joint no joint of an adult can be.
 MAX_JOINT_DISTANCE_FROM_TORSO = 1.5
@@ -160,9 +163,19 @@ def hand_points(joints, tracked=None):
     ``joints`` are the 15 joints (N, 3); a hand with a NaN coordinate, or one ``tracked``
     (a boolean per joint) says is not, is left out. The orientation is the identity.
     """
+    return _joint_points(joints, tracked, HAND_POINTS.values())
+
+
+def arm_points(joints, tracked=None):
+    """Return the hands and shoulders that are tracked, as hand_points does the hands."""
+    return _joint_points(joints, tracked, [name for points in ARM_POINTS.values()
+                                           for name in points.values()])
+
+
+def _joint_points(joints, tracked, names):
     array = np.asarray(joints, dtype=float)
     points = {}
-    for name in HAND_POINTS.values():
+    for name in names:
         index = JOINT_INDEX[name]
         if (tracked is None or tracked[index]) and np.all(np.isfinite(array[index])):
             points[name] = Pose(tuple(float(v) for v in array[index]), (0.0, 0.0, 0.0, 1.0))

@@ -13,9 +13,10 @@ Each goal's ``offset`` and ``orientation`` are given in one of two frames:
 - ``heading``: the person's heading frame (the torso's: x out of the chest, y to the
   person's left, z up), centred on the body part, so the goal turns with the person.
 
-A goal sits at its body part's centre, or with ``at: hand`` (an arm only) at that arm's
-hand, which vision publishes beside the parts: a strap is held near the hand whichever
-way the arm is held (hanging, bent, crossed).
+A goal sits at its body part's centre, or with ``at: hand`` or ``at: shoulder`` (an arm
+only) at that arm's hand or shoulder joint, which vision publishes beside the parts: a strap
+is held near the hand whichever way the arm is held (hanging, bent, crossed), and let go on
+the shoulder wherever a short or tall person has it.
 
 A goal may name a ``user_step``: a request the person is asked to do once the arm is there
 (put an arm through a strap), before the next goal. A step of an arm may say what it is
@@ -30,7 +31,7 @@ import math
 import re
 
 from baxter_dressing.core.actions import MotionRequest
-from baxter_dressing.core.body import BODY_PARTS, HAND_POINTS, heading
+from baxter_dressing.core.body import ARM_POINTS, BODY_PARTS, HAND_POINTS, heading
 from baxter_dressing.core.geometry import (
     matrix_from_quaternion, normalize, quaternion_from_yaw, quaternion_multiply)
 from baxter_dressing.core.poses import Pose, POSE_DIMENSIONS, PoseGoal
@@ -38,7 +39,7 @@ import numpy as np
 import yaml
 
 GOAL_FRAMES = ('base', 'heading')
-GOAL_POINTS = ('centre', 'hand')  # where on its body part a goal's offset starts
+GOAL_POINTS = ('centre', 'hand', 'shoulder')  # where on its body part a goal's offset starts
 
 
 class TemplateError(ValueError):
@@ -76,7 +77,7 @@ class TemplateGoal:
     @property
     def point(self):
         """Return the key in the parts of the point the offset starts from."""
-        return HAND_POINTS[self.body_part] if self.at == 'hand' else self.body_part
+        return ARM_POINTS[self.at][self.body_part] if self.at in ARM_POINTS else self.body_part
 
 
 class MissingPointError(ValueError):
@@ -132,8 +133,8 @@ def _parse_goal(data, index):
     at = data.get('at', 'centre')
     if at not in GOAL_POINTS:
         raise TemplateError(f'{where}: at must be one of {GOAL_POINTS}, got {at!r}')
-    if at == 'hand' and body_part not in HAND_POINTS:
-        raise TemplateError(f'{where}: at: hand needs an arm, not {body_part!r}')
+    if at in ARM_POINTS and body_part not in HAND_POINTS:
+        raise TemplateError(f'{where}: at: {at} needs an arm, not {body_part!r}')
     orientation = _numbers(_require(data, 'orientation', where), 4, f'{where} orientation')
     try:
         orientation = tuple(normalize(orientation))
@@ -222,8 +223,9 @@ def instantiate_goal(goal, parts):
     """
     Return the PoseGoal in ``base`` of one template goal for the observed body parts.
 
-    ``parts`` holds the body parts and, for goals ``at: hand``, the hands (HAND_POINTS)
-    as vision sees them; a goal whose hand is not there raises MissingPointError.
+    ``parts`` holds the body parts and, for goals ``at: hand`` or ``at: shoulder``, those
+    joints (ARM_POINTS) as vision sees them; a goal whose point is not there raises
+    MissingPointError.
     """
     point = parts.get(goal.point)
     if point is None:

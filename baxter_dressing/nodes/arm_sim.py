@@ -37,7 +37,7 @@ from baxter_dressing.nodes.conversions import (
 from baxter_dressing.resources import urdf_path
 from baxter_dressing.robot_model import right_arm_capsules
 from baxter_dressing.sim.arm_world import ArmWorld
-from baxter_dressing.sim.backpack import Backpack, LOOP_RADIUS
+from baxter_dressing.sim.backpack import Backpack, LOOP_RADIUS, SHOULDER_REACH
 from baxter_dressing.storage.constraint_store import default_database_path
 from baxter_dressing.storage.private_files import write_private_path
 from baxter_dressing.visualization import scene_markers
@@ -410,11 +410,17 @@ class ArmSim(GuardedNode):
         """Service: open the gripper (let go of the hat, or of the strap it holds)."""
         if self.backpack is not None:
             side = self.backpack.active
+            where = ''
             if side is not None and self.person_joints is not None:
                 self.backpack.let_go(self.person_joints)
+                if side in self.backpack.shoulder_distance:
+                    where = (f' {self.backpack.shoulder_distance[side]:.3f} m from the '
+                             f'shoulder (on it within {SHOULDER_REACH:g} m): '
+                             f'{self.backpack.states[side]}')
+                    self.get_logger().info(f'backpack: let go of the {side} strap{where}')
                 self._publish_garment()
             response.success = side is not None
-            response.message = (f'let go of the {side} strap' if side is not None
+            response.message = (f'let go of the {side} strap{where}' if side is not None
                                 else 'the gripper is empty')
             return response
         response.success = self.world.release_hat()

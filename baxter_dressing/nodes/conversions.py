@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Conversions between the core's types and ROS messages, in one place."""
 
-from baxter_dressing.core.body import BODY_PARTS, hand_points, SKELETON_JOINTS
+from baxter_dressing.core.body import arm_points, BODY_PARTS, SKELETON_JOINTS
 from baxter_dressing.core.constraints import MAX_COORDINATE
 from baxter_dressing.core.poses import Pose
 from geometry_msgs.msg import Pose as PoseMsg
@@ -101,7 +101,7 @@ def pose_array_to_tracked_joints(message):
 
 class HandMatcher:
     """
-    Put the hands of /user/joints beside the body parts of the same frame.
+    Put the hands and shoulders of /user/joints beside the body parts of the same frame.
 
     Vision publishes both with the skeleton's stamp, joints first; the two topics may still
     arrive in either order, so the hands are added to parts within ``tolerance`` s (three
@@ -123,7 +123,7 @@ class HandMatcher:
         """Return ``parts`` with the hands of the joints of the same stamp, when there are."""
         if self.latest is None or abs(self.latest[0] - stamp) > self.tolerance:
             return parts
-        return {**parts, **hand_points(self.latest[1])}
+        return {**parts, **arm_points(self.latest[1])}
 
 
 def points_to_cloud(points, header):

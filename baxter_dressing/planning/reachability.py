@@ -19,7 +19,7 @@ import json
 import pathlib
 import time
 
-from baxter_dressing.core.body import HAND_POINTS
+from baxter_dressing.core.body import ARM_POINTS
 from baxter_dressing.core.repositioning import FeasibleSet
 from baxter_dressing.core.templates import instantiate
 from baxter_dressing.storage.private_files import write_private_file
@@ -52,9 +52,11 @@ def person_signature(parts, voxels, anchor_part):
     extent = (np.round(relative.min(axis=0), 1).tolist() + np.round(relative.max(axis=0), 1)
               .tolist()) if len(relative) else []
     signature = {'anchor_z': round(float(anchor[2]) / 0.05) * 0.05, 'extent': extent}
-    # Goals at a hand depend on where the hands are held (hanging, bent, crossed).
+    # Goals at a hand depend on where the hands are held (hanging, bent, crossed), goals at
+    # a shoulder on the person's build.
+    points = {name for names in ARM_POINTS.values() for name in names.values()}
     hands = {name: np.round(np.asarray(parts[name].position) - anchor, 1).tolist()
-             for name in sorted(set(HAND_POINTS.values()) & set(parts))}
+             for name in sorted(points & set(parts))}
     if hands:
         signature['hands'] = hands
     return signature

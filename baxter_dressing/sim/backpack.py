@@ -48,6 +48,7 @@ class Backpack:
         self.states = {'right': 'held', 'left': 'waiting'}
         self.along = {'right': 0.0, 'left': 0.0}  # 0 hand, 1 elbow, 2 shoulder
         self.loops = {'right': None, 'left': None}
+        self.shoulder_distance = {}  # side: m from the loop to the shoulder when let go
 
     @property
     def active(self):
@@ -83,8 +84,9 @@ class Backpack:
         joints = np.asarray(joints, dtype=float)
         if self.states[side] == 'threaded':
             shoulder = joints[JOINT_INDEX[f'{side}_shoulder']]
-            on = np.linalg.norm(self.loops[side] - shoulder) <= SHOULDER_REACH
-            self.states[side] = 'on_shoulder' if on else 'loose'
+            distance = float(np.linalg.norm(self.loops[side] - shoulder))
+            self.shoulder_distance[side] = distance
+            self.states[side] = 'on_shoulder' if distance <= SHOULDER_REACH else 'loose'
         else:
             self.states[side] = 'loose'
         following = SIDES[SIDES.index(side) + 1:] if side in SIDES else ()

@@ -17,7 +17,7 @@ import os
 import pathlib
 import sys
 
-from baxter_dressing.core.body import hand_points
+from baxter_dressing.core.body import arm_points
 from baxter_dressing.core.occupancy import occupancy_voxels
 from baxter_dressing.core.templates import load_template, TemplateError
 from baxter_dressing.planning.reachability import (
@@ -55,7 +55,7 @@ def build(args):
     profile = load_profile(named_config(args.profile, 'users'))
     person = SimulatedUser(profile, np.random.default_rng(0))
     joints = person.resting_joints()
-    parts = {**person.body_parts(), **hand_points(joints)}  # hands: for goals at a hand
+    parts = {**person.body_parts(), **arm_points(joints)}  # for goals at a hand or shoulder
     voxel_size = float(parameters.get('voxel_size', 0.04))
     voxels = occupancy_voxels(joints, voxel_size)
     urdf = pathlib.Path(parameters.get('urdf_path') or urdf_path())

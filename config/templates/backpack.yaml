@@ -11,8 +11,10 @@
 # hand and any link behind the gripper at the asked step, 1 cm at a 40 % overshoot;
 # formerly held level 0.14 m away, a hanging arm's hand swung into the wrist and pushed it).
 # The strap's loop hangs 0.15 m under the gripper (sim/backpack.py): at the shoulder goals
-# the gripper is 0.15 m above the shoulder (the torso joint + 0.21 m to the side, 0.21 m
-# up for a 1.62 m person), just in front of it.
+# the gripper is 0.15 m above the shoulder joint and 0.05 m in front of it (at: shoulder),
+# whatever the person's size. (Placed from the torso, as it once was, the 1.62 m person's
+# 0.21 m to the side and 0.21 m up left the loop 4-5 cm short of a 1.9-2.0 m person's
+# shoulder before the goal's tolerance, and a strap loose: the population run of issue 16.)
 name: backpack
 description: Help the person put both arms through a backpack's straps.
 anchor_part: torso
@@ -40,9 +42,10 @@ goals:
       # not publish the gripper's pose: the goal reached, and 0.04 m more (docs/interfaces.md).
       through: {below_gripper: 0.15, within: 0.09}
   - name: right_strap_at_shoulder
-    body_part: torso
+    body_part: right_arm
+    at: shoulder
     frame: heading
-    offset: [0.05, -0.21, 0.36]
+    offset: [0.05, 0.0, 0.15]
     orientation: [0.0, -0.7071068, 0.0, 0.7071068]
     tolerance: [0.04, 0.04, 0.04, 0.25, 0.25, 0.25, 0.25]
     release: true  # let go of the right strap: it stays on the shoulder
@@ -66,9 +69,10 @@ goals:
       # not publish the gripper's pose: the goal reached, and 0.04 m more (docs/interfaces.md).
       through: {below_gripper: 0.15, within: 0.09}
   - name: left_strap_at_shoulder
-    body_part: torso
+    body_part: left_arm
+    at: shoulder
     frame: heading
-    offset: [0.05, 0.21, 0.36]
+    offset: [0.05, 0.0, 0.15]
     orientation: [0.0, -0.7071068, 0.0, 0.7071068]
     tolerance: [0.04, 0.04, 0.04, 0.25, 0.25, 0.25, 0.25]
     release: true
