@@ -328,9 +328,10 @@ def run(node_class, args=None, executor_class=None):
     """
     Spin ``node_class()`` until Ctrl-C or SIGTERM, as ros2/examples' minimal_publisher does.
 
-    ``executor_class`` (e.g. MultiThreadedExecutor) spins the node, for nodes whose callback
-    groups run in parallel. Files the node writes (its ROS log too) are private to the user:
-    the umask is set before rclpy starts logging. rclpy's own signal handlers are left out
+    ``executor_class`` spins the node instead of the one BAXTER_DRESSING_EXECUTOR names
+    (SingleThreadedExecutor for a node the EventsExecutor cannot spin). Files the node
+    writes (its ROS log too) are private to the user: the umask is set before rclpy starts
+    logging. rclpy's own signal handlers are left out
     so that a Ctrl-C or SIGTERM reaches the node while its context still works: its
     ``on_shutdown`` can then still halt the arm or publish a last report, and the process
     exits 0 without a traceback, also on a second Ctrl-C.
