@@ -318,7 +318,7 @@ def test_a_move_timed_too_fast_is_capped_at_the_gripper_speed(arm):
 
 
 def test_a_map_of_goals_at_the_hands_waits_for_the_hands(arm):
-    """The backpack's map needs /user/joints: without it 'nobody seen yet', with it a map."""
+    """The backpack's map needs /user/joints (hands, shoulders): without it 'nobody seen yet'."""
     from baxter_dressing.core.records import ReachabilityRecord, ReachabilityRequestRecord
     maps = []
     node = arm.client.node
@@ -331,7 +331,8 @@ def test_a_map_of_goals_at_the_hands_waits_for_the_hands(arm):
     assert arm.client.spin_until(lambda: any(m.id == 'before' for m in maps), 20), arm.logs()
     (before,) = [m for m in maps if m.id == 'before']
     assert not before.positions
-    assert before.detail.startswith('nobody seen yet with the left hand, right hand'), before
+    assert before.detail.startswith('nobody seen yet with the left hand, left shoulder, '
+                                    'right hand, right shoulder'), before
     stamp = node.get_clock().now().to_msg()
     header = Header(frame_id='base', stamp=stamp)
     for _ in range(3):
