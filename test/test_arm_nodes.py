@@ -56,8 +56,13 @@ class ArmSession:
 
     def __init__(self, tmp_path, x=0.9, rtf=4.0):
         """Start both nodes with a person whose hips are at x."""
+        # This client's streams tick on the wall clock and, unlike a node, it does not tell
+        # the world how far its clock has come (/dressing/alive), so the world never waits
+        # for it: the supervision window, in simulated seconds, is scaled by the factor to
+        # stay 0.15 s of wall time (at 4, 37 ms of a client's scheduling hiccup halted it).
         self.processes = [
-            NodeProcess('arm_sim', {'real_time_factor': rtf}, tmp_path),
+            NodeProcess('arm_sim', {'real_time_factor': rtf,
+                                    'supervision_timeout': 0.15 * rtf}, tmp_path),
             NodeProcess('arm_planner', {'reachability_cache': str(tmp_path / 'maps')},
                         tmp_path)]
         self.client = Client()
@@ -232,7 +237,8 @@ def test_trajectory_followed_and_halt_stops_at_once(arm):
     assert arm.status_of(identifier, 'executing') is not None
     arm.client.spin_for(0.5)
     halt = arm.client.node.create_client(Trigger, 'robot/limb/right/halt')
-    assert arm.client.call(halt, Trigger.Request()).message == 'halted'
+    answer = arm.client.call(halt, Trigger.Request()).message
+    assert answer == 'halted', (answer, arm.statuses)
     assert arm.status_of(identifier, 'halted') is not None
     arm.client.spin_for(0.2)
     stopped = arm_positions(arm)

@@ -198,10 +198,13 @@ def test_learning_across_two_episodes(tmp_path):
     env = environment(tmp_path)
     subprocess.run(['bash', '-c', build], cwd=tmp_path, env=env, check=True, timeout=180,
                    capture_output=True)
-    printed = transcript(run_episode_command(first, tmp_path, tmp_path))
-    assert_transcript_shows(first_transcript, printed)
-    printed = transcript(run_episode_command(second, tmp_path, tmp_path))
-    assert_transcript_shows(second_transcript, printed)
+    for command, documented in ((first, first_transcript), (second, second_transcript)):
+        output = run_episode_command(command, tmp_path, tmp_path)
+        # Both draw from the map built first: vision's view of the person, noise and all,
+        # finds it (a map built again from that view can differ at its edge).
+        assert re.search(r'reachability map +\d+ cells, cached', output), output[-3000:]
+        printed = transcript(output)
+        assert_transcript_shows(documented, printed)
     assert not any('closer' in line and 'Request 2' in line for line in printed), printed
     shown = subprocess.run(['bash', '-c', show], cwd=tmp_path, env=env, check=True,
                            timeout=60, capture_output=True, text=True).stdout.split('\n')

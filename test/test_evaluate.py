@@ -137,9 +137,10 @@ def test_from_csv_merges_the_shards(tmp_path, capsys):
 def test_an_older_results_file_without_the_real_time_factor_reads(tmp_path):
     """A results.csv written before achieved_real_time_factor existed still reads."""
     rows = [evaluate.row('table1', 'A', 'standing_162', 0, report(10.0, 0))]
-    fields = [name for name in evaluate.FIELDS if name != 'achieved_real_time_factor']
+    fields = [name for name in evaluate.FIELDS if name not in evaluate.OPTIONAL_FIELDS]
     with open(tmp_path / 'old.csv', 'w', newline='', encoding='utf-8') as stream:
         writer = csv.DictWriter(stream, fieldnames=fields, extrasaction='ignore')
         writer.writeheader()
         writer.writerows(rows)
-    assert evaluate.read_rows(tmp_path / 'old.csv')[0]['achieved_real_time_factor'] is None
+    old = evaluate.read_rows(tmp_path / 'old.csv')[0]
+    assert old['achieved_real_time_factor'] is None and old['map_cached'] is None

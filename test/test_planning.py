@@ -5,10 +5,12 @@ import math
 
 from baxter_dressing.core.body import body_parts_from_skeleton
 from baxter_dressing.core.occupancy import occupancy_voxels
+from baxter_dressing.core.repositioning import FeasibleSet
 from baxter_dressing.core.templates import instantiate, load_template
 from baxter_dressing.planning.planner import plan, PlannerConfig, seed_ompl
 from baxter_dressing.planning.reachability import (
-    build_map, cache_key, Grid, load_cached, person_signature, save_cached)
+    build_map, cache_key, Grid, load_cached, person_signature, save_cached,
+    signature_distance)
 from baxter_dressing.planning.scene import HEAD_RADIUS, merge_columns, PlanningScene
 from baxter_dressing.resources import config_path, urdf_path
 from baxter_dressing.sim.arm_world import ArmWorld
@@ -154,12 +156,60 @@ def test_reachability_map_and_its_cache(scene, tmp_path):
     assert xs.min() > 0.6 and xs.max() < 1.3
     assert any(np.allclose(p[:2], (0.9, 0.0)) for p in feasible.positions)
     assert np.allclose(feasible.positions[:, 2], parts['head'].position[2])
-    key = cache_key('urdf', 'template', grid, person_signature(parts, voxels, 'head'))
-    assert key != cache_key('urdf2', 'template', grid, person_signature(parts, voxels, 'head'))
-    save_cached(tmp_path, key, feasible, statistics)
-    loaded = load_cached(tmp_path, key)
+    key = cache_key('urdf', 'template', grid)
+    assert key != cache_key('urdf2', 'template', grid)
+    assert key != cache_key('urdf', 'template', grid, {'head_clearance': 0.02})
+    signature = person_signature(parts, voxels, 'head')
+    save_cached(tmp_path, key, signature, feasible, statistics, {'template': 'hat'})
+    loaded = load_cached(tmp_path, key, signature)
     assert np.allclose(loaded.positions, feasible.positions)
-    assert load_cached(tmp_path, 'missing') is None
+    assert load_cached(tmp_path, 'missing', signature) is None
+
+
+def shape(anchor_z=0.585, extent=(-0.2, -0.3, -1.5, 0.2, 0.3, 0.1), **points):
+    """Return a person's signature in the form person_signature gives it."""
+    signature = {'anchor_z': anchor_z, 'extent': list(extent)}
+    if points:
+        signature['points'] = {name: list(point) for name, point in points.items()}
+    return signature
+
+
+def test_a_cached_map_serves_the_same_person_seen_with_noise(tmp_path):
+    """
+    A map is found again for its person seen a centimetre off, whatever the rounding.
+
+    The 1.62 m person's head is at 0.585 m, a centimetre from where 0.05 m rounding flips:
+    with the camera's noise the map used to be missed every other run, and built again.
+    """
+    feasible = FeasibleSet('head', np.array([[0.9, 0.0, 0.585]]), 0.05)
+    hands = {'right_hand': (-0.162, 0.21, -0.771), 'left_hand': (-0.162, -0.21, -0.771)}
+    built_for = shape(**hands)
+    save_cached(tmp_path, 'k', built_for, feasible, {})
+    for seen in (shape(0.574, **hands), shape(0.597, **hands),
+                 shape(0.585, (-0.16, -0.28, -1.44, 0.24, 0.3, 0.1), **hands),
+                 shape(**{**hands, 'right_hand': (-0.14, 0.25, -0.74)})):
+        assert signature_distance(built_for, seen) <= 1.0
+        assert load_cached(tmp_path, 'k', seen) is not None, seen
+    # Another person: taller, arms raised, a hand elsewhere, or other points seen.
+    for seen in (shape(0.64, **hands), shape(0.585, (-0.2, -0.3, -1.5, 0.2, 0.3, 0.5), **hands),
+                 shape(**{**hands, 'right_hand': (0.1, 0.21, -0.771)}),
+                 shape(right_hand=hands['right_hand'])):
+        assert load_cached(tmp_path, 'k', seen) is None, seen
+    assert signature_distance(built_for, shape()) is None  # no points against points
+    assert load_cached(tmp_path, 'other key', built_for) is None
+
+
+def test_the_nearest_cached_map_is_the_one_used(tmp_path):
+    """Of two maps within tolerance the nearer person's serves; bad files are passed over."""
+    near = FeasibleSet('head', np.array([[0.9, 0.0, 0.60]]), 0.05)
+    far = FeasibleSet('head', np.array([[1.0, 0.0, 0.57]]), 0.05)
+    save_cached(tmp_path, 'k', shape(0.57), far, {})
+    save_cached(tmp_path, 'k', shape(0.60), near, {})
+    (tmp_path / 'reachability-k-broken.json').write_text('{not json')
+    (tmp_path / 'reachability-k-old.json').write_text('{"version": 5, "positions": []}')
+    assert np.allclose(load_cached(tmp_path, 'k', shape(0.592)).positions, near.positions)
+    assert np.allclose(load_cached(tmp_path, 'k', shape(0.575)).positions, far.positions)
+    assert len(list(tmp_path.glob('reachability-k-*.json'))) == 4
 
 
 def test_the_released_hat_lands_on_the_head_or_falls():

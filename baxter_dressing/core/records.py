@@ -400,7 +400,8 @@ class EpisodeReportRecord:
         'min_arm_body_distance': _optional(_distance), 'hat_on_head': _optional(_boolean),
         'transcript': _list_of(_text(400), MAX_TRANSCRIPT_LINES),
         'garment_worn': _optional(_boolean), 'frames': _optional(_count),
-        'occluded_frames': _optional(_count)}
+        'occluded_frames': _optional(_count), 'map_cells': _optional(_count),
+        'map_cached': _optional(_boolean), 'map_build_seconds': _optional(_seconds)}
     episode_id: str
     user_id: str
     template: str
@@ -422,6 +423,9 @@ class EpisodeReportRecord:
     garment_worn: bool = None  # the simulator's ground truth: hat on the head, backpack on
     frames: int = None           # skeleton frames vision took during the episode
     occluded_frames: int = None  # of them, frames with a joint hidden from the camera
+    map_cells: int = None        # the reachability map the episode started with: its cells,
+    map_cached: bool = None      # whether arm_planner had it cached,
+    map_build_seconds: float = None  # and how long it took to build (0 when cached)
 
 
 def _goal(value, where):

@@ -370,9 +370,9 @@ class ArmPlanner(GuardedNode):
                        f'(/user/joints)'))
             return
         signature = person_signature(parts, voxels, template.anchor_part)
-        key = cache_key(self.urdf.read_text(), template_text, self.grid, signature,
+        key = cache_key(self.urdf.read_text(), template_text, self.grid,
                         self.scene.goal_settings())
-        feasible = load_cached(self.cache_dir, key)
+        feasible = load_cached(self.cache_dir, key, signature)
         cached = feasible is not None
         seconds = 0.0
         if not cached:
@@ -381,8 +381,8 @@ class ArmPlanner(GuardedNode):
                                              self.map_ik_attempts)
             seconds = statistics['seconds']
             try:
-                save_cached(self.cache_dir, key, feasible, statistics,
-                            {'template': template.name, 'person': signature})
+                save_cached(self.cache_dir, key, signature, feasible, statistics,
+                            {'template': template.name})
             except OSError as error:
                 self.get_logger().warning(f'reachability map not cached: {error}')
         self.get_logger().info(f'reachability of {template.name}: {len(feasible.positions)} '

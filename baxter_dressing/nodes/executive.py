@@ -205,6 +205,7 @@ class ExecutiveNode(GuardedNode):
         self.occlusion_at_start = None
         self.released = False
         self.report = None
+        self.map_started_with = None  # the ReachabilityRecord of the episode under way
         self.report_wait_since = None
         self.last_goal = None
         self.last_target = None
@@ -393,6 +394,7 @@ class ExecutiveNode(GuardedNode):
                            f'{time.strftime("%Y%m%dT%H%M%S")}-{next(self.episode_counter)}')
         self.map_request = f'{self.episode_id}-map'
         self.map_waiting = None
+        self.map_started_with = None
         self.occlusion_at_start = self.occlusion
         self.map_started_at = self.now()
         self.map_detail = ''
@@ -444,6 +446,7 @@ class ExecutiveNode(GuardedNode):
         """Start the episode with the map ``record`` and what is known of the person."""
         self.map_request = None
         self.map_waiting = None
+        self.map_started_with = record
         feasible = FeasibleSet(record.anchor_part, np.array(record.positions),
                                record.resolution)
         constraints = self._with_pending_evidence(self.constraints_record.constraints)
@@ -837,6 +840,10 @@ class ExecutiveNode(GuardedNode):
     def _publish_report(self):
         report, self.report = self.report, None
         report.min_arm_body_distance = self.min_distance
+        if self.map_started_with is not None:
+            report.map_cells = len(self.map_started_with.positions)
+            report.map_cached = self.map_started_with.cached
+            report.map_build_seconds = self.map_started_with.build_seconds
         start, end = self.occlusion_at_start, self.occlusion
         if end is not None:
             if start is None or start.frames > end.frames:  # vision restarted meanwhile

@@ -8,9 +8,13 @@ every goal of the template has two distinct collision-free IK solutions in the p
 own model (one lucky solution marks a cell the planner will not reliably use). The
 person, as vision sees them (occupancy voxels and body parts), is moved to each cell.
 
-Maps are cached on disk under a key of the URDF, the template, the grid, the planning
-scene's settings that decide a goal's validity (its head clearance) and the person's shape
-(anchor height and body extent, rounded), so a change to any of them rebuilds the map.
+Maps are cached on disk under a key of the URDF, the template, the grid and the planning
+scene's settings that decide a goal's validity (its head clearance), so a change to any of
+them rebuilds the map. Each map also records the shape of the person it was built for (the
+anchor's height, the body's extent and the arm points, relative to the anchor); a cached map
+serves a person whose shape is within ``SIGNATURE_TOLERANCE`` of it. Tolerances, not rounding:
+a person seen with the camera's noise near a rounding boundary would otherwise miss their
+own map every other run and get one built from another noisy view.
 """
 
 from dataclasses import asdict, dataclass
@@ -25,7 +29,11 @@ from baxter_dressing.core.templates import instantiate
 from baxter_dressing.storage.private_files import write_private_file
 import numpy as np
 
-CACHE_VERSION = 5
+CACHE_VERSION = 6
+
+# How far (m) a person may differ from the person a map was built for and still use it: the
+# anchor's height, each bound of the body's extent, each coordinate of an arm point.
+SIGNATURE_TOLERANCE = {'anchor_z': 0.025, 'extent': 0.1, 'points': 0.05}
 
 
 @dataclass(frozen=True)
@@ -46,28 +54,54 @@ class Grid:
 
 
 def person_signature(parts, voxels, anchor_part):
-    """Return a coarse description of the person's shape relative to the anchor part."""
-    anchor = np.asarray(parts[anchor_part].position)
-    relative = np.asarray(voxels).reshape(-1, 3) - anchor
-    extent = (np.round(relative.min(axis=0), 1).tolist() + np.round(relative.max(axis=0), 1)
+    """Return the shape of the person (m, to the millimetre) relative to the anchor part."""
+    anchor = np.asarray(parts[anchor_part].position, dtype=float)
+    relative = np.asarray(voxels, dtype=float).reshape(-1, 3) - anchor
+    extent = (np.round(relative.min(axis=0), 3).tolist() + np.round(relative.max(axis=0), 3)
               .tolist()) if len(relative) else []
-    signature = {'anchor_z': round(float(anchor[2]) / 0.05) * 0.05, 'extent': extent}
+    signature = {'anchor_z': round(float(anchor[2]), 3), 'extent': extent}
     # Goals at a hand depend on where the hands are held (hanging, bent, crossed), goals at
     # a shoulder on the person's build.
-    points = {name for names in ARM_POINTS.values() for name in names.values()}
-    hands = {name: np.round(np.asarray(parts[name].position) - anchor, 1).tolist()
-             for name in sorted(points & set(parts))}
-    if hands:
-        signature['hands'] = hands
+    names = {name for names in ARM_POINTS.values() for name in names.values()}
+    points = {name: np.round(np.asarray(parts[name].position, dtype=float) - anchor, 3).tolist()
+              for name in sorted(names & set(parts))}
+    if points:
+        signature['points'] = points
     return signature
 
 
-def cache_key(urdf_text, template_text, grid, signature, scene_settings=None):
-    """Return the cache key (hex) of a map; ``scene_settings`` is a JSON-able dict."""
+def signature_distance(built_for, seen):
+    """
+    Return how far ``seen`` is from ``built_for`` in tolerances (<= 1 matches), or None.
+
+    None when the two cannot be compared: another set of arm points or a missing extent.
+    """
+    try:
+        if len(built_for['extent']) != len(seen['extent']) or set(
+                built_for.get('points', {})) != set(seen.get('points', {})):
+            return None
+        deviations = [abs(float(built_for['anchor_z']) - float(seen['anchor_z']))
+                      / SIGNATURE_TOLERANCE['anchor_z']]
+        deviations += [abs(float(a) - float(b)) / SIGNATURE_TOLERANCE['extent']
+                       for a, b in zip(built_for['extent'], seen['extent'])]
+        for name, point in seen.get('points', {}).items():
+            deviations += [abs(float(a) - float(b)) / SIGNATURE_TOLERANCE['points']
+                           for a, b in zip(built_for['points'][name], point, strict=True)]
+    except (KeyError, TypeError, ValueError):
+        return None
+    return max(deviations)
+
+
+def cache_key(urdf_text, template_text, grid, scene_settings=None):
+    """
+    Return the cache key (hex) of the maps of a template; ``scene_settings`` is a dict.
+
+    The person is not in the key: ``load_cached`` picks among the key's maps by shape.
+    """
     text = json.dumps({'version': CACHE_VERSION, 'urdf': hashlib.sha256(
         urdf_text.encode()).hexdigest(), 'template': hashlib.sha256(
         template_text.encode()).hexdigest(), 'grid': asdict(grid),
-        'person': signature, 'scene': scene_settings or {}}, sort_keys=True)
+        'scene': scene_settings or {}}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
@@ -112,21 +146,42 @@ def build_map(scene, template, parts, voxels, voxel_size, grid, rng, ik_attempts
                        grid.resolution), statistics
 
 
-def load_cached(cache_dir, key):
-    """Return the cached FeasibleSet for ``key``, or None."""
-    path = pathlib.Path(cache_dir) / f'reachability-{key}.json'
-    try:
-        data = json.loads(path.read_text(encoding='utf-8'))
-        return FeasibleSet(data['anchor_part'], np.array(data['positions']).reshape(-1, 3),
-                           float(data['resolution']))
-    except (OSError, ValueError, KeyError):
-        return None
+def _map_files(cache_dir, key):
+    return sorted(pathlib.Path(cache_dir).glob(f'reachability-{key}-*.json'))
 
 
-def save_cached(cache_dir, key, feasible, statistics, about=None):
-    """Write a map to the cache (atomically); ``about`` says what it is of, for people."""
+def load_cached(cache_dir, key, signature):
+    """
+    Return the cached FeasibleSet of ``key`` built for the person nearest ``signature``.
+
+    Only maps whose person is within ``SIGNATURE_TOLERANCE`` count; None when there is none.
+    Unreadable files are passed over (the map is then built again and written beside them).
+    """
+    best, best_distance = None, None
+    for path in _map_files(cache_dir, key):
+        try:
+            data = json.loads(path.read_text(encoding='utf-8'))
+            distance = signature_distance(data['person'], signature)
+            if distance is None or distance > 1.0 or (
+                    best_distance is not None and distance >= best_distance):
+                continue
+            best = FeasibleSet(data['anchor_part'], np.array(
+                data['positions'], dtype=float).reshape(-1, 3), float(data['resolution']))
+            best_distance = distance
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+    return best
+
+
+def save_cached(cache_dir, key, signature, feasible, statistics, about=None):
+    """
+    Write the map of ``key`` for the person of ``signature`` (atomically); return its path.
+
+    ``about`` says what it is of, for people (the template's name).
+    """
+    person = hashlib.sha256(json.dumps(signature, sort_keys=True).encode()).hexdigest()[:12]
     # A map is keyed by the shape of a person: private, like everything about them.
-    return write_private_file(cache_dir, f'reachability-{key}.json', json.dumps({
-        'version': CACHE_VERSION, 'about': about or {},
+    return write_private_file(cache_dir, f'reachability-{key}-{person}.json', json.dumps({
+        'version': CACHE_VERSION, 'about': about or {}, 'person': signature,
         'anchor_part': feasible.anchor_part, 'resolution': feasible.resolution,
         'positions': feasible.positions.tolist(), 'statistics': statistics}), replace=True)

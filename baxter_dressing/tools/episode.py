@@ -602,6 +602,10 @@ def print_report(data):
              or 'n/a'),
             ('frames, joints hidden', 'n/a' if data.get('frames') is None
              else f'{data["occluded_frames"]} of {data["frames"]}'),
+            ('reachability map', 'n/a' if data.get('map_cells') is None
+             else f'{data["map_cells"]} cells, ' + (
+                 'cached' if data.get('map_cached')
+                 else f'built in {data.get("map_build_seconds") or 0:.1f} s')),
             ('constraints learned', ', '.join(data['constraints_learned']) or 'none')]
     print('\nEpisode report')
     for name, value in rows:

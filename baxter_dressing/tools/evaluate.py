@@ -61,9 +61,9 @@ PAPER_LEARNED_INTERACTIONS = 2.6
 FIELDS = ('experiment', 'case', 'user', 'trial', 'success', 'hat_on_head', 'duration',
           'wall_time', 'interactions', 'failed_requests', 'pauses', 'replans',
           'planning_time', 'min_arm_body_distance', 'constraints_learned', 'peak_memory_mb',
-          'achieved_real_time_factor')
+          'achieved_real_time_factor', 'map_cached')
 # Columns a results file of an earlier version may lack (read as None).
-OPTIONAL_FIELDS = ('achieved_real_time_factor',)
+OPTIONAL_FIELDS = ('achieved_real_time_factor', 'map_cached')
 
 
 def one_episode(output, user, extra, seed, database, cache, real_time_factor):
@@ -95,7 +95,8 @@ def row(experiment, case, user, trial, report):
             'min_arm_body_distance': report['min_arm_body_distance'],
             'constraints_learned': '; '.join(report['constraints_learned']),
             'peak_memory_mb': report.get('peak_memory_mb', {}).get('all'),
-            'achieved_real_time_factor': report.get('achieved_real_time_factor')}
+            'achieved_real_time_factor': report.get('achieved_real_time_factor'),
+            'map_cached': report.get('map_cached')}
 
 
 def read_rows(path):
@@ -111,7 +112,7 @@ def read_rows(path):
              'replans': int, 'planning_time': float, 'min_arm_body_distance': number(float),
              'peak_memory_mb': number(float), 'achieved_real_time_factor': number(float),
              'frames': number(int), 'occluded_frames': number(int),
-             'garment_worn': flag}
+             'garment_worn': flag, 'map_cached': flag}
     with open(path, newline='', encoding='utf-8') as stream:
         reader = csv.DictReader(stream)
         missing = set(FIELDS) - set(OPTIONAL_FIELDS) - set(reader.fieldnames or ())

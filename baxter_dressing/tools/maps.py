@@ -69,8 +69,8 @@ def build(args):
         signature = person_signature(parts, voxels, template.anchor_part)
         key = cache_key(urdf.read_text(encoding='utf-8'),
                         pathlib.Path(template_path).read_text(encoding='utf-8'), grid,
-                        signature, scene.goal_settings())
-        feasible = None if args.force else load_cached(args.cache, key)
+                        scene.goal_settings())
+        feasible = None if args.force else load_cached(args.cache, key, signature)
         if feasible is not None:
             print(f'{template.name} for {profile.name}: {len(feasible.positions)} feasible '
                   f'cells, already cached ({key})')
@@ -80,8 +80,8 @@ def build(args):
                                          int(parameters.get('reachability_ik_attempts', 10)))
     finally:
         scene.close()
-    path = save_cached(args.cache, key, feasible, statistics,
-                       {'template': template.name, 'person': signature})
+    path = save_cached(args.cache, key, signature, feasible, statistics,
+                       {'template': template.name})
     print(f'{template.name} for {profile.name}: {statistics["feasible"]} of '
           f'{statistics["cells"]} cells feasible, built in {statistics["seconds"]:.1f} s; '
           f'{path}')
@@ -117,7 +117,7 @@ def list_maps(args):
             print(f'{path.name}  {when}  unreadable (it will be rebuilt)')
             continue
         about = data.get('about', {})
-        person = about.get('person', {})
+        person = data.get('person') or about.get('person', {})
         version = data.get('version', CACHE_VERSION)
         stale = '' if version == CACHE_VERSION else f'  stale (version {version}, never used)'
         print(f'{path.name}  {when}  {about.get("template", "?")}, '
