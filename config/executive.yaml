@@ -34,6 +34,12 @@ executive:
     verdict_margin: 5.0        # s past request_timeout for vision's verdict
     clock_jump: 1.0            # s the clock may step back before the episode ends
     retry_delay: 0.5           # s before a trajectory the arm refused or stopped is replanned
+    # A goal out of reach with a body part or arm point moved since the reachability map
+    # was made (an arm held forward) asks arm_planner for the map again, for the person as
+    # now seen, before the arm first reaches a goal.
+    map_point_tolerance: 0.05  # m on an axis, relative to the anchor (as arm_planner's maps)
+    max_map_requests: 2        # maps asked again in one episode, at most (0: never)
+    map_timeout: 30.0          # s for such a map
     # The arm moves only while these nodes' /dressing/alive heartbeats are fresh.
     supervised_nodes: [arm_planner, constraint_kb]
     outbox_path: ''            # empty: $ROS_HOME/baxter_dressing/executive_outbox.json

@@ -301,3 +301,29 @@ def test_an_episode_with_the_standard_executor_dresses(tmp_path, maps, monkeypat
                                    '--start', '0.9,0.0', '--limits', 'none')
     assert_dressed_without_contact(code, report, output)
     assert report['achieved_real_time_factor'] > 0.0
+
+
+def test_an_arm_held_out_since_the_map_is_mapped_again_and_asked_back(tmp_path, maps):
+    """
+    The person reaches out with the right arm as the backpack begins, and keeps it there.
+
+    The strap goal at that hand is out of reach at every place of the map made for the arm
+    as it was (population person_016 and person_095: "gave up after 12 requests"). The map
+    is asked again for the person as now seen. Held out that far the arm is in the way of
+    nearly every approach: the new map has a place or two (the person is dressed there), or
+    none (the person is asked to bring the arm back, and dressed on the old map), as the
+    camera's noise has it.
+    """
+    reaching_out = [{'at': 0.5, 'action': 'forwards', 'body_part': 'right_arm', 'amount': 0.25}]
+    person = profile(tmp_path, name='reaches_out', start=[1.5, 0.0], spontaneous=reaching_out,
+                     spontaneous_from='episode')
+    code, report, output = episode(tmp_path, maps, '--profile', person,
+                                   '--template', 'backpack', '--limits', 'none')
+    transcript = '\n'.join(report['transcript'])
+    assert code == 0 and report['success'] and report['garment_worn'] is True, transcript
+    assert 'from where it was when I mapped where I can reach: mapping again' in transcript
+    assert ('Your arm is in my way. Please move your right arm' in transcript
+            or 'Mapped again: ' in transcript), transcript
+    log = (output / 'logs' / 'executive.log').read_text()
+    assert 'asking arm_planner for the reachability map again: the right hand moved' in log
+    assert 'arm touching the person' not in (output / 'logs' / 'arm_sim.log').read_text()

@@ -9,8 +9,8 @@ from baxter_dressing.core.body import BODY_PARTS
 from baxter_dressing.core.constraints import Constraint
 from baxter_dressing.core.executive import (
     Abort, AskUser, BodyParts, ExecutePlan, ExecutionAccepted, ExecutionFinished, Executive,
-    ExecutiveConfig, Finished, GripperPose, GripperReleased, HaltArm, Motion, OpenGripper,
-    PlanGoal, PlanResult, SendEvidence, Start, Tick, Verdict)
+    ExecutiveConfig, Finished, GripperPose, GripperReleased, HaltArm, MapResult, Motion,
+    OpenGripper, PlanGoal, PlanResult, RequestMap, SendEvidence, Start, Tick, Verdict)
 from baxter_dressing.core.poses import PoseGoal
 from baxter_dressing.core.records import VerdictRecord
 from baxter_dressing.core.repositioning import FeasibleSet
@@ -97,6 +97,10 @@ class FakeWorld:
                     ExecutionFinished(command.token, True)]
         if isinstance(command, OpenGripper):
             return [GripperReleased(True, 'released')]
+        if isinstance(command, RequestMap):  # the box does not depend on the arms
+            self.now += 1.0
+            return [MapResult(self.now, command.token,
+                              feasible_set(self.parts()['head'].position[2]))]
         if isinstance(command, AskUser):
             self.now += 5.0
             if not self.responds:
@@ -741,3 +745,131 @@ def test_a_loop_that_cannot_be_brought_over_the_hand_is_asked_for_once_more():
                 if isinstance(c, AskUser)]
     assert (again.request.action, again.request.body_part) == ('forwards', 'right_arm')
     assert again.request.wording == 'plain'
+
+
+def arm_held_forward(points, forward=0.30):
+    """Return the parts with the right arm held ``forward`` m towards the robot (-x), raised."""
+    parts = dict(points)
+    parts['right_hand'] = points['right_hand'].translated((-forward, 0.0, forward / 3.0))
+    parts['right_arm'] = points['right_arm'].translated((-forward / 2.0, 0.0, forward / 6.0))
+    return parts
+
+
+def backpack_out_of_reach_after(parts, config=None):
+    """
+    Start the backpack on the map, then see ``parts`` and answer the first plan no_ik.
+
+    Return (executive, commands of the answer, time now).
+    """
+    executive = Executive(config or ExecutiveConfig())
+    points = person_points(0.85, 0.0)
+    executive.handle(BodyParts(0.0, points))
+    executive.handle(Motion(0.0, 'stopped'))
+    commands = executive.handle(Start(0.0, 'u', BACKPACK, feasible_set(0.58)))
+    (plan,) = [c for c in commands + executive.handle(Tick(0.1)) if isinstance(c, PlanGoal)]
+    executive.handle(BodyParts(0.2, parts))
+    executive.handle(Motion(0.2, 'stopped'))
+    return executive, executive.handle(PlanResult(plan.token, False, 'no_ik', 0.05)), 0.2
+
+
+def test_an_arm_moved_since_the_map_was_made_gets_a_new_map_before_a_new_pose():
+    """
+    A hand moved since the map was made: the map is asked again, and the next pose is of it.
+
+    The strap goal at a hand held forward is out of reach at every place of a map made for
+    the hand hanging (population person_016, person_095).
+    """
+    executive, commands, now = backpack_out_of_reach_after(
+        arm_held_forward(person_points(0.85, 0.0)))
+    (ask_map,) = commands_of(commands, RequestMap)
+    assert not commands_of(commands, AskUser) and executive.state == 'planning'
+    assert 'right hand' in ask_map.reason
+    assert any('right hand is 0.32 m from where it was' in line
+               for line in executive.transcript), executive.transcript
+    # Nothing is planned or asked while the map is made, however long the person is still.
+    for step in range(1, 20):
+        waiting = executive.handle(Tick(now + 0.1 * step))
+        assert not commands_of(waiting, PlanGoal) and not commands_of(waiting, AskUser)
+        executive.handle(BodyParts(now + 0.1 * step, arm_held_forward(person_points(0.85))))
+        executive.handle(Motion(now + 0.1 * step, 'stopped'))
+    now += 2.0
+    assert not executive.handle(MapResult(now, ask_map.token + 1, feasible_set(0.58)))  # stale
+    new_map = FeasibleSet('head', [(0.70, 0.20, 0.58), (0.70, 0.25, 0.58)], 0.05)
+    commands = executive.handle(MapResult(now, ask_map.token, new_map))
+    (ask,) = commands_of(commands, AskUser)
+    assert 'Mapped again: 2 places from which I can reach every step.' in executive.transcript
+    assert tuple(np.round(executive.target[:2], 2)) in {(0.70, 0.20), (0.70, 0.25)}
+    assert ask.request.action in ('forwards', 'left', 'right')
+
+
+def test_no_new_map_when_the_person_is_shaped_as_the_map_was_made_for():
+    """A goal out of reach with the arms as they were: a new pose of the same map, at once."""
+    executive, commands, _ = backpack_out_of_reach_after(person_points(0.85, 0.0))
+    assert not commands_of(commands, RequestMap)
+    assert commands_of(commands, AskUser)
+    # Within the tolerance (5 cm on each axis, as arm_planner's maps): the same.
+    executive, commands, _ = backpack_out_of_reach_after(
+        arm_held_forward(person_points(0.85, 0.0), forward=0.04))
+    assert not commands_of(commands, RequestMap) and commands_of(commands, AskUser)
+
+
+def test_a_new_map_that_does_not_come_leaves_the_old_one_in_use():
+    """No answer within map_timeout: the next pose is of the old map; a late answer is stale."""
+    config = ExecutiveConfig(map_timeout=3.0)
+    parts = arm_held_forward(person_points(0.85, 0.0))
+    executive, commands, now = backpack_out_of_reach_after(parts, config)
+    (ask_map,) = commands_of(commands, RequestMap)
+    asked = []
+    for step in range(1, 40):
+        executive.handle(BodyParts(now + 0.1 * step, parts))
+        executive.handle(Motion(now + 0.1 * step, 'stopped'))
+        asked += commands_of(executive.handle(Tick(now + 0.1 * step)), AskUser)
+    assert len(asked) == 1 and asked[0].request.body_part == 'torso'
+    assert head_reachable(executive.target)  # a pose of the map it started with
+    assert any('sent no new map within 3 s' in line for line in executive.transcript)
+    assert not executive.handle(MapResult(now + 4.0, ask_map.token, feasible_set(0.58)))
+
+
+def test_an_arm_in_the_way_of_every_approach_is_asked_back_where_it_was():
+    """
+    The person as now seen has an empty map (the arm held out blocks every approach): they
+    are asked to bring the arm back, and the old map is used once it is.
+    """
+    points = person_points(0.85, 0.0)
+    parts = arm_held_forward(points)
+    executive, commands, now = backpack_out_of_reach_after(parts)
+    (ask_map,) = commands_of(commands, RequestMap)
+    commands = executive.handle(MapResult(now + 1.0, ask_map.token, FeasibleSet(
+        'head', [], 0.05), 'no place on the map where the backpack goals can be reached'))
+    assert any('No new map (no place on the map' in line for line in executive.transcript)
+    (ask,) = commands_of(commands, AskUser)
+    assert (ask.request.body_part, ask.request.action) == ('right_arm', 'backwards')
+    assert ask.request.text == 'Your arm is in my way. Please move your right arm 0.15 m back ' \
+                              'toward you.'
+    # The arm comes back: the goal is planned where the person stands, on the old map.
+    now += 5.0
+    record = VerdictRecord(ask.request.id, 'complied', {
+        name: pose for name, pose in points.items() if name in BODY_PARTS}, [], now)
+    commands = executive.handle(Verdict(now, record)) + executive.handle(BodyParts(now, points))
+    commands += executive.handle(Motion(now, 'stopped')) + executive.handle(Tick(now))
+    (plan,) = commands_of(commands, PlanGoal)
+    commands = executive.handle(PlanResult(plan.token, False, 'no_ik'))
+    assert not commands_of(commands, RequestMap)
+    (ask,) = commands_of(commands, AskUser)
+    assert ask.request.body_part == 'torso' and head_reachable(executive.target)
+
+
+def test_the_map_is_asked_again_at_most_max_map_requests_times():
+    """A person who keeps changing their posture is not mapped again and again."""
+    config = ExecutiveConfig(max_map_requests=1)
+    executive, commands, now = backpack_out_of_reach_after(
+        arm_held_forward(person_points(0.85, 0.0)), config)
+    (ask_map,) = commands_of(commands, RequestMap)
+    executive.handle(MapResult(now + 1.0, ask_map.token, feasible_set(0.58)))
+    assert executive.state == 'requesting'
+    # The arm moves again, further, and the next goal is out of reach: a pose, no map.
+    executive.state = 'planning'
+    executive._token += 1
+    executive.handle(BodyParts(now + 2.0, arm_held_forward(person_points(0.85, 0.0), 0.6)))
+    commands = executive.handle(PlanResult(executive._token, False, 'no_ik'))
+    assert not commands_of(commands, RequestMap) and commands_of(commands, AskUser)

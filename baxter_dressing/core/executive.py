@@ -35,7 +35,7 @@ import random
 
 from baxter_dressing.core.actions import (
     dimension_value, expectations_for, misunderstanding, MotionRequest, progress)
-from baxter_dressing.core.body import BODY_PARTS, HAND_POINTS
+from baxter_dressing.core.body import ARM_POINTS, BODY_PARTS, HAND_POINTS
 from baxter_dressing.core.constraints import (
     active_constraints, apply_evidence, Evidence, evidence_from_verdict)
 from baxter_dressing.core.geometry import matrix_from_quaternion
@@ -44,7 +44,8 @@ from baxter_dressing.core.records import (
     EpisodeReportRecord, ExpectationRecord, RequestRecord, VerdictRecord)
 from baxter_dressing.core.repositioning import plan_interactions, select_pose
 from baxter_dressing.core.speech import (
-    ASK_AGAIN, CANNOT_REACH, request_sentence, SAY_DIFFERENTLY, TRY_ANOTHER_PLACE)
+    ARM_IN_THE_WAY, ASK_AGAIN, CANNOT_REACH, request_sentence, SAY_DIFFERENTLY,
+    TRY_ANOTHER_PLACE)
 from baxter_dressing.core.templates import instantiate_goal, MissingPointError
 import numpy as np
 
@@ -116,17 +117,22 @@ class ExecutiveConfig:
     verdict_margin: float = 5.0
     clock_jump: float = 1.0
     retry_delay: float = 0.5
+    map_timeout: float = 30.0
+    max_map_requests: int = 2
+    map_point_tolerance: float = 0.05
     supervised_nodes: tuple = ()
     seed: int = 0
 
     POSITIVE = ('position_tolerance', 'orientation_tolerance', 'shortfall_threshold',
                 'watchdog_timeout', 'supervision_timeout', 'respond_within',
                 'request_timeout', 'still_timeout',
-                'plan_timeout', 'accept_timeout', 'release_timeout', 'clock_jump')
+                'plan_timeout', 'accept_timeout', 'release_timeout', 'clock_jump',
+                'map_timeout', 'map_point_tolerance')
     NON_NEGATIVE = ('relax_margin', 'min_move', 'execution_margin', 'verdict_margin',
                     'retry_delay')
     COUNTS = ('max_requests', 'max_unanswered', 'max_replans', 'max_selection_attempts',
               'plan_attempts', 'driver_attempts')
+    OPTIONAL_COUNTS = ('max_map_requests',)  # 0 turns the behaviour off
     STRATEGIES = ('nearest', 'uniform')
 
     @classmethod
@@ -141,6 +147,8 @@ class ExecutiveConfig:
             return 0.0, 1e6, ()
         if name in cls.COUNTS:
             return 1, 1000, ()
+        if name in cls.OPTIONAL_COUNTS:
+            return 0, 1000, ()
         if name == 'initial_confidence':
             return 0.0, 1.0, ()
         if name == 'selection_strategy':
@@ -164,6 +172,10 @@ class ExecutiveConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or not 1 <= value <= 1000:
                 raise ValueError(f'{name} must be an integer from 1 to 1000, got {value!r}')
+        for name in self.OPTIONAL_COUNTS:
+            value = getattr(self, name)
+            if not isinstance(value, int) or not 0 <= value <= 1000:
+                raise ValueError(f'{name} must be an integer from 0 to 1000, got {value!r}')
         if not 0.0 <= self.initial_confidence <= 1.0:
             raise ValueError(f'initial_confidence must be in [0, 1], got '
                              f'{self.initial_confidence!r}')
@@ -255,6 +267,16 @@ class Verdict:
 
 
 @dataclass
+class MapResult:
+    """The planner's new reachability map for RequestMap ``token``; None when it has none."""
+
+    now: float
+    token: int
+    feasible: object
+    detail: str = ''
+
+
+@dataclass
 class Constraints:
     """The knowledge base's current constraints for the user."""
 
@@ -302,6 +324,14 @@ class PlanGoal:
     goal_index: int
     goal: object
     replan: bool
+
+
+@dataclass
+class RequestMap:
+    """Ask the planner for a new reachability map of the template, for the person as now seen."""
+
+    token: int
+    reason: str
 
 
 @dataclass
@@ -394,6 +424,7 @@ class Executive:
         self.measured_tip = None  # (when, position) the driver last measured the gripper tip
         self.constraints = []
         self._token = 0
+        self._map_token = 0  # of RequestMap: never reused, so an old episode's map is stale
         self._reset_episode()
 
     def _reset_episode(self):
@@ -443,6 +474,13 @@ class Executive:
         self.progressed_keys = set()
         self.transcript = []
         self.report = None
+        # The person's shape (each part and arm point relative to the anchor) the map was
+        # made for; a map asked again (RequestMap) and not yet answered, and how often.
+        self.map_shape = None
+        self.map_pending = None   # (token, the shape it was asked for)
+        self.map_deadline = None
+        self.map_requests = 0
+        self.map_reason = CANNOT_REACH
 
     # ----------------------------------------------------------------- public interface
 
@@ -478,6 +516,7 @@ class Executive:
         self.episode_id = event.episode_id
         self.constraints = list(event.constraints)
         self.started = event.now
+        self.map_shape = self._shape()
         self._wait_for_still()
         self._say(commands, f'Episode {event.episode_id}: {event.template.name} for user '
                             f'{event.user_id} ({len(self.constraints)} known constraints).')
@@ -490,6 +529,8 @@ class Executive:
     def _on_bodyparts(self, event, commands):
         self.parts = event.parts
         self.parts_stamp = event.stamp
+        if self.map_shape is None and self.template is not None:
+            self.map_shape = self._shape()  # the episode began before the person was seen
         check = self.step_through
         if (self.state == REQUESTING and check is not None and check.hand in event.parts
                 and check.hand not in event.hidden):
@@ -549,6 +590,8 @@ class Executive:
             self._step_again_from_the_garment(commands)
             return
         reason, self.reposition_reason = self.reposition_reason, CANNOT_REACH
+        if self._map_again(commands, reason):
+            return
         self._reposition(commands, reason)
 
     def _step_again_from_the_garment(self, commands):
@@ -744,6 +787,28 @@ class Executive:
         self._ask(commands, request.motion_request(), request.reason, self.request_is_step,
                   again=True)
 
+    def _on_mapresult(self, event, commands):
+        if self.map_pending is None or event.token != self.map_pending[0]:
+            return
+        shape = self.map_pending[1]
+        self.map_pending = None
+        positions = (np.asarray(event.feasible.positions, dtype=float).reshape(-1, 3)
+                     if event.feasible is not None else np.empty((0, 3)))
+        if len(positions):
+            self.feasible = event.feasible
+            self.map_shape = shape
+            self.excluded = []  # set aside on the old map, for the person as they were
+            places = 'place' if len(positions) == 1 else 'places'
+            self._say(commands, f'Mapped again: {len(positions)} {places} from which I can '
+                                f'reach every step.')
+        else:
+            self._say(commands, f'No new map ({event.detail or "it is empty"}); going on '
+                                f'with the one I have.')
+        if self.state == PLANNING and self.deadline is not None and self.deadline[1] == 'map':
+            self.deadline = None
+            if len(positions) or not self._ask_arm_back(commands):
+                self._reposition(commands, self.map_reason)
+
     def _on_constraints(self, event, commands):
         self.constraints = list(event.constraints)
 
@@ -822,6 +887,11 @@ class Executive:
             if self.driver_failures >= self.config.driver_attempts:
                 self._finish(commands, False, f'the arm driver {detail}, '
                                               f'{self.driver_failures} times in a row')
+        elif what == 'map':
+            self.map_pending = None  # a late answer is stale
+            self._say(commands, f'The arm planner sent no new map within '
+                                f'{self.config.map_timeout:g} s; going on with the one I have.')
+            self._reposition(commands, self.map_reason)
         elif what == 'release':
             self._finish(commands, False, f'the gripper did not confirm the release within '
                                           f'{self.config.release_timeout:g} s')
@@ -1000,6 +1070,94 @@ class Executive:
             else:
                 self._say(commands, f'Relaxed: {after.describe()} '
                                     f'(confidence {after.confidence:.2f}).')
+
+    def _shape(self):
+        """Return {name: position relative to the anchor} of what vision sees, or None."""
+        anchor = self.parts.get(self.template.anchor_part) if self.parts else None
+        if anchor is None:
+            return None
+        origin = np.asarray(anchor.position, dtype=float)
+        return {name: np.asarray(pose.position, dtype=float) - origin
+                for name, pose in self.parts.items()}
+
+    def _moved_since_map(self):
+        """
+        Return (name, m) of the part or arm point furthest from the map's shape, or None.
+
+        None while every one is within ``map_point_tolerance`` on each axis, relative to
+        the anchor (as arm_planner tells one person's map from another's).
+        """
+        shape = self._shape()
+        if shape is None or self.map_shape is None:
+            return None
+        moved = [(float(np.max(np.abs(shape[name] - before))), name)
+                 for name, before in self.map_shape.items() if name in shape]
+        if not moved or max(moved)[0] <= self.config.map_point_tolerance:
+            return None
+        distance, name = max(moved)
+        return name, float(np.linalg.norm(shape[name] - self.map_shape[name]))
+
+    def _map_again(self, commands, reason):
+        """
+        Ask for a new map when the person is no longer shaped as the map's; True: wait.
+
+        A goal the planner cannot reach where the map promised it, after an arm moved
+        instead of the whole person (or any change of posture), is out of reach at every
+        place of that map. Asked only before the arm has reached a goal of the episode
+        (after that it holds the garment at the person, and a map of every step no longer
+        tells what is left), at most ``max_map_requests`` times an episode.
+        """
+        if self.map_pending is None:
+            moved = self._moved_since_map()
+            if (moved is None or self.planned_tip is not None
+                    or self.map_requests >= self.config.max_map_requests):
+                return False
+            name, distance = moved
+            name = name.replace('_', ' ')
+            self.map_requests += 1
+            self._map_token += 1
+            self.map_pending = (self._map_token, self._shape())
+            self.map_deadline = self.clock + self.config.map_timeout
+            self._say(commands, f'The {name} is {distance:.2f} m from where '
+                                f'it was when I mapped where I can reach: mapping again.')
+            commands.append(RequestMap(self._map_token, f'the {name} moved {distance:.2f} m '
+                                                        f'since the map was made'))
+        # Waiting for the map (asked now, or before a pause): nothing is planned meanwhile.
+        self.map_reason = reason
+        self.state = PLANNING
+        self.deadline = (self.map_deadline, 'map')
+        self._token += 1  # a plan answered twice is not taken twice
+        return True
+
+    def _ask_arm_back(self, commands):
+        """
+        Ask for the arm that moved since the map was made back where it was; False if none.
+
+        The map of the person as now seen is empty (an arm held out is in the way of every
+        approach): the old map holds again once the arm is back.
+        """
+        shape = self._shape()
+        if shape is None or self.map_shape is None:
+            return False
+        moved = []
+        for arm in HAND_POINTS:
+            names = [arm] + [points[arm] for points in ARM_POINTS.values()]
+            distances = [float(np.max(np.abs(shape[name] - self.map_shape[name])))
+                         for name in names if name in shape and name in self.map_shape]
+            if arm in shape and arm in self.map_shape and distances:
+                moved.append((max(distances), arm))
+        if not moved or max(moved)[0] <= self.config.map_point_tolerance:
+            return False
+        arm = max(moved)[1]
+        anchor = np.asarray(self.parts[self.template.anchor_part].position, dtype=float)
+        requests = plan_interactions(self.parts[arm], anchor + self.map_shape[arm],
+                                     body_part=arm,
+                                     min_translation=self.config.position_tolerance)
+        if not requests:
+            return False
+        self.pending_requests = requests[1:]
+        self._ask(commands, requests[0], ARM_IN_THE_WAY)
+        return True
 
     def _reposition(self, commands, reason):
         anchor = self.template.anchor_part

@@ -18,7 +18,8 @@ a known sentence) gives None: the caller then says the record's own text, in Eng
 
 from baxter_dressing.core.actions import MotionRequest, ROTATIONS
 from baxter_dressing.core.speech import (
-    ASK_AGAIN, CANNOT_REACH, request_sentence, SAY_DIFFERENTLY, TRY_ANOTHER_PLACE)
+    ARM_IN_THE_WAY, ASK_AGAIN, CANNOT_REACH, request_sentence, SAY_DIFFERENTLY,
+    TRY_ANOTHER_PLACE)
 
 LANGUAGES = ('en', 'de', 'fr', 'es')
 
@@ -34,6 +35,8 @@ KNOWN_SENTENCES = {
                 'es': 'Se lo pido otra vez.'},
     SAY_DIFFERENTLY: {'de': 'Ich sage es anders.', 'fr': 'Je vais le dire autrement.',
                       'es': 'Se lo dir\u00e9 de otra manera.'},
+    ARM_IN_THE_WAY: {'de': 'Ihr Arm ist mir im Weg.', 'fr': 'Votre bras me g\u00eane.',
+                     'es': 'Su brazo me estorba.'},
     'Please put your right hand through the strap I am holding.': {
         'de': 'Bitte stecken Sie Ihre rechte Hand durch den Riemen, den ich halte.',
         'fr': 'Veuillez passer votre main droite dans la bretelle que je tiens.',

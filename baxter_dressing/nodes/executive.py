@@ -19,8 +19,9 @@ import time
 from baxter_dressing.core.constraints import apply_evidence
 from baxter_dressing.core.executive import (
     Abort, AskUser, BodyParts, Constraints, ExecutePlan, ExecutionAccepted, ExecutionFinished,
-    Executive, ExecutiveConfig, Fault, Finished, GripperPose, GripperReleased, HaltArm, Motion,
-    NodeAlive, OpenGripper, PlanGoal, PlanResult, Say, SendEvidence, Start, Tick, Verdict)
+    Executive, ExecutiveConfig, Fault, Finished, GripperPose, GripperReleased, HaltArm,
+    MapResult, Motion, NodeAlive, OpenGripper, PlanGoal, PlanResult, RequestMap, Say,
+    SendEvidence, Start, Tick, Verdict)
 from baxter_dressing.core.motion import MOTION_STATES
 from baxter_dressing.core.phrasing import shown_text
 from baxter_dressing.core.records import (
@@ -153,6 +154,12 @@ class ExecutiveNode(GuardedNode):
             'clock_jump': 'Seconds the clock may go back before the episode ends',
             'retry_delay': 'Seconds before a trajectory the arm refused or stopped is planned '
                            'again',
+            'map_timeout': 'Seconds to wait for a reachability map asked again mid-episode',
+            'max_map_requests': 'Reachability maps asked again in one episode, at most (0: '
+                                'never)',
+            'map_point_tolerance': 'A body part or arm point this far (m, on an axis, relative '
+                                   'to the anchor) from where it was when the map was made '
+                                   'makes a goal out of reach ask for the map again',
             'seed': 'Seed of the constraint activation draws',
         }
         # Applied while the node runs (validated as a whole by ExecutiveConfig), but for the
@@ -205,6 +212,7 @@ class ExecutiveNode(GuardedNode):
         self.occlusion_at_start = None
         self.released = False
         self.report = None
+        self.map_refresh = None  # (request id, token, last sent) of a map asked mid-episode
         self.map_started_with = None  # the ReachabilityRecord of the episode under way
         self.report_wait_since = None
         self.last_goal = None
@@ -394,6 +402,7 @@ class ExecutiveNode(GuardedNode):
                            f'{time.strftime("%Y%m%dT%H%M%S")}-{next(self.episode_counter)}')
         self.map_request = f'{self.episode_id}-map'
         self.map_waiting = None
+        self.map_refresh = None
         self.map_started_with = None
         self.occlusion_at_start = self.occlusion
         self.map_started_at = self.now()
@@ -403,6 +412,13 @@ class ExecutiveNode(GuardedNode):
         response.message = f'episode {self.episode_id} starting'
         self.get_logger().info(response.message)
         return response
+
+    def _request_map_again(self, token):
+        # Resent until answered, as the first map; the planner answers a repeated id once.
+        request_id = f'{self.episode_id}-map{token}'
+        self.map_refresh = (request_id, token, self.now())
+        self.map_request_publisher.publish(String(data=encode(ReachabilityRequestRecord(
+            request_id, self.template.name))))
 
     def _request_map(self):
         # Sent again from on_tick until answered: a planner that is not yet connected when
@@ -414,7 +430,12 @@ class ExecutiveNode(GuardedNode):
     def on_map(self, message):
         """Start the episode once the reachability map arrives."""
         record = self._decode(message, ReachabilityRecord, 'reachability map')
-        if record is None or record.id != self.map_request:
+        if record is None:
+            return
+        if self.map_refresh is not None and record.id == self.map_refresh[0]:
+            self._on_map_again(record)
+            return
+        if record.id != self.map_request:
             return
         if not record.positions:
             self.map_detail = record.detail or 'an empty map'
@@ -437,6 +458,20 @@ class ExecutiveNode(GuardedNode):
                                f'from constraint_kb yet{served}')
             return
         self._begin(record)
+
+    def _on_map_again(self, record):
+        """Hand the state machine the map it asked for again (RequestMap) mid-episode."""
+        if not record.positions and record.detail.startswith('nobody seen'):
+            return  # asked again from on_tick while the state machine waits for it
+        token = self.map_refresh[1]
+        self.map_refresh = None
+        self.get_logger().info(
+            f'reachability map asked again: {len(record.positions)} feasible cells '
+            f'({"cached" if record.cached else f"built in {record.build_seconds:.1f} s"})'
+            + (f': {record.detail}' if record.detail else ''))
+        feasible = FeasibleSet(record.anchor_part, np.array(record.positions).reshape(-1, 3),
+                               record.resolution)
+        self.dispatch(MapResult(self.now(), token, feasible, record.detail))
 
     def _constraints_known(self):
         return (self.constraints_record is not None
@@ -681,6 +716,12 @@ class ExecutiveNode(GuardedNode):
                            else '(no answer: is arm_planner running?)'))
             elif now - self.map_requested_at > MAP_RESEND_SECONDS:
                 self._request_map()
+        if self.map_refresh is not None:
+            pending = self.executive.map_pending
+            if pending is None or pending[0] != self.map_refresh[1]:
+                self.map_refresh = None  # the state machine gave up waiting for it
+            elif now - self.map_refresh[2] > MAP_RESEND_SECONDS:
+                self._request_map_again(self.map_refresh[1])
         self._resend(now)
         if self.unsent:
             self._send_requests(now)
@@ -717,6 +758,10 @@ class ExecutiveNode(GuardedNode):
                              'tolerance': list(command.goal.tolerance)}))))
             self.markers_publisher.publish(goal_markers(
                 command.goal, self.frame_id, self._stamp(), self.last_target))
+        elif isinstance(command, RequestMap):
+            self.get_logger().info(f'asking arm_planner for the reachability map again: '
+                                   f'{command.reason}')
+            self._request_map_again(command.token)
         elif isinstance(command, ExecutePlan):
             self._execute(command.token)
         elif isinstance(command, HaltArm):

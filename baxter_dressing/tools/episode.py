@@ -38,6 +38,7 @@ def parameter_text(value):
 
 
 RESTARTS = 3  # a node that crashes during an episode is started again this many times
+START_RETRY_SECONDS = 5.0  # the start service unanswered this long is called again
 
 
 def start_nodes(nodes, overrides, log_dir, env, sim_time=True):
@@ -173,6 +174,20 @@ class Supervisor:
                                               self.log_dir, self.env, self.sim_time))
 
 
+def episode_started(response):
+    """
+    Return True when the executive's answer to a start call means the episode began.
+
+    A call made again (the first one's answer lost) finds the episode the first began: the
+    executive answers "already starting" or "busy: <state>". The nodes are this command's
+    own, so nobody else began it.
+    """
+    if response is None:
+        return False
+    return bool(response.success or response.message == 'already starting'
+                or response.message.startswith('busy:'))
+
+
 class Observer:
     """An rclpy client that starts the episode and records what happens."""
 
@@ -251,20 +266,36 @@ class Observer:
                 every()
         return predicate()
 
-    def call(self, service, timeout=30.0, alive=lambda: True):
+    def call(self, service, timeout=30.0, alive=lambda: True, retry_every=None):
         """
         Call a std_srvs/Trigger service; return the response or None.
 
-        Waiting for the service stops early when ``alive()`` turns false.
+        Waiting for the service stops early when ``alive()`` turns false. With
+        ``retry_every`` (s), a call unanswered that long is made again, and the first answer
+        to any of them is returned: Fast DDS can drop the answer to a call made just after
+        discovery (the service's "failed to send response (timeout): client will not
+        receive response", ros2/rmw_fastrtps#842), so the service must take a repeated
+        call as the same one.
         """
         from std_srvs.srv import Trigger
         client = self.node.create_client(Trigger, service)
+        began = time.monotonic()
         self.spin_until(lambda: client.service_is_ready() or not alive(), timeout)
         if not client.service_is_ready():
             return None
-        future = client.call_async(Trigger.Request())
-        self.spin_until(future.done, timeout)
-        return future.result() if future.done() else None
+        futures = []
+        while True:
+            futures.append(client.call_async(Trigger.Request()))
+            left = timeout - (time.monotonic() - began)
+            wait = left if retry_every is None else min(retry_every, left)
+            self.spin_until(lambda: any(future.done() for future in futures), max(wait, 0.0))
+            done = [future for future in futures if future.done()]
+            if done:
+                return done[0].result()
+            if time.monotonic() - began >= timeout or not alive():
+                return None
+            print(f'dressing_episode: no answer from {service} in {retry_every:g} s; '
+                  f'calling again', file=sys.stderr)
 
     def close(self):
         """Shut the client down."""
@@ -465,9 +496,9 @@ def run(args):
     try:
         observer = Observer(verbose=not args.quiet, sim_time=sim_time)
         response = observer.call(
-            'executive/start', timeout=60.0,
+            'executive/start', timeout=60.0, retry_every=START_RETRY_SECONDS,
             alive=lambda: all(process.poll() is None for process, _ in processes.values()))
-        if response is None or not response.success:
+        if not episode_started(response):
             dead = [f'{name} (exit code {process.poll()})'
                     for name, (process, _) in processes.items() if process.poll() is not None]
             print(f'dressing_episode: could not start the episode '
