@@ -832,8 +832,9 @@ def test_a_new_map_that_does_not_come_leaves_the_old_one_in_use():
 
 def test_an_arm_in_the_way_of_every_approach_is_asked_back_where_it_was():
     """
-    The person as now seen has an empty map (the arm held out blocks every approach): they
-    are asked to bring the arm back, and the old map is used once it is.
+    An empty map for the person as now seen: the arm that moved is asked back where it was.
+
+    The arm held out blocks every approach; the old map is used once it is back.
     """
     points = person_points(0.85, 0.0)
     parts = arm_held_forward(points)
@@ -844,8 +845,8 @@ def test_an_arm_in_the_way_of_every_approach_is_asked_back_where_it_was():
     assert any('No new map (no place on the map' in line for line in executive.transcript)
     (ask,) = commands_of(commands, AskUser)
     assert (ask.request.body_part, ask.request.action) == ('right_arm', 'backwards')
-    assert ask.request.text == 'Your arm is in my way. Please move your right arm 0.15 m back ' \
-                              'toward you.'
+    assert ask.request.text == ('Your arm is in my way. Please move your right arm 0.15 m '
+                                'back toward you.')
     # The arm comes back: the goal is planned where the person stands, on the old map.
     now += 5.0
     record = VerdictRecord(ask.request.id, 'complied', {

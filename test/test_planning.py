@@ -3,13 +3,13 @@
 
 import math
 
-from baxter_dressing.core.body import body_parts_from_skeleton
+from baxter_dressing.core.body import arm_points, body_parts_from_skeleton
 from baxter_dressing.core.occupancy import occupancy_voxels
 from baxter_dressing.core.repositioning import FeasibleSet
 from baxter_dressing.core.templates import instantiate, load_template
 from baxter_dressing.planning.planner import plan, PlannerConfig, seed_ompl
 from baxter_dressing.planning.reachability import (
-    build_map, cache_key, Grid, load_cached, person_signature, save_cached,
+    build_map, cache_key, goal_points, Grid, load_cached, person_signature, save_cached,
     signature_distance)
 from baxter_dressing.planning.scene import HEAD_RADIUS, merge_columns, PlanningScene
 from baxter_dressing.resources import config_path, urdf_path
@@ -348,3 +348,25 @@ def test_an_arm_pushed_against_the_pedestal_is_planned_out_not_refused(scene):
     folded = [0.0, 0.8, 0.0, 2.6, 0.0, 2.0, 0.0]  # 0.21 m into itself
     assert plan(scene, folded, back, PlannerConfig(),
                 np.random.default_rng(0)).reason == 'start_invalid'
+
+
+def test_the_shape_of_a_map_holds_the_points_its_goals_are_at():
+    """
+    The backpack's map is of the hands and shoulders as held; the hat's of no arm point.
+
+    The map tool builds from the profile's exact skeleton, arm_planner from vision's view with
+    the hands it matched: a hat map keyed by the hands was missed (doc example, CI of b22021a).
+    """
+    backpack = load_template(config_path('templates', 'backpack.yaml'))
+    assert goal_points(HAT) == []
+    assert goal_points(backpack) == ['left_hand', 'left_shoulder', 'right_hand',
+                                     'right_shoulder']
+    joints = person(0.9)
+    parts = {**body_parts_from_skeleton(joints), **arm_points(joints)}
+    voxels = occupancy_voxels(joints, 0.04)
+    assert 'points' not in person_signature(parts, voxels, 'head', goal_points(HAT))
+    seen_without_hands = body_parts_from_skeleton(joints)
+    assert signature_distance(person_signature(parts, voxels, 'head'), person_signature(
+        seen_without_hands, voxels, 'head')) == 0.0
+    shape = person_signature(parts, voxels, 'torso', goal_points(backpack))
+    assert sorted(shape['points']) == goal_points(backpack)

@@ -1082,16 +1082,18 @@ class Executive:
 
     def _moved_since_map(self):
         """
-        Return (name, m) of the part or arm point furthest from the map's shape, or None.
+        Return (name, m) of the goals' point furthest from the map's shape, or None.
 
-        None while every one is within ``map_point_tolerance`` on each axis, relative to
-        the anchor (as arm_planner tells one person's map from another's).
+        The points the template's goals are placed at (a hand, a shoulder), relative to the
+        anchor, as arm_planner tells one person's map from another's; None while each is
+        within ``map_point_tolerance`` on each axis.
         """
         shape = self._shape()
         if shape is None or self.map_shape is None:
             return None
+        points = {goal.point for goal in self.template.goals}
         moved = [(float(np.max(np.abs(shape[name] - before))), name)
-                 for name, before in self.map_shape.items() if name in shape]
+                 for name, before in self.map_shape.items() if name in shape and name in points]
         if not moved or max(moved)[0] <= self.config.map_point_tolerance:
             return None
         distance, name = max(moved)

@@ -34,7 +34,7 @@ from baxter_dressing.nodes.conversions import (
     cloud_to_points, HandMatcher, pose_array_to_parts, stamp_seconds)
 from baxter_dressing.planning.planner import plan, PlannerConfig, seed_ompl
 from baxter_dressing.planning.reachability import (
-    build_map, cache_key, Grid, load_cached, person_signature, save_cached)
+    build_map, cache_key, goal_points, Grid, load_cached, person_signature, save_cached)
 from baxter_dressing.planning.scene import COLLISION_BACKENDS, PlanningScene
 from baxter_dressing.resources import config_path, named_config, urdf_path
 from baxter_dressing.storage.constraint_store import default_database_path
@@ -369,7 +369,8 @@ class ArmPlanner(GuardedNode):
                 detail=f'nobody seen yet with the {", ".join(unseen).replace("_", " ")} '
                        f'(/user/joints)'))
             return
-        signature = person_signature(parts, voxels, template.anchor_part)
+        signature = person_signature(parts, voxels, template.anchor_part,
+                                     goal_points(template))
         key = cache_key(self.urdf.read_text(), template_text, self.grid,
                         self.scene.goal_settings())
         feasible = load_cached(self.cache_dir, key, signature)

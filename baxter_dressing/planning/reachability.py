@@ -53,21 +53,31 @@ class Grid:
         return np.array([(x, y, z) for x in xs for y in ys])
 
 
-def person_signature(parts, voxels, anchor_part):
-    """Return the shape of the person (m, to the millimetre) relative to the anchor part."""
+def person_signature(parts, voxels, anchor_part, points=()):
+    """
+    Return the shape of the person (m, to the millimetre) relative to the anchor part.
+
+    ``points``: the arm points the template's goals are placed at (``at: hand``, ``at:
+    shoulder``; see ``goal_points``): where the hands are held (hanging, bent, crossed)
+    decides where those goals are, and the person's build where the shoulders are. Other
+    points are not part of the shape: the hat's map does not depend on them.
+    """
     anchor = np.asarray(parts[anchor_part].position, dtype=float)
     relative = np.asarray(voxels, dtype=float).reshape(-1, 3) - anchor
     extent = (np.round(relative.min(axis=0), 3).tolist() + np.round(relative.max(axis=0), 3)
               .tolist()) if len(relative) else []
     signature = {'anchor_z': round(float(anchor[2]), 3), 'extent': extent}
-    # Goals at a hand depend on where the hands are held (hanging, bent, crossed), goals at
-    # a shoulder on the person's build.
-    names = {name for names in ARM_POINTS.values() for name in names.values()}
-    points = {name: np.round(np.asarray(parts[name].position, dtype=float) - anchor, 3).tolist()
-              for name in sorted(names & set(parts))}
-    if points:
-        signature['points'] = points
+    named = {name: np.round(np.asarray(parts[name].position, dtype=float) - anchor, 3).tolist()
+             for name in sorted(set(points) & set(parts))}
+    if named:
+        signature['points'] = named
     return signature
+
+
+def goal_points(template):
+    """Return the arm points (right_hand, left_shoulder...) the template's goals are at."""
+    names = {name for names in ARM_POINTS.values() for name in names.values()}
+    return sorted({goal.point for goal in template.goals} & names)
 
 
 def signature_distance(built_for, seen):

@@ -21,7 +21,8 @@ from baxter_dressing.core.body import arm_points
 from baxter_dressing.core.occupancy import occupancy_voxels
 from baxter_dressing.core.templates import load_template, TemplateError
 from baxter_dressing.planning.reachability import (
-    build_map, cache_key, CACHE_VERSION, Grid, load_cached, person_signature, save_cached)
+    build_map, cache_key, CACHE_VERSION, goal_points, Grid, load_cached, person_signature,
+    save_cached)
 from baxter_dressing.planning.scene import PlanningScene
 from baxter_dressing.resources import config_path, named_config, urdf_path
 from baxter_dressing.sim.simulated_user import load_profile, ProfileError, SimulatedUser
@@ -66,7 +67,8 @@ def build(args):
                           str(parameters.get('collision_backend', 'pybullet')))
     try:
         grid = Grid(resolution=float(parameters.get('reachability_resolution', 0.05)))
-        signature = person_signature(parts, voxels, template.anchor_part)
+        signature = person_signature(parts, voxels, template.anchor_part,
+                                     goal_points(template))
         key = cache_key(urdf.read_text(encoding='utf-8'),
                         pathlib.Path(template_path).read_text(encoding='utf-8'), grid,
                         scene.goal_settings())
