@@ -153,7 +153,10 @@ def test_a_known_limit_set_on_the_page_changes_the_pose_and_lines_show_within_a_
     assert session.wait_page(
         f'document.querySelector(\'.person[data-user="{USER}"] table\').textContent'
         f'.includes("head.y > 0.150 m")', 15), session.page('document.body.innerText')
-    assert 'set head.y > 0.150 m' in session.page('document.getElementById("notice").textContent')
+    # The table follows /constraints, the notice the edit's answer: either can come first.
+    assert session.wait_page('document.getElementById("notice").textContent'
+                             '.includes("set head.y > 0.150 m")', 10), session.page(
+        'document.getElementById("notice").textContent')
     # The caregiver's name is shown as text, never as markup.
     assert session.page('document.querySelector("#users b") === null')
     assert who in session.page('document.getElementById("users").textContent')

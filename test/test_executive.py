@@ -814,7 +814,7 @@ def test_no_new_map_when_the_person_is_shaped_as_the_map_was_made_for():
 
 
 def test_a_new_map_that_does_not_come_leaves_the_old_one_in_use():
-    """No answer within map_timeout: the next pose is of the old map; a late answer is stale."""
+    """No map within map_timeout: a pose of the old map; late maps unused."""
     config = ExecutiveConfig(map_timeout=3.0)
     parts = arm_held_forward(person_points(0.85, 0.0))
     executive, commands, now = backpack_out_of_reach_after(parts, config)
@@ -828,6 +828,13 @@ def test_a_new_map_that_does_not_come_leaves_the_old_one_in_use():
     assert head_reachable(executive.target)  # a pose of the map it started with
     assert any('sent no new map within 3 s' in line for line in executive.transcript)
     assert not executive.handle(MapResult(now + 4.0, ask_map.token, feasible_set(0.58)))
+    # An episode aborted while its map is made: the map that comes is not taken.
+    executive, commands, now = backpack_out_of_reach_after(parts, config)
+    (ask_map,) = commands_of(commands, RequestMap)
+    executive.handle(Abort(now + 0.5, 'the operator stopped it'))
+    said = list(executive.transcript)
+    assert not executive.handle(MapResult(now + 1.0, ask_map.token, feasible_set(0.58)))
+    assert executive.transcript == said and executive.state == 'failed'
 
 
 def test_an_arm_in_the_way_of_every_approach_is_asked_back_where_it_was():

@@ -81,20 +81,31 @@ def in_graph(node, node_name):
     return found
 
 
-def wait_for_graph(client, names, timeout=60.0):
-    """Spin until every node of ``names`` is in the graph and has stopped growing."""
+def wait_for_graph(client, names, timeout=60.0, complete=lambda graph: True):
+    """
+    Spin until every node of ``names`` is in the graph and has stopped growing.
+
+    Stopped growing: unchanged for 20 spins once ``complete(graph)`` holds (every documented
+    row is there), else for 10 s. A node is in the graph before its topics are: arm_planner
+    loads its planning scene first, and on a busy machine its topics came after a shorter
+    pause (CI of f8b6431), which a comparison then reported missing.
+    """
     previous = None
     stable = 0
+    since = time.monotonic()
 
     def settled():
-        nonlocal previous, stable
+        nonlocal previous, stable, since
         present = set(client.node.get_node_names())
         if not set(names) <= present:
             return False
         now = {name: in_graph(client.node, name) for name in names}
-        stable = stable + 1 if now == previous else 0
+        if now != previous:
+            stable, since = 0, time.monotonic()
+        else:
+            stable += 1
         previous = now
-        return stable >= 20
+        return stable >= 20 and (complete(now) or time.monotonic() - since > 10.0)
 
     assert client.spin_until(settled, timeout), (set(names) - set(client.node.get_node_names()))
     return previous
@@ -136,7 +147,8 @@ def test_every_table_of_the_simulation_is_the_graph(tmp_path):
     try:
         names = [node.name for node in system.nodes]
         assert len(names) == 8, names
-        graph = wait_for_graph(system.client, names)
+        graph = wait_for_graph(system.client, names, complete=lambda graph: not any(
+            compare(name, graph[name]) for name in names))
         problems = []
         for name in names:
             problems += compare(name, graph[name])
@@ -173,7 +185,8 @@ def test_the_bridge_table_is_the_graph(tmp_path):
 
     client.spin_until = spin_until
     try:
-        graph = wait_for_graph(client, ['ros2_control_bridge'])
+        graph = wait_for_graph(client, ['ros2_control_bridge'], complete=lambda graph: not compare(
+            'ros2_control_bridge', graph['ros2_control_bridge'], also=('arm_sim',)))
         # Toward the dressing nodes it is the arm driver: arm_sim's contract rows.
         problems = compare('ros2_control_bridge', graph['ros2_control_bridge'],
                            also=('arm_sim',))

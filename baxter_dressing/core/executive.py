@@ -788,7 +788,8 @@ class Executive:
                   again=True)
 
     def _on_mapresult(self, event, commands):
-        if self.map_pending is None or event.token != self.map_pending[0]:
+        if (self.map_pending is None or event.token != self.map_pending[0]
+                or self.state in (IDLE,) + FINAL_STATES):
             return
         shape = self.map_pending[1]
         self.map_pending = None

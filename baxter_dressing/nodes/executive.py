@@ -728,7 +728,8 @@ class ExecutiveNode(GuardedNode):
         if self.report is not None:
             garment = self.garment
             if garment is not None and garment.garment == self.template.name != 'hat':
-                settled = garment.worn is not None  # the last strap let go of
+                # The last strap let go of; with none let go, the gripper holds it still.
+                settled = garment.worn is not None or not self.released
             else:
                 # Under load the hat's first state can come after the release: with a
                 # simulator publishing /sim/hat, its state is waited for, not taken as absent.
