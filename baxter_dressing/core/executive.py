@@ -1322,6 +1322,7 @@ class Executive:
         end = self.clock if self.clock is not None else self.started
         self.state = SUCCEEDED if success else FAILED
         self.deadline = None
+        self.map_pending = None  # nobody waits for it any more
         self._say(commands, f'Episode {"succeeded" if success else "failed"}: {reason}.')
         self.report = EpisodeReportRecord(
             episode_id=self.episode_id, user_id=self.user_id, template=self.template.name,
