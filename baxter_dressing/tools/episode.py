@@ -524,7 +524,8 @@ def run(args):
             return EXIT_ERROR, None
         observer.spin_until(lambda: False, 0.5)
         report = observer.report
-        snapshot = observer.call('arm_sim/snapshot', timeout=10.0) if sim_time else None
+        snapshot = observer.call('arm_sim/snapshot', timeout=10.0,
+                                 retry_every=5.0) if sim_time else None
         if snapshot is not None and snapshot.success:
             write_private_file(output, 'final_scene.png',
                                pathlib.Path(snapshot.message).read_bytes(), replace=True)
