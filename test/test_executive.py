@@ -881,3 +881,31 @@ def test_the_map_is_asked_again_at_most_max_map_requests_times():
     executive.handle(BodyParts(now + 2.0, arm_held_forward(person_points(0.85, 0.0), 0.6)))
     commands = executive.handle(PlanResult(executive._token, False, 'no_ik'))
     assert not commands_of(commands, RequestMap) and commands_of(commands, AskUser)
+
+
+def test_a_map_being_made_is_waited_for_though_the_heartbeats_lapse():
+    """
+    arm_planner's heartbeat can lapse while it makes a map: nothing moves, nothing pauses.
+
+    An empty map that comes after a pause all the same (the person moved meanwhile) has the
+    arm asked back at the next goal out of reach, without asking for the same map again.
+    """
+    parts = arm_held_forward(person_points(0.85, 0.0))
+    executive, commands, now = backpack_out_of_reach_after(parts)
+    (ask_map,) = commands_of(commands, RequestMap)
+    for step in range(1, 11):  # 1 s of no stream at all
+        assert not executive.handle(Tick(now + 0.1 * step))
+    assert executive.state == 'planning'
+    # The person moves: a pause (the arm halted, though it does not move), then the map.
+    commands = executive.handle(Motion(now + 1.1, 'moving'))
+    assert commands_of(commands, HaltArm) and executive.state == 'waiting_for_still'
+    assert not executive.handle(MapResult(now + 1.5, ask_map.token, FeasibleSet(
+        'head', [], 0.05), 'no place on the map'))[1:]
+    now += 2.0
+    commands = executive.handle(BodyParts(now, parts)) + executive.handle(
+        Motion(now, 'stopped')) + executive.handle(Tick(now))
+    (plan,) = commands_of(commands, PlanGoal)
+    commands = executive.handle(PlanResult(plan.token, False, 'no_ik'))
+    assert not commands_of(commands, RequestMap)
+    (ask,) = commands_of(commands, AskUser)
+    assert (ask.request.body_part, ask.request.reason) == ('right_arm', 'Your arm is in my way.')

@@ -481,6 +481,7 @@ class Executive:
         self.map_deadline = None
         self.map_requests = 0
         self.map_reason = CANNOT_REACH
+        self.arm_back_due = False  # the map came empty while paused: ask the arm back next
 
     # ----------------------------------------------------------------- public interface
 
@@ -809,12 +810,17 @@ class Executive:
             self.deadline = None
             if len(positions) or not self._ask_arm_back(commands):
                 self._reposition(commands, self.map_reason)
+        else:
+            self.arm_back_due = not len(positions)
 
     def _on_constraints(self, event, commands):
         self.constraints = list(event.constraints)
 
     def _on_tick(self, event, commands):
-        if self.state in (PLANNING, EXECUTING):
+        waiting_for_map = self.deadline is not None and self.deadline[1] == 'map'
+        # Nothing moves or is planned while a map is made, and arm_planner's heartbeat can
+        # lapse while it makes one: its wait is bounded by map_timeout instead.
+        if self.state in (PLANNING, EXECUTING) and not waiting_for_map:
             stale = self._stale_vision(event.now)
             # A silent stream must be silent on two ticks running: one tick can run before
             # the node handled messages already waiting for it (under simulated time, a
@@ -1110,6 +1116,10 @@ class Executive:
         (after that it holds the garment at the person, and a map of every step no longer
         tells what is left), at most ``max_map_requests`` times an episode.
         """
+        if self.arm_back_due:
+            self.arm_back_due = False
+            if self._ask_arm_back(commands):
+                return True
         if self.map_pending is None:
             moved = self._moved_since_map()
             if (moved is None or self.planned_tip is not None
