@@ -66,7 +66,11 @@ def test_a_start_call_made_again_finds_the_episode_the_first_began():
     finally:
         observer.close()
         os.killpg(server.pid, signal.SIGINT)
-        output, _ = server.communicate(timeout=10)
+        try:
+            output, _ = server.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(server.pid, signal.SIGKILL)  # leave no process behind
+            output, _ = server.communicate()
     assert 'call 3 answered' in output and 'call 2 answered' not in output, output
 
 
