@@ -16,9 +16,11 @@ arm_sim:
     supervision_timeout: 0.15
     max_tip_speed: 0.25      # m/s at the gripper, whatever timing a trajectory asks for
     max_step: 0.05           # s: the most one tick advances the world
-    # With /clock: wait (at most sync_wait wall s) while a live node's clock lags the
-    # world's by more than sync_allowance (s), so supervision never sees false silences.
-    sync_allowance: 0.05
+    # With /clock: the world runs at most sync_allowance (sim s) ahead of the slowest live
+    # node's clock (a stream's 1/30 s period plus it stays under the executive's 0.12 s
+    # supervision_timeout, so supervision never sees false silences); a node heard but not
+    # catching up is waited for at most sync_wait wall s at a time.
+    sync_allowance: 0.08
     sync_wait: 0.5
     garment: hat             # hat, backpack or none (the bringup sets the episode's template)
     snapshot_path: ''

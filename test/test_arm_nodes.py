@@ -349,3 +349,42 @@ def test_a_map_of_goals_at_the_hands_waits_for_the_hands(arm):
     assert arm.client.spin_until(lambda: any(m.id == 'after' for m in maps), 120), arm.logs()
     (after,) = [m for m in maps if m.id == 'after']
     assert after.positions and after.anchor_part == 'torso', after
+
+
+def test_the_world_runs_no_further_ahead_of_a_node_than_its_allowance(tmp_path):
+    """A node whose clock is stuck holds /clock; one that keeps up lets it run at the factor."""
+    process = NodeProcess('arm_sim', {'real_time_factor': 5.0, 'halt_on_motion': False},
+                          tmp_path)
+    client = Client()
+    try:
+        node = client.node
+        clocks = []
+        node.create_subscription(Clock, '/clock', lambda m: clocks.append(
+            m.clock.sec + m.clock.nanosec * 1e-9), 10)
+        alive = node.create_publisher(Header, '/dressing/alive', STREAM)
+        assert client.spin_until(lambda: clocks, 30), process.log()
+
+        def say(clock):
+            whole = int(clock)
+            message = Header(frame_id='stuck_node')
+            message.stamp.sec, message.stamp.nanosec = whole, int((clock - whole) * 1e9)
+            alive.publish(message)
+
+        stuck = clocks[-1]
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline:
+            say(stuck)
+            client.spin_for(0.01)
+        # Unhindered the world would have run 10 s. Held: the allowance (0.08 s) past the
+        # stuck clock (and the ticks before the first word arrived), then one tick (at most
+        # 0.05 s) after each 0.5 s of waiting.
+        assert clocks[-1] - stuck <= 0.08 + 0.1 + 4 * 0.05, process.log()
+        # Keeping up (saying the clock last received), the node lets the world run.
+        began, started = clocks[-1], time.monotonic()
+        while time.monotonic() - started < 2.0:
+            say(clocks[-1])
+            client.spin_for(0.005)
+        assert clocks[-1] - began > 1.0, process.log()
+    finally:
+        client.close()
+        process.stop()

@@ -13,10 +13,12 @@ control step when either goes stale for ``supervision_timeout``.
 
 With ``publish_clock`` it steps the world at ``real_time_factor`` times real time and
 publishes /clock for every other node. Simulated time must not run ahead of the nodes it
-drives: one tick never advances the world by more than ``max_step``, and while a live node's
-/dressing/alive stamp lags the clock by more than ``sync_allowance`` the world waits for it
-(at most ``sync_wait`` wall seconds; a node silent that long is dead, not slow). On a busy
-machine the achieved real-time factor drops instead of supervision seeing false silences.
+drives: one tick never advances the world by more than ``max_step``, nor further than
+``sync_allowance`` ahead of the slowest live node's /dressing/alive stamp (sim/pacing.py: a
+tick takes what of its step keeps that lead, and waits only when nothing does; a node heard
+but not catching up is waited for at most ``sync_wait`` wall seconds at a time, and one
+silent that long is dead, not slow). On a busy machine the achieved real-time factor drops
+instead of supervision seeing false silences.
 """
 
 import io
@@ -38,6 +40,7 @@ from baxter_dressing.resources import urdf_path
 from baxter_dressing.robot_model import right_arm_capsules
 from baxter_dressing.sim.arm_world import ArmWorld
 from baxter_dressing.sim.backpack import Backpack, LOOP_RADIUS, SHOULDER_REACH
+from baxter_dressing.sim.pacing import ClockPacer
 from baxter_dressing.storage.constraint_store import default_database_path
 from baxter_dressing.storage.private_files import write_private_path
 from baxter_dressing.visualization import scene_markers
@@ -109,8 +112,8 @@ class ArmSim(GuardedNode):
                                 'Most simulated seconds one tick may advance the world',
                                 low=0.001, high=1.0)
         self.sync_allowance = declare(
-            self, 'sync_allowance', 0.05,
-            'With /clock: the world waits while a live node lags this far (sim s) behind',
+            self, 'sync_allowance', 0.08,
+            'With /clock: the most sim seconds the world runs ahead of the slowest live node',
             low=0.001, high=10.0)
         self.sync_wait = declare(self, 'sync_wait', 0.5,
                                  'Most wall seconds the world waits for a lagging node',
@@ -153,10 +156,8 @@ class ArmSim(GuardedNode):
         # Without /clock the world's time runs with the wall (world_due keeps it within a
         # physics step), from here: stamps then say exactly when positions were reached.
         self.clock_origin = self.get_clock().now().nanoseconds * 1e-9
-        self.peers = {}  # node name -> (its clock when it said alive, wall time heard)
-        self.waiting_since = None
-        self.waited = 0.0  # wall seconds spent waiting for lagging nodes
-        self.waited_for = {}  # node -> wall seconds the world waited while it lagged
+        self.pacer = ClockPacer(self.real_time_factor if self.publish_clock else 1.0,
+                                self.max_step, self.sync_allowance, self.sync_wait)
         self.clock_publisher = (self.create_publisher(ClockMsg, '/clock', 10)
                                 if self.publish_clock else None)
         self.joint_publisher = self.create_publisher(JointState, 'robot/joint_states', SENSOR)
@@ -201,8 +202,8 @@ class ArmSim(GuardedNode):
         values = {'trajectory': self.execution.id if self.execution else 'none',
                   'permission': refusal or 'granted', 'world time (s)': f'{self.sim_time:.1f}',
                   'achieved real-time factor': f'{self.sim_time / max(wall, 1e-6):.2f}',
-                  'waited for lagging nodes (s)': f'{self.waited:.1f}',
-                  'waited for each (s)': self._waited_for_each()}
+                  'waited for lagging nodes (s)': f'{self.pacer.waited:.1f}',
+                  'waited for each (s)': self.pacer.waited_for_each()}
         moving = 'following a trajectory' if self.execution else 'still'
         return DiagnosticStatus.OK, f'{moving}; {refusal or "may move"}', values
 
@@ -217,12 +218,7 @@ class ArmSim(GuardedNode):
             wall = time.monotonic() - self.started_wall
             self.get_logger().info(
                 f'world time {self.sim_time:.1f} s in {wall:.1f} s of wall time; waited '
-                f'{self.waited:.1f} s for lagging nodes ({self._waited_for_each()})')
-
-    def _waited_for_each(self):
-        """Return 'node 1.2 s, ...': how long the world waited while each node lagged."""
-        ranked = sorted(self.waited_for.items(), key=lambda item: -item[1])
-        return ', '.join(f'{name} {seconds:.1f} s' for name, seconds in ranked) or 'none'
+                f'{self.pacer.waited:.1f} s for lagging nodes ({self.pacer.waited_for_each()})')
 
     def destroy_node(self):
         """Disconnect pybullet with the node."""
@@ -251,31 +247,19 @@ class ArmSim(GuardedNode):
             self._complaints.warn('alive', f'rejected /dressing/alive: {error}')
             return
         if message.frame_id != self.get_name():
-            self.peers[message.frame_id[:64]] = (clock, time.monotonic())
-
-    def _lagging(self, wall):
-        """Return the live nodes whose clocks lag the world by more than the allowance."""
-        return [name for name, (clock, heard) in self.peers.items()
-                if wall - heard < self.sync_wait
-                and clock < self.sim_time - self.sync_allowance]
+            self.pacer.heard(message.frame_id[:64], clock, time.monotonic())
 
     def on_tick(self):
         """Advance the world by the wall time since the last tick (times the factor)."""
         now = time.monotonic()
         elapsed = now - self.last_tick
         self.last_tick = now
-        lagging = self._lagging(now) if self.publish_clock else ()
-        if lagging:
-            if self.waiting_since is None:
-                self.waiting_since = now
-            if now - self.waiting_since < self.sync_wait:
-                self.waited += elapsed
-                for name in lagging:
-                    self.waited_for[name] = self.waited_for.get(name, 0.0) + elapsed
+        if self.publish_clock:
+            advance = self.pacer.advance(self.sim_time, elapsed, now)
+            if advance <= 0.0:
                 return
-        self.waiting_since = None
-        advance = min(self.max_step,
-                      elapsed * (self.real_time_factor if self.publish_clock else 1.0))
+        else:
+            advance = min(self.max_step, elapsed)
         # Whole physics steps toward where time should be; the remainder carries over, so
         # the world's time keeps pace with the wall (times the factor) and never drifts.
         dt = self.world.time_step
