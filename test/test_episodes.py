@@ -300,7 +300,8 @@ def test_an_episode_with_the_standard_executor_dresses(tmp_path, maps, monkeypat
     code, report, output = episode(tmp_path, maps, '--profile', 'standing_162',
                                    '--start', '0.9,0.0', '--limits', 'none')
     assert_dressed_without_contact(code, report, output)
-    assert report['achieved_real_time_factor'] > 0.0
+    # The world never runs faster than asked (a late tick's remainder is the only slack).
+    assert 0.0 < report['achieved_real_time_factor'] <= report['asked_real_time_factor'] * 1.05
 
 
 def test_an_arm_held_out_since_the_map_is_mapped_again_and_asked_back(tmp_path, maps):

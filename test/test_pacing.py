@@ -115,3 +115,27 @@ def test_waited_for_each_ranks_the_nodes():
 def test_settings_out_of_range_are_refused(bad):
     with pytest.raises(ValueError):
         pacer(**bad)
+
+
+def test_a_late_tick_carries_what_its_step_could_not_hold_to_the_next():
+    clock = pacer()
+    assert clock.advance(0.0, 0.016, wall=1.0) == pytest.approx(0.05)  # asked 0.08
+    assert clock.advance(0.05, 0.004, wall=1.004) == pytest.approx(0.05)  # 0.02 + 0.03
+    assert clock.advance(0.10, 0.004, wall=1.008) == pytest.approx(0.02)
+    assert clock.waited == 0.0
+
+
+def test_a_long_stall_carries_at_most_one_step():
+    clock = pacer()
+    assert clock.advance(0.0, 1.0, wall=1.0) == pytest.approx(0.05)
+    assert clock.owed == pytest.approx(0.05)
+    assert clock.advance(0.05, 0.002, wall=1.002) == pytest.approx(0.05)  # 0.01 + 0.05
+    assert clock.advance(0.10, 0.002, wall=1.004) == pytest.approx(0.02)  # 0.01 + 0.01
+
+
+def test_time_spent_waiting_for_a_node_is_not_made_up_afterwards():
+    clock = pacer()
+    clock.heard('vision', 1.0, wall=10.0)
+    assert clock.advance(1.08, 0.03, wall=10.03) == 0.0
+    clock.heard('vision', 1.08, wall=10.04)
+    assert clock.advance(1.08, 0.004, wall=10.04) == pytest.approx(0.02)

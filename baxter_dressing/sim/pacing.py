@@ -10,7 +10,9 @@ periods looks silent for that period plus L. So the world must never run more th
 period must stay below every supervision timeout.
 
 ``ClockPacer.advance`` gives each tick the whole of what the wall time asks for (times the
-real-time factor, at most ``max_step``) when the slowest node lets it, only the part of it
+real-time factor, at most ``max_step``; what a late tick's step could not hold is carried to
+the next, at most one step of it, so the factor is kept while the CPU allows it) when the
+slowest node lets it, only the part of it
 that keeps the lead when it does not, and nothing while the slowest node is at the bound;
 a node that has been the bound for ``patience`` wall seconds is stepped past once (it is
 hung, not slow, and has its own supervision), and a node not heard for ``patience`` wall
@@ -38,6 +40,7 @@ class ClockPacer:
         self.patience = float(patience)
         self.peers = {}  # node name -> (its clock when it last said so, wall time heard)
         self.blocked_since = None  # wall time since which the world has not advanced
+        self.owed = 0.0  # sim seconds a late tick asked for beyond max_step, carried over
         self.waited = 0.0  # wall seconds the world did not advance as asked
         self.waited_for = {}  # node name -> wall seconds the world waited while it was behind
 
@@ -65,7 +68,9 @@ class ClockPacer:
         ``world_time``: the world's clock (sim s); ``elapsed``: wall seconds since the last
         tick; ``wall``: the wall time now.
         """
-        wanted = min(self.max_step, max(elapsed, 0.0) * self.real_time_factor)
+        asked = max(elapsed, 0.0) * self.real_time_factor + self.owed
+        wanted = min(self.max_step, asked)
+        self.owed = 0.0
         if wanted <= 0.0:
             return 0.0
         clocks = self.live_clocks(wall)
@@ -78,7 +83,9 @@ class ClockPacer:
         elif wall - self.blocked_since >= self.patience:
             self.blocked_since = None
             allowed = wanted  # heard, but not catching up: hung, not slow
-        if allowed < wanted:
+        if allowed >= wanted:
+            self.owed = min(asked - wanted, self.max_step)
+        else:
             lost = elapsed * (1.0 - allowed / wanted)
             self.waited += lost
             for name, clock in clocks.items():

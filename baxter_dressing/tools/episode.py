@@ -194,10 +194,10 @@ class Observer:
     def __init__(self, verbose=True, sim_time=True):
         """Create the node (on simulated time unless told otherwise) and its subscriptions."""
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
         from baxter_dressing.core.records import decode
-        from baxter_dressing.nodes.common import LATCHED, RELIABLE, SENSOR
+        from baxter_dressing.nodes.common import (
+            default_executor_class, LATCHED, RELIABLE, SENSOR)
         from baxter_dressing.nodes.conversions import pose_array_to_parts
         from geometry_msgs.msg import PoseArray
         from std_msgs.msg import String
@@ -207,17 +207,22 @@ class Observer:
         self.node = rclpy.create_node(
             'episode_observer', context=self.context,
             parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, sim_time)])
-        self.executor = SingleThreadedExecutor(context=self.context)
+        # The nodes' executor (the EventsExecutor unless BAXTER_DRESSING_EXECUTOR says
+        # otherwise): at a factor of 5 the standard one cost this observer, which receives
+        # /clock and the body parts, about as much CPU as vision.
+        self.executor = default_executor_class()(context=self.context)
         self.executor.add_node(self.node)
         self.transcript, self.requests, self.heads, self.verdicts = [], [], [], []
         self.report = None
         self.report_arrived = None  # wall clock (monotonic) of the report's arrival
+        self.report_arrived_clock = None  # the ROS clock (simulated s) at its arrival
         self.constraints = []
         self.feasible = []
 
         def on_report(message):
             self.report = decode(message.data)
             self.report_arrived = time.monotonic()
+            self.report_arrived_clock = self.now()
 
         def on_parts(message):
             try:
@@ -506,7 +511,7 @@ def run(args):
                   f'stopped nodes: {", ".join(dead) or "none"}; logs in {output / "logs"}',
                   file=sys.stderr)
             return EXIT_ERROR, None
-        episode_began = time.monotonic()
+        episode_began, episode_began_clock = time.monotonic(), observer.now()
         remaining = args.timeout - (time.monotonic() - began)
         memory = MemorySampler(processes)
 
@@ -537,7 +542,8 @@ def run(args):
         if any(node.name == 'speech' for node in nodes):
             data['speech'] = spoken(output / 'speech', observer)
         data['wall_time'] = time.monotonic() - began
-        data.update(real_time_figures(report.duration, observer.report_arrived - episode_began,
+        data.update(real_time_figures(observer.report_arrived_clock - episode_began_clock,
+                                      observer.report_arrived - episode_began,
                                       args.real_time_factor if sim_time else None))
         memory.last = 0.0
         memory.sample()
@@ -602,10 +608,12 @@ def real_time_figures(simulated, wall, asked):
     """
     Return the episode's real-time figures for its report.
 
-    ``simulated`` seconds of the episode (start to report) took ``wall`` seconds; ``asked``
-    is the factor asked of arm_sim (None on the wall clock, where the factor is 1 by
-    definition). The factor achieved is their ratio: a busy machine lowers it, since
-    arm_sim waits for lagging nodes rather than let supervision see false silences.
+    ``simulated`` seconds passed on the ROS clock between the start's answer and the report's
+    arrival, and ``wall`` seconds; ``asked`` is the factor asked of arm_sim (None on the wall
+    clock, where the factor is 1 by definition). The factor achieved is their ratio: a busy
+    machine lowers it, since arm_sim waits for lagging nodes rather than let supervision see
+    false silences. (Both clocks span the same interval: the report's ``duration`` ends when
+    the episode does, before the garment has settled and the report is sent.)
     """
     achieved = round(simulated / wall, 2) if wall > 0 else None
     return {'episode_wall_time': round(wall, 2), 'asked_real_time_factor': asked,
