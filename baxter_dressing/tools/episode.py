@@ -529,19 +529,15 @@ def run(args):
             return EXIT_ERROR, None
         observer.spin_until(lambda: False, 0.5)
         report = observer.report
+        recorded = observer
         snapshot = observer.call('arm_sim/snapshot', timeout=10.0,
                                  retry_every=5.0) if sim_time else None
         if snapshot is not None and snapshot.success:
             write_private_file(output, 'final_scene.png',
                                pathlib.Path(snapshot.message).read_bytes(), replace=True)
-        plot_episode(observer, output / 'episode.png',
-                     f'{report.template} for {report.user_id}: '
-                     f'{"success" if report.success else "failure"}, '
-                     f'{report.duration:.1f} s, {report.interactions} requests')
         data = json.loads(encode(report))
         if any(node.name == 'speech' for node in nodes):
             data['speech'] = spoken(output / 'speech', observer)
-        data['wall_time'] = time.monotonic() - began
         data.update(real_time_figures(observer.report_arrived_clock - episode_began_clock,
                                       observer.report_arrived - episode_began,
                                       args.real_time_factor if sim_time else None))
@@ -549,6 +545,16 @@ def run(args):
         memory.sample()
         data['peak_memory_mb'] = memory.peaks()
         data['cpu_seconds'] = memory.cpu_seconds()
+        # Everything the nodes had to say is in: they stop before the plot is drawn, so
+        # that they neither slow it down nor spend the CPU of a world nobody watches.
+        observer.close()
+        observer = None
+        stop_nodes(processes)
+        plot_episode(recorded, output / 'episode.png',
+                     f'{report.template} for {report.user_id}: '
+                     f'{"success" if report.success else "failure"}, '
+                     f'{report.duration:.1f} s, {report.interactions} requests')
+        data['wall_time'] = time.monotonic() - began
         if recorder is not None:
             data['recording'] = str(output / 'episode.mcap')
         write_private_file(output, 'report.json', json.dumps(data, indent=2), replace=True)
