@@ -85,13 +85,6 @@ def test_a_clock_heard_out_of_order_does_not_go_back():
     assert clock.live_clocks(10.01) == {'vision': 2.0}
 
 
-def test_a_node_forgotten_is_no_longer_waited_for():
-    clock = pacer()
-    clock.heard('vision', 0.0, wall=10.0)
-    clock.forget('vision')
-    assert clock.advance(5.0, 0.01, wall=10.0) == pytest.approx(0.05)
-
-
 def test_no_wall_time_no_advance_and_nothing_counted():
     clock = pacer()
     clock.heard('vision', 0.0, wall=10.0)

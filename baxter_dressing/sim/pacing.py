@@ -10,13 +10,13 @@ periods looks silent for that period plus L. So the world must never run more th
 period must stay below every supervision timeout.
 
 ``ClockPacer.advance`` gives each tick the whole of what the wall time asks for (times the
-real-time factor, at most ``max_step``; what a late tick's step could not hold is carried to
-the next, at most one step of it, so the factor is kept while the CPU allows it) when the
-slowest node lets it, only the part of it
-that keeps the lead when it does not, and nothing while the slowest node is at the bound;
-a node that has been the bound for ``patience`` wall seconds is stepped past once (it is
-hung, not slow, and has its own supervision), and a node not heard for ``patience`` wall
-seconds is no longer waited for. It is plain Python, tested without ROS.
+real-time factor, at most ``max_step``; what a late tick's step could not hold is carried
+to the next, at most one step of it, so the factor is kept while the CPU allows it) when
+the slowest node lets it, only the part of it that keeps the lead when it does not, and
+nothing while the slowest node is at the bound; a node that has been the bound for
+``patience`` wall seconds is stepped past once (it is hung, not slow, and has its own
+supervision), and a node not heard for ``patience`` wall seconds is no longer waited for.
+It is plain Python, tested without ROS.
 """
 
 
@@ -51,10 +51,6 @@ class ClockPacer:
         if previous is not None and previous[0] > clock:
             clock = previous[0]
         self.peers[name] = (float(clock), float(wall))
-
-    def forget(self, name):
-        """Stop waiting for node ``name`` (it ended)."""
-        self.peers.pop(name, None)
 
     def live_clocks(self, wall):
         """Return {name: clock} of the nodes heard within ``patience`` of ``wall``."""
