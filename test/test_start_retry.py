@@ -6,6 +6,7 @@ import pathlib
 import signal
 import subprocess
 import sys
+import time
 
 from baxter_dressing.tools.episode import episode_started, Observer
 import pytest
@@ -49,15 +50,103 @@ finally:
     rclpy.try_shutdown()
 """
 
+# A start service that never answers, but whose episode begins: it says so on the transcript,
+# as the executive does, and counts the calls.
+BEGINS_WITHOUT_AN_ANSWER = """
+import rclpy
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+rclpy.init()
+node = rclpy.create_node('executive')
+transcript = node.create_publisher(
+    String, 'dressing/transcript', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+calls = []
+
+
+async def start(request, response):
+    calls.append(request)
+    transcript.publish(String(data='Episode u-hat-1: hat for user u (0 known constraints).'))
+    await Future()  # never done: this answer is lost
+    return response
+
+
+node.create_service(Trigger, 'executive/start', start, callback_group=ReentrantCallbackGroup())
+executor = SingleThreadedExecutor()
+executor.add_node(node)
+print('ready', flush=True)
+try:
+    executor.spin()
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+finally:
+    print(f'{len(calls)} calls', flush=True)
+    rclpy.try_shutdown()
+"""
+
+
+def serve(script):
+    """Start a stand-in start service; return its process once it is ready."""
+    server = subprocess.Popen([sys.executable, '-c', script], cwd=ROOT,
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                              start_new_session=True, env=dict(os.environ, PYTHONUNBUFFERED='1'))
+    assert server.stdout.readline().strip() == 'ready'
+    return server
+
+
+def stop(server):
+    """Stop the stand-in (SIGKILL if it does not stop: leave no process behind); its output."""
+    os.killpg(server.pid, signal.SIGINT)
+    try:
+        output, _ = server.communicate(timeout=10)
+    except subprocess.TimeoutExpired:
+        os.killpg(server.pid, signal.SIGKILL)
+        output, _ = server.communicate()
+    return output
+
+
+def test_an_episode_seen_to_begin_is_not_started_again():
+    """The answer lost, the executive's first words end the wait: no call is made again."""
+    observer = Observer(verbose=False, sim_time=False)
+    server = None
+    try:
+        server = serve(BEGINS_WITHOUT_AN_ANSWER)
+        began = time.monotonic()
+        response = observer.call('executive/start', timeout=20.0, retry_every=3.0,
+                                 seen=observer.episode_seen)
+        assert response is None and observer.episode_seen()
+        assert time.monotonic() - began < 3.0  # before the call would have been made again
+    finally:
+        observer.close()
+        output = stop(server) if server is not None else ''
+    assert '1 calls' in output, output
+
+
+def test_an_episode_is_seen_by_its_first_words_or_its_report():
+    """Nothing said yet, or only other words: not seen."""
+    observer = Observer(verbose=False, sim_time=False)
+    try:
+        assert not observer.episode_seen()
+        observer.transcript.append((0.0, 'Moving to goal 1/1 (above_head).'))
+        assert not observer.episode_seen()
+        observer.transcript.append((0.1, 'Episode u-hat-1: hat for user u (0 known constraints).'))
+        assert observer.episode_seen()
+        observer.transcript.clear()
+        observer.report = object()
+        assert observer.episode_seen()
+    finally:
+        observer.close()
+
 
 def test_a_start_call_made_again_finds_the_episode_the_first_began():
     """Unanswered for ``retry_every`` s, the call is made again; its answer means started."""
-    server = subprocess.Popen([sys.executable, '-c', LOSES_THE_FIRST_ANSWER], cwd=ROOT,
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                              start_new_session=True, env=dict(os.environ, PYTHONUNBUFFERED='1'))
+    server = serve(LOSES_THE_FIRST_ANSWER)
     observer = Observer(verbose=False, sim_time=False)
     try:
-        assert server.stdout.readline().strip() == 'ready'
         # Without a retry the lost answer is waited for until the timeout.
         assert observer.call('executive/start', timeout=2.0) is None
         response = observer.call('executive/start', timeout=20.0, retry_every=1.0)
@@ -65,12 +154,7 @@ def test_a_start_call_made_again_finds_the_episode_the_first_began():
         assert episode_started(response)
     finally:
         observer.close()
-        os.killpg(server.pid, signal.SIGINT)
-        try:
-            output, _ = server.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(server.pid, signal.SIGKILL)  # leave no process behind
-            output, _ = server.communicate()
+        output = stop(server)
     assert 'call 3 answered' in output and 'call 2 answered' not in output, output
 
 

@@ -254,6 +254,11 @@ class Observer:
         node.create_subscription(String, 'arm_planner/reachability', on_map, LATCHED)
         node.create_subscription(PoseArray, 'user/body_parts', on_parts, SENSOR)
 
+    def episode_seen(self):
+        """Return True once the executive has said an episode began or sent its report."""
+        return self.report is not None or any(
+            text.startswith('Episode ') for _, text in self.transcript)
+
     def now(self):
         """Return the simulated time in seconds."""
         return self.node.get_clock().now().nanoseconds * 1e-9
@@ -271,7 +276,8 @@ class Observer:
                 every()
         return predicate()
 
-    def call(self, service, timeout=30.0, alive=lambda: True, retry_every=None):
+    def call(self, service, timeout=30.0, alive=lambda: True, retry_every=None,
+             seen=lambda: False):
         """
         Call a std_srvs/Trigger service; return the response or None.
 
@@ -280,7 +286,8 @@ class Observer:
         to any of them is returned: Fast DDS can drop the answer to a call made just after
         discovery (the service's "failed to send response (timeout): client will not
         receive response", ros2/rmw_fastrtps#842), so the service must take a repeated
-        call as the same one.
+        call as the same one. ``seen()`` true ends the wait (and the retries) with None:
+        what the call was for is seen to have happened another way.
         """
         from std_srvs.srv import Trigger
         client = self.node.create_client(Trigger, service)
@@ -293,11 +300,12 @@ class Observer:
             futures.append(client.call_async(Trigger.Request()))
             left = timeout - (time.monotonic() - began)
             wait = left if retry_every is None else min(retry_every, left)
-            self.spin_until(lambda: any(future.done() for future in futures), max(wait, 0.0))
+            self.spin_until(lambda: any(future.done() for future in futures) or seen(),
+                            max(wait, 0.0))
             done = [future for future in futures if future.done()]
             if done:
                 return done[0].result()
-            if time.monotonic() - began >= timeout or not alive():
+            if seen() or time.monotonic() - began >= timeout or not alive():
                 return None
             print(f'dressing_episode: no answer from {service} in {retry_every:g} s; '
                   f'calling again', file=sys.stderr)
@@ -502,8 +510,12 @@ def run(args):
         observer = Observer(verbose=not args.quiet, sim_time=sim_time)
         response = observer.call(
             'executive/start', timeout=60.0, retry_every=START_RETRY_SECONDS,
-            alive=lambda: all(process.poll() is None for process, _ in processes.values()))
-        if not episode_started(response):
+            alive=lambda: all(process.poll() is None for process, _ in processes.values()),
+            # The answer lost, the episode may be over before a call made again (at a factor
+            # of 5 a hat episode takes under 2 s): then that call would find the hat on the
+            # head and be refused. The executive's first words or its report say it began.
+            seen=observer.episode_seen)
+        if not (episode_started(response) or observer.episode_seen()):
             dead = [f'{name} (exit code {process.poll()})'
                     for name, (process, _) in processes.items() if process.poll() is not None]
             print(f'dressing_episode: could not start the episode '
