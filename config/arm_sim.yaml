@@ -17,10 +17,11 @@ arm_sim:
     max_tip_speed: 0.25      # m/s at the gripper, whatever timing a trajectory asks for
     max_step: 0.05           # s: the most one tick advances the world
     # With /clock: the world runs at most sync_allowance (sim s) ahead of the slowest live
-    # node's clock (a stream's 1/30 s period plus it stays under the executive's 0.12 s
-    # supervision_timeout, so supervision never sees false silences); a node heard but not
-    # catching up is waited for at most sync_wait wall s at a time.
-    sync_allowance: 0.08
+    # node's clock. A stream's period (1/30 s, or a tick's step when longer: 0.05 s at a
+    # factor of 5) plus it must stay under the executive's 0.12 s supervision_timeout, or
+    # supervision sees false silences (at 0.08, 22 in 180 episodes at 5). A node heard but
+    # not catching up is waited for at most sync_wait wall s at a time.
+    sync_allowance: 0.05
     sync_wait: 0.5
     garment: hat             # hat, backpack or none (the bringup sets the episode's template)
     snapshot_path: ''

@@ -375,10 +375,10 @@ def test_the_world_runs_no_further_ahead_of_a_node_than_its_allowance(tmp_path):
         while time.monotonic() < deadline:
             say(stuck)
             client.spin_for(0.01)
-        # Unhindered the world would have run 10 s. Held: the allowance (0.08 s) past the
+        # Unhindered the world would have run 10 s. Held: the allowance (0.05 s) past the
         # stuck clock (and the ticks before the first word arrived), then one tick (at most
         # 0.05 s) after each 0.5 s of waiting.
-        assert clocks[-1] - stuck <= 0.08 + 0.1 + 4 * 0.05, process.log()
+        assert clocks[-1] - stuck <= 0.05 + 0.1 + 4 * 0.05, process.log()
         # Keeping up (saying the clock last received), the node lets the world run.
         began, started = clocks[-1], time.monotonic()
         while time.monotonic() - started < 2.0:

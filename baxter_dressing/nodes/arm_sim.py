@@ -112,7 +112,7 @@ class ArmSim(GuardedNode):
                                 'Most simulated seconds one tick may advance the world',
                                 low=0.001, high=1.0)
         self.sync_allowance = declare(
-            self, 'sync_allowance', 0.08,
+            self, 'sync_allowance', 0.05,
             'With /clock: the most sim seconds the world runs ahead of the slowest live node',
             low=0.001, high=10.0)
         self.sync_wait = declare(self, 'sync_wait', 0.5,
