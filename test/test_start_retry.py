@@ -13,46 +13,10 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
-# A start service whose first two answers never come, as when Fast DDS drops the response to a
-# call made just after discovery ("failed to send response (timeout)"), and which then
-# answers as the executive does to a second call while the first one's episode begins.
-LOSES_THE_FIRST_ANSWER = """
-import rclpy
-from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.task import Future
-from std_srvs.srv import Trigger
-
-rclpy.init()
-node = rclpy.create_node('executive')
-calls = []
-
-
-async def start(request, response):
-    calls.append(request)
-    if len(calls) <= 2:
-        await Future()  # never done: this answer is lost
-    response.success, response.message = False, 'already starting'
-    print(f'call {len(calls)} answered', flush=True)
-    return response
-
-
-# Reentrant: a call waits (forever) while the next is answered.
-node.create_service(Trigger, 'executive/start', start, callback_group=ReentrantCallbackGroup())
-executor = SingleThreadedExecutor()
-executor.add_node(node)
-print('ready', flush=True)
-try:
-    executor.spin()
-except (KeyboardInterrupt, ExternalShutdownException):
-    pass
-finally:
-    rclpy.try_shutdown()
-"""
-
-# A start service that never answers, but whose episode begins: it says so on the transcript,
-# as the executive does, and counts the calls.
-BEGINS_WITHOUT_AN_ANSWER = """
+# A stand-in for the executive's start service: START (below) answers the calls, on a
+# reentrant group so that a call waits (forever) while the next is answered. It says on the
+# transcript what START says there, and counts the calls when it stops.
+STAND_IN = """
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -66,15 +30,7 @@ node = rclpy.create_node('executive')
 transcript = node.create_publisher(
     String, 'dressing/transcript', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
 calls = []
-
-
-async def start(request, response):
-    calls.append(request)
-    transcript.publish(String(data='Episode u-hat-1: hat for user u (0 known constraints).'))
-    await Future()  # never done: this answer is lost
-    return response
-
-
+START
 node.create_service(Trigger, 'executive/start', start, callback_group=ReentrantCallbackGroup())
 executor = SingleThreadedExecutor()
 executor.add_node(node)
@@ -87,6 +43,32 @@ finally:
     print(f'{len(calls)} calls', flush=True)
     rclpy.try_shutdown()
 """
+
+# The first two answers never come, as when Fast DDS drops the response to a call made just
+# after discovery ("failed to send response (timeout)"); the third answers as the executive
+# does to a call made again while the first one's episode begins.
+LOSES_THE_FIRST_ANSWER = STAND_IN.replace('START', """
+
+async def start(request, response):
+    calls.append(request)
+    if len(calls) <= 2:
+        await Future()  # never done: this answer is lost
+    response.success, response.message = False, 'already starting'
+    print(f'call {len(calls)} answered', flush=True)
+    return response
+
+""")
+
+# No answer ever comes, but the episode begins: the executive's first words say so.
+BEGINS_WITHOUT_AN_ANSWER = STAND_IN.replace('START', """
+
+async def start(request, response):
+    calls.append(request)
+    transcript.publish(String(data='Episode u-hat-1: hat for user u (0 known constraints).'))
+    await Future()  # never done: this answer is lost
+    return response
+
+""")
 
 
 def serve(script):

@@ -428,8 +428,8 @@ def summarise(rows):
         simulated = sum(r['duration'] for r in ran)
         wall = sum(r['wall_time'] for r in ran)
         print(f'\nSimulated {simulated:.0f} s of dressing in {wall:.0f} s of wall time '
-              f'({simulated / wall:.2f} x real time; wall time runs from the start request to '
-              f'the written report)')
+              f'({simulated / wall:.2f} x real time; the wall time of whole episodes: from the '
+              f"nodes' start, through their stop, to the written report)")
     print_real_time_factor(rows)
     memory = [r['peak_memory_mb'] for r in rows if r['peak_memory_mb']]
     if memory:
