@@ -2,6 +2,7 @@
 """The turn-taking executive driven through whole episodes with fakes (Algorithms 1, 2)."""
 
 from collections import deque
+import math
 import pathlib
 
 from baxter_dressing.core.actions import Expectation, verify_expectation
@@ -406,6 +407,50 @@ def test_a_retry_that_gets_further_but_stops_short_again_is_tried_once_more():
     assert not report.success and 'no known feasible pose' in report.reason
     assert report.interactions == 3
     assert any('Moved past' in line for line in executive.transcript)
+
+
+class ScriptedXMovesWorld(FakeWorld):
+    """A person without limits whose first x moves follow a script, then obey."""
+
+    def __init__(self, x, y, script):
+        """
+        Place the hips at (x, y); each x move takes the next entry of ``script``.
+
+        ('stop', x) ends the move at x; ('wrong', d) goes d m the other way.
+        """
+        super().__init__(x, y)
+        self.script = list(script)
+
+    def _obey(self, request):
+        if request.dimension == 'x' and self.script:
+            kind, value = self.script.pop(0)
+            if kind == 'stop':
+                self.x = value
+            else:
+                self.x -= math.copysign(value, request.displacement())
+            return
+        super()._obey(request)
+
+
+def test_a_retry_not_understood_does_not_spend_the_retry():
+    """
+    Asked once more after a stop short, the person goes the wrong way: asked once more again.
+
+    Population person_029 (hat, compliance errors) stopped short, so a limit was learned
+    that left no pose; asked once more, they went 0.11 m the wrong way, and the episode
+    ended "no known feasible pose". A request not understood tried nothing.
+    """
+    world = ScriptedXMovesWorld(1.5, 0.0, script=(('stop', 1.42), ('wrong', 0.11)))
+    executive = Executive()
+    report = world.run(executive)
+    assert report.success, (report.reason, executive.transcript)
+    assert any('not understood' in line for line in executive.transcript)
+    assert sum('asking once more' in line for line in executive.transcript) == 2
+    # A real limit is still confirmed: the stop after the misunderstanding ends it.
+    world = ScriptedXMovesWorld(1.5, 0.0, script=(('stop', 1.42), ('wrong', 0.11)) + (
+        ('stop', 1.42),) * 6)
+    report = world.run(Executive())
+    assert not report.success and 'no known feasible pose' in report.reason
 
 
 def start_backpack(x):

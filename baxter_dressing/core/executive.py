@@ -469,6 +469,7 @@ class Executive:
         self.learned = []
         self.learned_keys = []   # constraints first learned in this episode
         self.retried_keys = set()  # of them, those the person was asked to try once more
+        self.retrying_keys = set()  # those the request awaiting its verdict tries once more
         # Of them, those whose last stop was further than the limit they had stopped at
         # before (a retry that got further): that stop is as doubtful as a first one.
         self.progressed_keys = set()
@@ -683,6 +684,7 @@ class Executive:
                       again=True)
             return
         self.parts = record.actual
+        retrying, self.retrying_keys = self.retrying_keys, set()
         through = self._step_through_result() if self.request_is_step else None
         # A hand seen through the loop has done the step, whatever the arm's centre did (a
         # move cut short with the hand already through): no limit is learned from it.
@@ -725,6 +727,10 @@ class Executive:
             self._say(commands, f'I was not understood: {misunderstood}. I will say it '
                                 f'differently.')
             self.plain_words = True
+            # A request not understood tried nothing: the limits it was to try once more
+            # may be tried again (max_requests bounds it). Population person_029 stopped
+            # short, went the wrong way when asked once more, and the episode then ended.
+            self.retried_keys -= retrying
         else:
             self._say(commands, 'The person stopped short of where I asked.')
         if self.request_is_step:
@@ -1188,6 +1194,7 @@ class Executive:
                     # limit: before giving up, the person tries once more, in other words.
                     # Going past the limit then relaxes it; stopping again confirms it.
                     self.retried_keys |= ignored
+                    self.retrying_keys = set(ignored)
                     self.plain_words = True
                     self._say(commands, 'No pose fits what I learned this episode; it may '
                                         'come from a move cut short: asking once more.')
