@@ -76,6 +76,16 @@ def test_a_silent_node_is_not_waited_for():
     assert clock.advance(5.0, 0.01, wall=10.4) == 0.0  # heard 0.4 s ago: waited for
     assert clock.advance(5.0, 0.01, wall=10.51) == pytest.approx(0.05)  # 0.51 s: dead
     assert clock.live_clocks(10.51) == {}
+    assert clock.peers == {}  # forgotten, not kept
+
+
+def test_a_flood_of_names_is_forgotten_once_silent():
+    clock = pacer()
+    for index in range(10000):
+        clock.heard(f'node_{index}', 100.0, wall=10.0)
+    assert clock.advance(100.0, 0.01, wall=10.1) == pytest.approx(0.05)
+    clock.advance(100.05, 0.01, wall=11.0)
+    assert clock.peers == {}
 
 
 def test_a_clock_heard_out_of_order_does_not_go_back():

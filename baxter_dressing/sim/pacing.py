@@ -54,8 +54,10 @@ class ClockPacer:
 
     def live_clocks(self, wall):
         """Return {name: clock} of the nodes heard within ``patience`` of ``wall``."""
-        return {name: clock for name, (clock, heard) in self.peers.items()
-                if wall - heard < self.patience}
+        # The others are forgotten: a flood of names on /dressing/alive does not pile up.
+        self.peers = {name: (clock, heard) for name, (clock, heard) in self.peers.items()
+                      if wall - heard < self.patience}
+        return {name: clock for name, (clock, _) in self.peers.items()}
 
     def advance(self, world_time, elapsed, wall):
         """
