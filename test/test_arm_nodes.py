@@ -17,6 +17,7 @@ from baxter_dressing.resources import config_path, urdf_path
 from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import PoseArray, PoseStamped
+from helpers import HELD_AT_THE_HAND, PUSHING_PERSON
 import numpy as np
 import pytest
 from ros_harness import Client, NodeProcess
@@ -245,6 +246,31 @@ def test_trajectory_followed_and_halt_stops_at_once(arm):
     arm.client.spin_for(0.5)
     assert np.allclose(arm_positions(arm), stopped, atol=1e-6)
     assert not np.allclose(stopped, current, atol=0.01)
+
+
+def test_a_motion_starts_where_the_person_pushed_the_still_arm_not_in_them(arm):
+    """The person's forearm pushes the held arm aside; the next motion starts from there."""
+    arm.place(1.5)
+    message = JointTrajectory(joint_names=ARM)
+    message.header.stamp.sec = 7
+    message.points.append(JointTrajectoryPoint(positions=list(HELD_AT_THE_HAND),
+                                               time_from_start=Duration(sec=3)))
+    arm.client.spin_for(0.1)
+    arm.trajectory.publish(message)
+    assert arm.status_of('7.000000000', 'succeeded') is not None, arm.statuses
+    stamp = arm.client.node.get_clock().now().to_msg()
+    for _ in range(5):
+        arm.truth.publish(joints_to_pose_array(np.array(PUSHING_PERSON), 'base', stamp))
+        arm.client.spin_for(0.1)
+    arm.client.spin_for(1.0)
+    pushed = arm_positions(arm)
+    assert np.max(np.abs(pushed - HELD_AT_THE_HAND)) > 0.05, pushed
+    stay, _, _ = small_move(arm, 8, offset=0.0, seconds=1.0)  # hold still where it is
+    assert arm.status_of(stay, 'succeeded') is not None, arm.statuses
+    assert arm.client.spin_until(lambda: any(r.trajectory_id == stay for r in arm.safety), 10)
+    record = next(r for r in arm.safety if r.trajectory_id == stay)
+    # Started from where it was held (as before), the wrist was 6 cm inside the forearm.
+    assert record.min_distance > -0.005, record
 
 
 def test_person_moving_halts_the_arm_and_blocks_new_motions(arm):

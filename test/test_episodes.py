@@ -80,7 +80,7 @@ def test_case_b_repositioned(tmp_path, maps):
     code, report, output = episode(tmp_path, maps, '--profile', 'standing_162',
                                    '--limits', 'none')
     assert_dressed_without_contact(code, report, output)
-    assert report['interactions'] >= 1 and report['failed_requests'] == 0
+    assert report['interactions'] >= 1 and report['failed_requests'] == 0, report['transcript']
     assert_every_request_was_spoken(report, output)
 
 

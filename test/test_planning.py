@@ -16,6 +16,7 @@ from baxter_dressing.resources import config_path, urdf_path
 from baxter_dressing.sim.arm_world import ArmWorld
 from baxter_dressing.sim.baxter_urdf import NEUTRAL_POSITIONS
 from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
+from helpers import HELD_AT_THE_HAND, PUSHING_PERSON
 import numpy as np
 import pybullet
 import pytest
@@ -210,6 +211,29 @@ def test_the_nearest_cached_map_is_the_one_used(tmp_path):
     assert np.allclose(load_cached(tmp_path, 'k', shape(0.592)).positions, near.positions)
     assert np.allclose(load_cached(tmp_path, 'k', shape(0.575)).positions, far.positions)
     assert len(list(tmp_path.glob('reachability-k-*.json'))) == 4
+
+
+def test_a_still_arm_pushed_by_the_person_is_held_where_it_was_pushed_to():
+    """A push moves the held arm; hold_where_it_is keeps it there, clear of the person."""
+    world = ArmWorld(urdf_path(), with_hat=False)
+    try:
+        world.set_arm(HELD_AT_THE_HAND)
+        world.set_person(np.array(PUSHING_PERSON))
+        assert world.arm_body_distance() < -0.04  # the forearm through the wrist
+        for _ in range(int(1.0 / world.time_step)):
+            world.step()
+        pushed = world.arm_positions()
+        assert np.max(np.abs(pushed - HELD_AT_THE_HAND)) > 0.05
+        assert world.arm_body_distance() > -0.005
+        assert np.allclose(world.hold_where_it_is(), pushed, atol=1e-9)
+        for _ in range(int(0.5 / world.time_step)):
+            world.step()
+        assert np.allclose(world.arm_positions(), pushed, atol=0.03)  # settling on the arm
+        assert world.arm_body_distance() > -0.005
+        world.set_arm(HELD_AT_THE_HAND)  # where a motion used to start from: in the person
+        assert world.arm_body_distance() < -0.04
+    finally:
+        world.close()
 
 
 def test_the_released_hat_lands_on_the_head_or_falls():

@@ -352,10 +352,11 @@ class ArmSim(GuardedNode):
             return
         if self.execution is not None:
             self.halt('replaced by a new trajectory')
-        start = self.world.positions.copy()
+        # From where the arm is, which a person's push may have moved from where it was held.
+        start = self.world.hold_where_it_is()
         follower = Follower(times, positions, start, self.world.velocity_limits,
                             self._tip_position, self.max_tip_speed)
-        self.world.set_arm(start)
+        self.world.set_arm(start)  # the follower's tip-speed probes moved it
         self.execution = Execution(identifier, follower)
         self.min_distance = None
         self.contacts = set()
@@ -507,7 +508,7 @@ class ArmSim(GuardedNode):
             garment = ('hat', [self.hat_position], 0.1)
         self.scene_publisher.publish(scene_markers(
             Header(stamp=self.stamp(), frame_id='base'),
-            right_arm_capsules(self.world.positions), person, garment))
+            right_arm_capsules(self.world.arm_positions()), person, garment))
 
     def _publish_hat(self):
         if self.garment != 'hat':

@@ -223,6 +223,23 @@ class ArmWorld:
             pybullet.resetJointState(self.robot, joint, float(value), physicsClientId=self.client)
         self._hold(self.joints, self.positions)
 
+    def arm_positions(self):
+        """Return the dressing arm's joint positions as they are (as a joint state reads)."""
+        return np.array([pybullet.getJointState(self.robot, joint, physicsClientId=self.client)[0]
+                         for joint in self.joints])
+
+    def hold_where_it_is(self):
+        """
+        Hold the dressing arm where it is and return those positions.
+
+        A still arm is held by its motors against a person who pushes it (their hand swung
+        into the wrist): it stands where it was pushed to, not where it was last put. A
+        motion starts from there; put back where it was held first, it went through the
+        person (population person_045: the wrist 47 mm in before the motion had begun).
+        """
+        self.set_arm(self.arm_positions())
+        return self.positions.copy()
+
     def _hold(self, joints, positions):
         pybullet.setJointMotorControlArray(
             self.robot, list(joints), pybullet.POSITION_CONTROL,
