@@ -483,7 +483,7 @@ def test_a_step_done_the_wrong_way_places_the_strap_again_before_asking_again():
     moved['right_arm'] = points['right_arm'].translated((0.17, 0.0, 0.0))
     moved['right_hand'] = points['right_hand'].translated((0.25, 0.0, 0.0))
     actual = {name: pose for name, pose in moved.items() if name in BODY_PARTS}
-    record = VerdictRecord(ask.request.id, 'missed', actual, [], now[0])
+    record = VerdictRecord(ask.request.id, 'missed', actual, {}, now[0])
     commands = executive.handle(Verdict(now[0], record))
     assert not [c for c in commands if isinstance(c, AskUser)]
     (replan,) = [c for c in see(moved) if isinstance(c, PlanGoal)]
@@ -550,7 +550,7 @@ def swing_hand(executive, see, points, hand_offset, hidden=(), frames=6, hold=5)
 def complied(ask, parts, now):
     """Return vision's verdict that the step was done as asked."""
     actual = {name: pose for name, pose in parts.items() if name in BODY_PARTS}
-    return Verdict(now[0], VerdictRecord(ask.request.id, 'complied', actual, [], now[0]))
+    return Verdict(now[0], VerdictRecord(ask.request.id, 'complied', actual, {}, now[0]))
 
 
 def test_a_hand_that_went_past_the_strap_is_not_a_step_done():
@@ -604,7 +604,7 @@ def test_a_hand_through_the_strap_is_a_step_done_though_the_arm_stopped_short():
     executive, see, ask, points, now = backpack_step_asked()
     parts = swing_hand(executive, see, points, (-0.17, 0.0, 0.03))
     actual = {name: pose for name, pose in parts.items() if name in BODY_PARTS}
-    record = VerdictRecord(ask.request.id, 'missed', actual, [], now[0])
+    record = VerdictRecord(ask.request.id, 'missed', actual, {}, now[0])
     commands = executive.handle(Verdict(now[0], record)) + see(parts)
     assert any('The hand is through' in line for line in executive.transcript)
     (plan,) = [c for c in commands if isinstance(c, PlanGoal)]
@@ -625,7 +625,7 @@ def test_a_strap_that_cannot_follow_the_hand_is_asked_for_from_where_it_is():
     executive, see, ask, points, now = backpack_step_asked()
     back = swing_hand(executive, see, points, (0.20, 0.0, 0.0))
     actual = {name: pose for name, pose in back.items() if name in BODY_PARTS}
-    record = VerdictRecord(ask.request.id, 'missed', actual, [], now[0])
+    record = VerdictRecord(ask.request.id, 'missed', actual, {}, now[0])
     commands = executive.handle(Verdict(now[0], record)) + see(back)
     (replan,) = [c for c in commands if isinstance(c, PlanGoal)]
     assert replan.goal.name == 'right_strap_at_hand'
@@ -692,7 +692,7 @@ def test_a_backpack_is_not_begun_after_a_move_cut_short_off_the_map():
     (ask,) = [c for c in commands if isinstance(c, AskUser)]
     short = person_points(1.2, 0.0)  # asked to 1.0 or nearer; the map ends at x = 1.0
     actual = {name: pose for name, pose in short.items() if name in BODY_PARTS}
-    record = VerdictRecord(ask.request.id, 'missed', actual, [], 1.0)
+    record = VerdictRecord(ask.request.id, 'missed', actual, {}, 1.0)
     commands = executive.handle(Verdict(1.0, record))
     commands += executive.handle(BodyParts(1.1, short)) + executive.handle(Motion(1.1, 'stopped'))
     commands += executive.handle(Tick(1.2))
@@ -735,7 +735,7 @@ def stopped_short(executive, see, ask, points, now, hand_offset=(-0.02, 0.0, 0.0
     """Move the step's arm hardly (an arm held straight out); vision says it stopped short."""
     parts = swing_hand(executive, see, points, hand_offset)
     actual = {name: pose for name, pose in parts.items() if name in BODY_PARTS}
-    record = VerdictRecord(ask.request.id, 'missed', actual, [], now[0])
+    record = VerdictRecord(ask.request.id, 'missed', actual, {}, now[0])
     return parts, executive.handle(Verdict(now[0], record)) + see(parts)
 
 

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """A person who misunderstands a request: nothing false is learned, it is said differently."""
 
-from baxter_dressing.core.actions import misunderstanding, MotionRequest
+from baxter_dressing.core.actions import how_missed, misunderstanding, MotionRequest
 from baxter_dressing.core.executive import AskUser, Executive
 from helpers import person_parts
 from test_executive import FakeWorld
@@ -68,3 +68,42 @@ def test_an_arm_moved_instead_of_the_body_is_a_misunderstanding():
     assert report.success, report.transcript
     assert executive.constraints == []
     assert any('moved the right arm instead' in line for line in report.transcript)
+
+
+def test_how_a_request_was_missed_is_said_with_the_numbers():
+    """Short of it, past it or off to the side: how far the part asked for went."""
+    start = person_parts(1.5, 0.0)
+    closer = MotionRequest('forwards', 'torso', 0.3)
+    misses = {'torso': {'x': 0.1}}
+    assert how_missed(closer, start, person_parts(1.3, 0.0), misses) == (
+        'short', 'the torso went 0.20 of 0.30 m')
+    misses = {'torso': {'x': -0.1}}
+    assert how_missed(closer, start, person_parts(1.1, 0.0), misses) == (
+        'past', 'the torso went 0.40 of 0.30 m')
+    misses = {'torso': {'y': 0.08}, 'head': {'y': 0.09}}
+    assert how_missed(closer, start, person_parts(1.2, 0.09), misses) == (
+        'off', 'the torso went 0.30 of 0.30 m; the head is 0.09 m off in y')
+    turn = MotionRequest('turn_left', 'torso', 30.0)
+    how, words = how_missed(turn, start, start, {'torso': {'qz': 0.2}})
+    assert (how, words) == ('short', 'the torso turned 0 of 30 degrees')
+
+
+class Overshoots(FakeWorld):
+    """The first request is carried out half as far again; then as asked."""
+
+    def _obey(self, request):
+        factor, self.overshot = (1.0 if getattr(self, 'overshot', False) else 1.5), True
+        if request.dimension == 'x':
+            self.x += factor * request.displacement()
+
+
+def test_a_step_too_far_is_said_so_and_teaches_no_limit():
+    """A person who went past where asked is not said to have stopped short."""
+    world = Overshoots(1.6, 0.0)
+    executive = Executive()
+    report = world.run(executive)
+    missed = [line for line in report.transcript if 'where I asked' in line]
+    assert missed and missed[0].startswith('The person went past where I asked (the torso '
+                                           'went'), report.transcript
+    assert not any(e.kind == 'shortfall' for e in world.evidence), world.evidence
+    assert report.failed_requests == 1

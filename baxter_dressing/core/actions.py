@@ -217,6 +217,33 @@ def _unit(request):
     return 'rad' if request.dimension == 'yaw' else 'm'
 
 
+def how_missed(request, start_parts, actual_parts, misses):
+    """
+    Return (how, words) for a request not complied with; how is 'short', 'past' or 'off'.
+
+    ``words`` say how far the part asked for went of what was asked (``progress``) and, for
+    a miss across the request, where: what tells a stop short (which may be a limit) from
+    a step too far or off to the side (which are not), in the transcript.
+    """
+    asked = 'torso' if request.body_part in WHOLE_BODY_PARTS else request.body_part
+    went = progress(request, start_parts[asked], actual_parts[asked])
+    part = asked.replace('_', ' ')
+    if request.dimension == 'yaw':
+        words = f'the {part} turned {math.degrees(went):.0f} of {request.amount:g} degrees'
+        return ('short' if went < math.radians(request.amount) else 'past'), words
+    words = f'the {part} went {went:.2f} of {request.amount:.2f} m'
+    misses = dict(misses or {})
+    errors = misses.get(asked, {})
+    if request.dimension in errors:
+        return ('short' if went < request.amount else 'past'), words
+    across = [(abs(error), name, dimension) for name, part_errors in misses.items()
+              for dimension, error in part_errors.items() if dimension in AXIS_INDEX]
+    if not across:
+        return 'off', f'{words}, turned from where expected'
+    error, name, dimension = max(across)
+    return 'off', f'{words}; the {name.replace("_", " ")} is {error:.2f} m off in {dimension}'
+
+
 def shortfall(request, start_pose, actual_pose):
     """
     Signed progress still missing along the request's direction (<= 0 means reached).

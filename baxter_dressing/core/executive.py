@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, replace
 import random
 
 from baxter_dressing.core.actions import (
-    dimension_value, expectations_for, misunderstanding, MotionRequest, progress)
+    dimension_value, expectations_for, how_missed, misunderstanding, MotionRequest, progress)
 from baxter_dressing.core.body import ARM_POINTS, BODY_PARTS, HAND_POINTS
 from baxter_dressing.core.constraints import (
     active_constraints, apply_evidence, Evidence, evidence_from_verdict)
@@ -61,6 +61,11 @@ FAILED = 'failed'
 FINAL_STATES = (SUCCEEDED, FAILED)
 
 
+# What the transcript says of a request not complied with (actions.how_missed); only a stop
+# short can teach a limit, and the numbers tell a researcher which it was.
+MISSED_WORDS = {'short': 'The person stopped short of where I asked',
+                'past': 'The person went past where I asked',
+                'off': 'The person stopped away from where I asked'}
 # Poses set aside in one repositioning because no axis of the move exceeds the tolerance.
 MAX_UNASKABLE_POSES = 20
 # Frames with the hand seen, at least, before a step's hand is judged not to have passed
@@ -732,7 +737,9 @@ class Executive:
             # short, went the wrong way when asked once more, and the episode then ended.
             self.retried_keys -= retrying
         else:
-            self._say(commands, 'The person stopped short of where I asked.')
+            how, words = how_missed(request, self.request_start_parts, record.actual,
+                                    record.misses)
+            self._say(commands, f'{MISSED_WORDS[how]} ({words}).')
         if self.request_is_step:
             if (through is False and not misunderstood
                     and self.goal_index not in self.threaded_goals):
