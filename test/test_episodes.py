@@ -189,10 +189,12 @@ def test_person_lost_from_tracking(tmp_path, maps):
 def test_person_who_never_responds(tmp_path, maps):
     """No answer to requests: the episode ends, with the reason, long before the timeout."""
     person = profile(tmp_path, responds=False)
-    code, report, _ = episode(tmp_path, maps, '--profile', person, '--user-id', 'silent')
+    code, report, output = episode(tmp_path, maps, '--profile', person, '--user-id', 'silent',
+                                   '--no-figures')
     assert code == 1 and not report['success']
     assert 'did not respond' in report['reason']
     assert report['unanswered_requests'] == 2
+    assert not list(output.glob('*.png'))  # --no-figures: the report without the pictures
 
 
 def assert_recording_reads_back(path):

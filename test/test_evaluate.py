@@ -4,6 +4,7 @@
 import argparse
 import csv
 import os
+import pathlib
 import time
 
 from baxter_dressing.tools import evaluate
@@ -86,6 +87,19 @@ def test_shards_split_the_episodes_and_keep_a_shared_database_together(tmp_path)
         indices = sorted(unit.index for shard in shards for unit in shard)
         assert indices == list(range(len(units)))
         assert max(map(len, shards)) - min(map(len, shards)) <= 1
+
+
+def test_episodes_leave_out_their_figures_unless_asked():
+    """dressing_evaluate's episodes draw no PNGs (a second each) unless --figures."""
+    parser_of_episodes = evaluate.episode_parser()
+    for occlusion, figures in ((False, False), (True, False), (False, True)):
+        units = evaluate.paper_units(paper_arguments(cases='AC', trials=1, learned_trials=1,
+                                                     curve=1), pathlib.Path('unused'))
+        evaluate.add_switches(units, occlusion, figures)
+        for unit in units:
+            for episode in unit.episodes:
+                parsed = parser_of_episodes.parse_args(episode['extra'])
+                assert (parsed.figures, parsed.occlusion) == (figures, occlusion), episode
 
 
 @pytest.mark.parametrize('text', ['0/3', '4/3', '1', 'a/b', '-1/2', ''])

@@ -390,6 +390,9 @@ def build_parser():
     parser.add_argument('--timeout', type=float, default=300.0, help='wall seconds at most')
     parser.add_argument('--output', default='output', help='folder for logs, PNGs, report')
     parser.add_argument('--quiet', action='store_true', help='print only the report')
+    parser.add_argument('--no-figures', dest='figures', action='store_false',
+                        help='leave out final_scene.png and episode.png (drawing them takes '
+                             'about a second; dressing_evaluate leaves them out unless told)')
     parser.add_argument('--hardware', action='store_true',
                         help='a real robot: leave out arm_sim and skeleton_publisher and run '
                              'every node on the wall clock (a driver and a skeleton source '
@@ -543,7 +546,7 @@ def run(args):
         report = observer.report
         recorded = observer
         snapshot = observer.call('arm_sim/snapshot', timeout=10.0,
-                                 retry_every=5.0) if sim_time else None
+                                 retry_every=5.0) if sim_time and args.figures else None
         if snapshot is not None and snapshot.success:
             write_private_file(output, 'final_scene.png',
                                pathlib.Path(snapshot.message).read_bytes(), replace=True)
@@ -562,10 +565,11 @@ def run(args):
         observer.close()
         observer = None
         stop_nodes(processes)
-        plot_episode(recorded, output / 'episode.png',
-                     f'{report.template} for {report.user_id}: '
-                     f'{"success" if report.success else "failure"}, '
-                     f'{report.duration:.1f} s, {report.interactions} requests')
+        if args.figures:
+            plot_episode(recorded, output / 'episode.png',
+                         f'{report.template} for {report.user_id}: '
+                         f'{"success" if report.success else "failure"}, '
+                         f'{report.duration:.1f} s, {report.interactions} requests')
         data['wall_time'] = time.monotonic() - began
         if recorder is not None:
             data['recording'] = str(output / 'episode.mcap')

@@ -197,6 +197,14 @@ def population_units(args, output):
     return units
 
 
+def add_switches(units, occlusion, figures):
+    """Give every episode of ``units`` the switches of the whole run (in place)."""
+    switches = (['--occlusion'] if occlusion else []) + ([] if figures else ['--no-figures'])
+    for unit in units:
+        for episode in unit.episodes:
+            episode['extra'] = [*episode['extra'], *switches]
+
+
 def parse_shard(text):
     """Return (k, n) of ``K/N`` (1 <= K <= N); raise argparse.ArgumentTypeError."""
     match = re.fullmatch(r'(\d+)/(\d+)', text or '')
@@ -528,6 +536,9 @@ def main(argv=None):
     parser.add_argument('--occlusion', action='store_true',
                         help='every episode with the simulated Kinect losing the joints '
                              'behind the arm and the garment it holds')
+    parser.add_argument('--figures', action='store_true',
+                        help="draw each episode's final_scene.png and episode.png (about a "
+                             'second an episode; left out by default)')
     parser.add_argument('--jobs', type=int, default=1, metavar='N',
                         help='episodes at once, each in its own ROS domain (default 1)')
     parser.add_argument('--shard', type=parse_shard, default=None, metavar='K/N',
@@ -560,10 +571,7 @@ def main(argv=None):
     cache = output / 'reachability'
     began = time.monotonic()
     units = population_units(args, output) if args.population else paper_units(args, output)
-    if args.occlusion:
-        for unit in units:
-            for episode in unit.episodes:
-                episode['extra'] = [*episode['extra'], '--occlusion']
+    add_switches(units, args.occlusion, args.figures)
     if args.shard:
         units = shard_of(units, args.shard)
     rows = run_units(units, args.jobs, cache, args.real_time_factor)
