@@ -10,6 +10,15 @@ vision:
     # crossed arms, seated, turned: test_stillness_postures.py).
     gamma: 0.5
     epsilon: 0.04
+    # A joint's threshold is raised to noise_sigmas standard deviations of its own noise
+    # where that is more than epsilon: the camera's axial noise a + b (Z - z0)^2 at the
+    # joint's depth Z (depth_noise: a, b, z0; the Kinect's, Nguyen et al. 2012) and the
+    # tracker's jitter. With these, only beyond about 1.7 m from the camera, out of the
+    # arm's reach (2.6 m: 8 cm); a fixed 4 cm called a still person at 2.6 m moving in half
+    # of all half-second windows. noise_sigmas: 0 keeps epsilon everywhere.
+    depth_noise: [0.0012, 0.0019, 0.4]
+    tracker_jitter: 0.003
+    noise_sigmas: 6.0
     # Lost: this many frames without a valid person, or no valid frame for lost_timeout s.
     # 0.15 s (by arrival): a tracker that dies mid-motion stops the arm within 5 cm at
     # 0.25 m/s, with the motion stream's own delay.

@@ -12,7 +12,8 @@ import math
 from baxter_dressing.core.body import (
     body_parts_from_skeleton, JOINT_INDEX, transform_joints)
 from baxter_dressing.core.geometry import quaternion_from_matrix
-from baxter_dressing.core.motion import MotionMonitor, MOVING, STOPPED
+from baxter_dressing.core.motion import (
+    DepthNoise, joint_epsilons, MotionMonitor, MOVING, STOPPED)
 from baxter_dressing.nodes.vision import rotation_from_rpy
 from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
 from baxter_dressing.sim.simulated_user import kinect_observation
@@ -125,3 +126,52 @@ def test_real_motion_is_seen_within_two_frames(name, motion):
             break
     exceeded = next(k for k in range(1, 30) if speed * FRAME * k >= EPSILON)
     assert state == MOVING and step <= exceeded + 2, (step, exceeded)
+
+
+def watch(joints_of_frame, frames, noise, rng):
+    """Feed ``frames`` Kinect frames of joints_of_frame(k) to a monitor; return the states."""
+    monitor = MotionMonitor(GAMMA, EPSILON, lost_after_frames=5, lost_timeout=0.15)
+    states = []
+    for frame in range(frames):
+        observed = seen(joints_of_frame(frame), rng, 0.003)
+        epsilons = joint_epsilons(observed, TRANSLATION, ROTATION[:, 0], EPSILON, noise)
+        states.append(monitor.update(frame * FRAME, body_parts_from_skeleton(observed),
+                                     observed, (), epsilons).state)
+    return states[int(GAMMA / FRAME) + 1:]
+
+
+def test_within_the_arms_reach_every_joint_keeps_epsilon():
+    """The thresholds rise only where the arm cannot reach; never below epsilon."""
+    noise = DepthNoise()
+    near = joint_epsilons(person(x=1.2), TRANSLATION, ROTATION[:, 0], EPSILON, noise)
+    assert np.allclose(near, EPSILON)
+    far = joint_epsilons(person(x=2.6), TRANSLATION, ROTATION[:, 0], EPSILON, noise)
+    assert far.min() > EPSILON and far.max() < 0.12
+    off = joint_epsilons(person(x=2.6), TRANSLATION, ROTATION[:, 0], EPSILON,
+                         DepthNoise(sigmas=0.0))
+    assert np.allclose(off, EPSILON)
+    with pytest.raises(ValueError):
+        DepthNoise(growth=-1.0)
+
+
+@pytest.mark.parametrize('x', [2.6, 3.5])
+def test_a_still_person_far_away_is_stopped(x):
+    """Beyond 2 m the Kinect's noise alone exceeded 4 cm: a still person was 'moving'."""
+    joints = person(x=x, forearm_angle=0.0)
+    settled = watch(lambda frame: joints, 60 * 30, DepthNoise(), np.random.default_rng(5))
+    assert settled.count(STOPPED) == len(settled), settled.count(MOVING)
+    fixed = watch(lambda frame: joints, 10 * 30, None, np.random.default_rng(5))
+    assert fixed.count(MOVING) > len(fixed) // 4  # what the fixed threshold did
+
+
+def test_a_person_walking_far_away_is_moving():
+    """At 2.6 m a person walking toward the robot at 0.3 m/s is moving all the way."""
+    joints = person(x=2.6)
+
+    def walking(frame):
+        moved = np.array(joints)
+        moved[:, 0] -= 0.3 * FRAME * max(0, frame - 30)
+        return moved
+    settled = watch(walking, 30 + 60, DepthNoise(), np.random.default_rng(9))
+    assert settled[:15].count(STOPPED) == 15  # still before setting off
+    assert settled[-50:].count(MOVING) == 50

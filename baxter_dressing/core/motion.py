@@ -19,6 +19,13 @@ within epsilon of its newest position. A part's orientation is a function of tho
 so a part whose joints are still has not turned either; but an orientation read off nearly
 collinear joints (a straight, hanging arm has no defined roll) swings with joint noise, and
 comparing it would call a still person moving for ever.
+
+A depth camera's noise grows with the square of the distance (``DepthNoise``): epsilon is
+the least change that counts as motion, and each joint's threshold is raised to
+``sigmas`` standard deviations of its own noise where that is more (``joint_epsilons``).
+With the Kinect's figures that happens only beyond about 1.7 m from the camera, where
+Baxter's arm does not reach; at 2.6 m a fixed 4 cm called a still person moving in half of
+all half-second windows, and a verdict then judged a person who had not yet begun.
 """
 
 from collections import deque
@@ -27,6 +34,52 @@ from dataclasses import dataclass
 from baxter_dressing.core.body import BODY_PARTS, JOINT_INDEX, PART_JOINTS
 from baxter_dressing.core.poses import angle_between, position_distance
 import numpy as np
+
+
+@dataclass(frozen=True)
+class DepthNoise:
+    """
+    A depth camera's noise on a joint at depth Z (m): axial a + b (Z - z0)^2, plus jitter.
+
+    The defaults are the Kinect's (Nguyen, Izadi and Lovell 2012: 1.2 + 1.9 (Z - 0.4)^2 mm
+    along the lens axis) and a skeleton tracker's own jitter of 3 mm a coordinate.
+    ``sigmas`` 0 turns the depth-aware threshold off (epsilon alone).
+    """
+
+    axial: float = 0.0012
+    growth: float = 0.0019
+    nearest: float = 0.4
+    jitter: float = 0.003
+    sigmas: float = 6.0
+
+    def __post_init__(self):
+        """Refuse negative or non-finite figures."""
+        values = (self.axial, self.growth, self.nearest, self.jitter, self.sigmas)
+        if not all(np.isfinite(values)) or min(values) < 0.0:
+            raise ValueError('depth noise figures must be finite and >= 0')
+
+    def sigma(self, depth):
+        """Return the standard deviation (m) of a joint coordinate at ``depth`` (m)."""
+        depth = np.maximum(np.asarray(depth, dtype=float), self.nearest)
+        axial = self.axial + self.growth * (depth - self.nearest) ** 2
+        return np.sqrt(axial ** 2 + self.jitter ** 2)
+
+
+def joint_epsilons(joints, camera_position, camera_axis, epsilon, noise):
+    """
+    Return each joint's stillness threshold (m): epsilon, or more where its noise is more.
+
+    A sample is compared with the mean of the two newest (PointsStoppedDetector), a
+    difference whose noise is sqrt(1.5) times one sample's; the threshold is ``sigmas`` of
+    that, so that the noise alone almost never reaches it.
+    """
+    joints = np.asarray(joints, dtype=float)
+    depth = (joints - np.asarray(camera_position, dtype=float)) @ np.asarray(camera_axis, float)
+    if noise is None or noise.sigmas <= 0.0:
+        return np.full(len(joints), float(epsilon))
+    spread = noise.sigmas * np.sqrt(1.5) * noise.sigma(depth)
+    return np.maximum(float(epsilon), np.where(np.isfinite(spread), spread, epsilon))
+
 
 STOPPED = 'stopped'
 MOVING = 'moving'
@@ -105,19 +158,29 @@ class PointsStoppedDetector(_Window):
             raise ValueError('gamma and epsilon must be positive')
         super().__init__(gamma)
         self.epsilon = float(epsilon)
+        self.epsilons = None
 
-    def add(self, stamp, points):
-        """Add the (k, 3) points seen at ``stamp``; raise ValueError if time went backwards."""
+    def add(self, stamp, points, epsilons=None):
+        """
+        Add the (k, 3) points seen at ``stamp``; raise ValueError if time went backwards.
+
+        ``epsilons`` (k,) are the points' thresholds now (joint_epsilons), never below
+        epsilon; None: epsilon for each.
+        """
         super().add(stamp, np.asarray(points, dtype=float))
+        self.epsilons = (None if epsilons is None
+                         else np.maximum(np.asarray(epsilons, dtype=float), self.epsilon))
 
     def is_stopped(self):
-        """Return True when every point stayed within epsilon of where it is for gamma s."""
+        """Return True when every point stayed within its epsilon of where it is for gamma s."""
         window = self.window()
         if window is None:
             return False
         window = np.array(window)
         reference = window[-self.reference_frames:].mean(axis=0)
-        return float(np.max(np.linalg.norm(window - reference, axis=2))) < self.epsilon
+        moved = np.max(np.linalg.norm(window - reference, axis=2), axis=0)
+        limit = self.epsilon if self.epsilons is None else self.epsilons
+        return bool(np.all(moved < limit))
 
 
 @dataclass
@@ -156,13 +219,14 @@ class MotionMonitor:
         self.state = state
         return MotionUpdate(state, changed)
 
-    def update(self, stamp, parts, joints=None, unjudged=()):
+    def update(self, stamp, parts, joints=None, unjudged=(), epsilons=None):
         """
         Feed one valid frame of {body part: Pose}; return the resulting state.
 
         With ``joints`` (the frame's (15, 3) skeleton) stillness is judged on each part's
-        joints; without, on the parts' poses (positions and orientations). Parts in
-        ``unjudged`` (hidden from the camera, core/occlusion.py) count as not still.
+        joints, each within its own threshold when ``epsilons`` (15,) are given
+        (joint_epsilons); without, on the parts' poses (positions and orientations). Parts
+        in ``unjudged`` (hidden from the camera, core/occlusion.py) count as not still.
         """
         if self._last_valid_stamp is not None and stamp < self._last_valid_stamp:
             raise ValueError(f'timestamp {stamp:.3f} is before the last one '
@@ -176,7 +240,9 @@ class MotionMonitor:
         else:
             joints = np.asarray(joints, dtype=float)
             for part, detector in self.joint_detectors.items():
-                detector.add(stamp, joints[[JOINT_INDEX[name] for name in PART_JOINTS[part]]])
+                rows = [JOINT_INDEX[name] for name in PART_JOINTS[part]]
+                detector.add(stamp, joints[rows],
+                             None if epsilons is None else np.asarray(epsilons)[rows])
             detectors = self.joint_detectors.values()
         still = not unjudged and all(detector.is_stopped() for detector in detectors)
         if not still and self.state != MOVING:

@@ -26,7 +26,7 @@ from baxter_dressing.core.body import (
     BODY_PARTS, body_parts_from_skeleton, SKELETON_JOINTS, SkeletonError, split_tracked,
     transform_joints)
 from baxter_dressing.core.geometry import quaternion_from_matrix
-from baxter_dressing.core.motion import LOST, MotionMonitor
+from baxter_dressing.core.motion import DepthNoise, joint_epsilons, LOST, MotionMonitor
 from baxter_dressing.core.occlusion import OcclusionFiller
 from baxter_dressing.core.occupancy import occupancy_voxels
 from baxter_dressing.core.records import (
@@ -104,6 +104,15 @@ class Vision(GuardedNode):
         epsilon = declare(self, 'epsilon', 0.04,
                           'Largest position change (m) over gamma that still counts as still',
                           low=0.001, high=1.0)
+        depth_noise = declare(self, 'depth_noise', [0.0012, 0.0019, 0.4],
+                              "The camera's axial noise a + b (Z - z0)^2 (m) on a joint at "
+                              'depth Z: a, b, z0 (the Kinect: Nguyen et al. 2012)')
+        tracker_jitter = declare(self, 'tracker_jitter', 0.003,
+                                 "The skeleton tracker's own noise on a joint coordinate (m)",
+                                 low=0.0, high=0.5)
+        noise_sigmas = declare(self, 'noise_sigmas', 6.0,
+                               "A joint's stillness threshold is at least this many standard "
+                               'deviations of its noise (0: epsilon alone)', low=0.0, high=100.0)
         lost_frames = declare(self, 'lost_after_frames', 5,
                               'Consecutive frames without a valid person before lost',
                               low=1, high=1000)
@@ -144,6 +153,14 @@ class Vision(GuardedNode):
                                'max_age and clock_jump must be positive')
         self.kinect_translation = np.array(translation, dtype=float)
         self.kinect_quaternion = quaternion_from_matrix(rotation_from_rpy(*rpy))
+        self.kinect_axis = rotation_from_rpy(*rpy)[:, 0]  # out of the lens, in base
+        self.epsilon = epsilon
+        try:
+            if len(depth_noise) != 3:
+                raise ValueError('depth_noise needs three numbers (a, b, z0)')
+            self.noise = DepthNoise(*depth_noise, tracker_jitter, noise_sigmas)
+        except ValueError as error:
+            raise StartupError(f'depth_noise, tracker_jitter, noise_sigmas: {error}')
         # Stillness from each part's joints (core/motion.py), whatever the posture.
         self.monitor = MotionMonitor(gamma, epsilon, lost_after_frames=lost_frames,
                                      lost_timeout=self.lost_timeout)
@@ -322,7 +339,10 @@ class Vision(GuardedNode):
         if frame.hidden_joints:
             self.occluded_frames += 1  # of the valid frames, as the record says
         self._note_hidden(frame)
-        update = self.monitor.update(stamp, parts, joints_base, frame.unjudged_parts)
+        update = self.monitor.update(stamp, parts, joints_base, frame.unjudged_parts,
+                                     joint_epsilons(joints_base, self.kinect_translation,
+                                                    self.kinect_axis, self.epsilon,
+                                                    self.noise))
         self._apply(update)
         header = message.header
         header.frame_id = self.base_frame
