@@ -251,8 +251,9 @@ def test_a_node_that_cannot_start_ends_the_bringup_with_the_reason(tmp_path, map
     {'arms': 'bent'},
     {'arms': 'hanging'},
     {'arms': 'crossed'},
-    {'arms': 'bent', 'heading_degrees': 143, 'start': [1.05, -0.5]}],
-    ids=['bent', 'hanging', 'crossed', 'turned'])
+    {'arms': 'bent', 'heading_degrees': 143, 'start': [1.05, -0.5]},
+    {'arms': 'hanging', 'heading_degrees': 0, 'start': [1.2, 0.0]}],
+    ids=['bent', 'hanging', 'crossed', 'turned', 'back to the robot'])
 def test_backpack_both_straps_end_on_the_shoulders(tmp_path, maps, person):
     """
     The four-goal backpack: each hand through its strap, both straps on the shoulders.
@@ -264,8 +265,8 @@ def test_backpack_both_straps_end_on_the_shoulders(tmp_path, maps, person):
     hanging arm's hand swung on past the loop into the wrist (2 of 5 runs); the gripper now
     points down at 45 degrees, with the wrist above and behind the loop.
     """
-    person = profile(tmp_path, name='backpack_person', **person)
-    code, report, output = episode(tmp_path, maps, '--profile', person,
+    path = profile(tmp_path, name='backpack_person', **person)
+    code, report, output = episode(tmp_path, maps, '--profile', path,
                                    '--template', 'backpack', '--limits', 'none')
     assert code == 0 and report['success'], report
     assert report['garment_worn'] is True, report
@@ -275,6 +276,9 @@ def test_backpack_both_straps_end_on_the_shoulders(tmp_path, maps, person):
     log = (output / 'logs' / 'arm_sim.log').read_text()
     assert 'arm touching the person' not in log
     assert 'right strap threaded' in log and 'left strap on_shoulder' in log
+    if person.get('heading_degrees') == 0:  # no place on the map: asked to face the robot
+        assert any('I can only reach you from the front. Please turn 180 degrees' in line
+                   for line in report['transcript']), report['transcript']
 
 
 def test_a_strap_is_brought_over_a_hand_that_cannot_come_forward(tmp_path, maps):

@@ -954,3 +954,75 @@ def test_a_map_being_made_is_waited_for_though_the_heartbeats_lapse():
     assert not commands_of(commands, RequestMap)
     (ask,) = commands_of(commands, AskUser)
     assert (ask.request.body_part, ask.request.reason) == ('right_arm', 'Your arm is in my way.')
+
+
+def empty_start(heading_angle, now=0.0):
+    """Return an executive begun with no place on the map, the person turned so."""
+    executive = Executive()
+    parts = person_parts(1.3, 0.0, heading_angle=heading_angle)
+    executive.handle(BodyParts(now, parts))
+    executive.handle(Motion(now, 'stopped'))
+    commands = executive.handle(Start(now, 'u', HAT, FeasibleSet('head', [], 0.05), [], 'e',
+                                      'their body is in the way of every approach'))
+    return executive, commands
+
+
+@pytest.mark.parametrize('heading_degrees, action, amount', [
+    (90.0, 'turn_left', 90.0), (-60.0, 'turn_right', 120.0), (10.0, 'turn_left', 170.0)])
+def test_a_person_turned_away_with_no_place_on_the_map_is_asked_to_face_the_robot(
+        heading_degrees, action, amount):
+    """No place on the map and turned away: asked to turn and face the robot, first."""
+    executive, commands = empty_start(math.radians(heading_degrees))
+    (ask,) = commands_of(commands, AskUser)
+    assert (ask.request.action, ask.request.amount) == (action, pytest.approx(amount, abs=1))
+    assert ask.request.text.startswith('I can only reach you from the front. Please turn ')
+    assert not commands_of(commands, Finished)
+
+
+def test_the_turn_is_asked_once_the_person_is_still():
+    """Begun while the person moves, the turn waits for them to be still, as any request."""
+    executive = Executive()
+    executive.handle(BodyParts(0.0, person_parts(1.3, 0.0, heading_angle=math.pi / 2)))
+    executive.handle(Motion(0.0, 'moving'))
+    commands = executive.handle(Start(0.0, 'u', HAT, FeasibleSet('head', [], 0.05), [], 'e',
+                                      'an empty map'))
+    assert not commands_of(commands, AskUser) and not commands_of(commands, Finished)
+    executive.handle(BodyParts(0.5, person_parts(1.3, 0.0, heading_angle=math.pi / 2)))
+    (ask,) = commands_of(executive.handle(Motion(0.5, 'stopped')), AskUser)
+    assert ask.request.action == 'turn_left'
+
+
+def test_a_person_facing_the_robot_with_no_place_on_the_map_ends_the_episode():
+    """Facing the robot already, an empty map ends the episode at once, with its reason."""
+    executive, commands = empty_start(math.pi - 0.3)
+    (finished,) = commands_of(commands, Finished)
+    assert not finished.report.success
+    assert finished.report.reason == ('no reachability map: their body is in the way of '
+                                      'every approach')
+    assert not commands_of(commands, AskUser)
+
+
+def test_a_person_who_turned_to_face_the_robot_is_mapped_again():
+    """Backpack, side-on, no place on the map: asked to turn, then the map is asked again."""
+    backpack = load_template(pathlib.Path(__file__).resolve().parents[1]
+                             / 'config/templates/backpack.yaml')
+    executive = Executive()
+    # The hands come a frame after the body parts (with the joints), as in vision.
+    executive.handle(BodyParts(0.0, person_parts(1.3, 0.0, heading_angle=math.pi / 2)))
+    executive.handle(Motion(0.0, 'stopped'))
+    commands = executive.handle(Start(0.0, 'u', backpack, FeasibleSet('torso', [], 0.05), [],
+                                      'e', 'their body is in the way of every approach'))
+    assert not commands_of(commands, AskUser)  # not before the hands are seen
+    executive.handle(BodyParts(0.1, person_points(1.3, 0.0, heading_angle=math.pi / 2)))
+    (ask,) = commands_of(executive.handle(Tick(0.1)), AskUser)
+    assert ask.request.action == 'turn_left' and ask.request.amount == 90.0
+    turned = person_points(1.3, 0.0, heading_angle=math.pi)
+    record = VerdictRecord(ask.request.id, 'complied',
+                           {name: pose for name, pose in turned.items() if name in BODY_PARTS},
+                           {}, 5.0)
+    commands = executive.handle(Verdict(5.0, record))
+    commands += executive.handle(BodyParts(5.0, turned))
+    commands += executive.handle(Motion(5.0, 'stopped'))
+    commands += executive.handle(Tick(5.05))
+    assert commands_of(commands, RequestMap), [getattr(c, 'text', c) for c in commands]
+    assert not commands_of(commands, Finished)

@@ -31,20 +31,21 @@ jumps back (a restarted simulator) ends the episode.
 
 from collections import deque
 from dataclasses import dataclass, field, replace
+import math
 import random
 
 from baxter_dressing.core.actions import (
     dimension_value, expectations_for, how_missed, misunderstanding, MotionRequest, progress)
-from baxter_dressing.core.body import ARM_POINTS, BODY_PARTS, HAND_POINTS
+from baxter_dressing.core.body import ARM_POINTS, BODY_PARTS, HAND_POINTS, heading
 from baxter_dressing.core.constraints import (
     active_constraints, apply_evidence, Evidence, evidence_from_verdict)
-from baxter_dressing.core.geometry import matrix_from_quaternion
+from baxter_dressing.core.geometry import matrix_from_quaternion, wrap_angle
 from baxter_dressing.core.motion import LOST, MOVING, STOPPED
 from baxter_dressing.core.records import (
     EpisodeReportRecord, ExpectationRecord, RequestRecord, VerdictRecord)
 from baxter_dressing.core.repositioning import plan_interactions, select_pose
 from baxter_dressing.core.speech import (
-    ARM_IN_THE_WAY, ASK_AGAIN, CANNOT_REACH, request_sentence, SAY_DIFFERENTLY,
+    ARM_IN_THE_WAY, ASK_AGAIN, CANNOT_REACH, FACE_ME, request_sentence, SAY_DIFFERENTLY,
     TRY_ANOTHER_PLACE)
 from baxter_dressing.core.templates import instantiate_goal, MissingPointError
 import numpy as np
@@ -66,6 +67,9 @@ FINAL_STATES = (SUCCEEDED, FAILED)
 MISSED_WORDS = {'short': 'The person stopped short of where I asked',
                 'past': 'The person went past where I asked',
                 'off': 'The person stopped away from where I asked'}
+# Degrees: a person turned further than this from facing the robot, for whom no place is
+# on the map (a garment worn on the front, their back to the arm), is asked to face it.
+FACE_TURN_DEGREES = 30.0
 # Poses set aside in one repositioning because no axis of the move exceeds the tolerance.
 MAX_UNASKABLE_POSES = 20
 # Frames with the hand seen, at least, before a step's hand is judged not to have passed
@@ -201,6 +205,7 @@ class Start:
     feasible: object
     constraints: list = field(default_factory=list)
     episode_id: str = 'episode'
+    map_detail: str = ''  # why the feasible set is empty, when it is
 
 
 @dataclass
@@ -439,6 +444,7 @@ class Executive:
         self.episode_id = ''
         self.goal_index = 0
         self.started = 0.0
+        self.face_first = None  # begun with no place on the map: why, until acted on
         self.pending_requests = []
         self.current_request = None
         self.request_start_parts = None
@@ -527,7 +533,36 @@ class Executive:
         self._wait_for_still()
         self._say(commands, f'Episode {event.episode_id}: {event.template.name} for user '
                             f'{event.user_id} ({len(self.constraints)} known constraints).')
+        if not len(self.feasible.positions):
+            self.face_first = event.map_detail or 'an empty map'  # asked once still
         self._try_plan(commands)
+
+    def _face_the_robot(self, commands, detail):
+        """
+        Begin with no place on the map: ask a person turned away to face the robot, or end.
+
+        The map is made for the person as they stand: turned side-on or away, their body is
+        between the arm and the goals of a garment worn on the front, and no place is good.
+        Turned to face the robot, the goal points have moved since the map, and the first
+        goal out of reach asks for the map again (_map_again).
+        """
+        turn = self._turn_to_face()
+        if turn is None:
+            self._finish(commands, False, f'no reachability map: {detail}')
+            return
+        self._say(commands, f'No place on the map ({detail}); the person faces '
+                            f'{abs(turn):.0f} degrees away from me.')
+        action = 'turn_left' if turn > 0.0 else 'turn_right'
+        self._ask(commands, MotionRequest(action, 'torso', float(round(abs(turn)))), FACE_ME)
+
+    def _turn_to_face(self):
+        """Return the degrees (left positive) the torso turns to face the robot, or None."""
+        torso = (self.parts or {}).get('torso')
+        if torso is None:
+            return None
+        x, y = np.asarray(torso.position, dtype=float)[:2]
+        turn = math.degrees(wrap_angle(math.atan2(-y, -x) - heading(torso)))
+        return turn if abs(turn) >= FACE_TURN_DEGREES else None
 
     def _on_nodealive(self, event, commands):
         if event.name in self.config.supervised_nodes:
@@ -538,6 +573,13 @@ class Executive:
         self.parts_stamp = event.stamp
         if self.map_shape is None and self.template is not None:
             self.map_shape = self._shape()  # the episode began before the person was seen
+        elif self.map_shape is not None and self.counts['interactions'] == 0:
+            # Points vision had not placed yet when the episode began (the hands come with
+            # the joints): as first seen, before anything was asked. Without them a turn
+            # asked for later would not count as a change of shape, and no map be asked.
+            shape = self._shape() or {}
+            self.map_shape.update({name: point for name, point in shape.items()
+                                   if name not in self.map_shape})
         check = self.step_through
         if (self.state == REQUESTING and check is not None and check.hand in event.parts
                 and check.hand not in event.hidden):
@@ -968,6 +1010,12 @@ class Executive:
             return
         if self.retry_after is not None and self.clock < self.retry_after:
             return
+        if self.face_first is not None:
+            if any(goal.point not in self.parts for goal in self.template.goals):
+                return  # the hands come with the joints: the map's shape needs them first
+            detail, self.face_first = self.face_first, None
+            self._face_the_robot(commands, detail)
+            return
         try:
             goal = instantiate_goal(self._goal_spec(), self.parts)
         except MissingPointError as error:
@@ -983,6 +1031,8 @@ class Executive:
             # that holds it (population person_098, begun after a move cut short).
             self._say(commands, f'Not every step of the {self.template.name} can be '
                                 f'reached from here.')
+            if not len(self.feasible.positions) and self._map_again(commands, CANNOT_REACH):
+                return  # begun with no place on the map, turned since: mapped again
             self._reposition(commands, CANNOT_REACH)
             return
         self.retry_after = None

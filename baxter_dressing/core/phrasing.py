@@ -18,7 +18,7 @@ a known sentence) gives None: the caller then says the record's own text, in Eng
 
 from baxter_dressing.core.actions import MotionRequest, ROTATIONS
 from baxter_dressing.core.speech import (
-    ARM_IN_THE_WAY, ASK_AGAIN, CANNOT_REACH, request_sentence, SAY_DIFFERENTLY,
+    ARM_IN_THE_WAY, ASK_AGAIN, CANNOT_REACH, FACE_ME, request_sentence, SAY_DIFFERENTLY,
     TRY_ANOTHER_PLACE)
 
 LANGUAGES = ('en', 'de', 'fr', 'es')
@@ -37,6 +37,9 @@ KNOWN_SENTENCES = {
                       'es': 'Se lo dir\u00e9 de otra manera.'},
     ARM_IN_THE_WAY: {'de': 'Ihr Arm ist mir im Weg.', 'fr': 'Votre bras me g\u00eane.',
                      'es': 'Su brazo me estorba.'},
+    FACE_ME: {'de': 'Ich erreiche Sie nur von vorn.',
+              'fr': 'Je ne peux vous atteindre que de face.',
+              'es': 'Solo le alcanzo de frente.'},
     'Please put your right hand through the strap I am holding.': {
         'de': 'Bitte stecken Sie Ihre rechte Hand durch den Riemen, den ich halte.',
         'fr': 'Veuillez passer votre main droite dans la bretelle que je tiens.',

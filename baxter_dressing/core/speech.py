@@ -8,6 +8,7 @@ TRY_ANOTHER_PLACE = 'Thank you. Let us try another place.'
 ASK_AGAIN = 'Let me ask again.'
 SAY_DIFFERENTLY = 'Let me say it differently.'
 ARM_IN_THE_WAY = 'Your arm is in my way.'
+FACE_ME = 'I can only reach you from the front.'
 
 PART_NAMES = {'head': 'head', 'torso': 'body', 'left_arm': 'left arm', 'right_arm': 'right arm'}
 

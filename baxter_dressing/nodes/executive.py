@@ -443,10 +443,8 @@ class ExecutiveNode(GuardedNode):
                 # Asked again from on_tick (the person may be seen soon) until the deadline.
                 self._complaints.warn('map', f'no reachability map yet: {self.map_detail}')
                 return
-            self.map_request = None  # a map for a person seen, with nowhere to reach: final
-            self._publish_state('failed')
-            self._fail_before_start(f'no reachability map: {self.map_detail}')
-            return
+            # A map for a person seen, with nowhere to reach: the executive ends the episode
+            # with the reason, or first asks a person turned away to face the robot.
         if not self._constraints_known():
             # What the person taught earlier episodes must be known before the first pose
             # is chosen: constraint_kb (its latched /constraints) may start after the map
@@ -495,7 +493,8 @@ class ExecutiveNode(GuardedNode):
             'template': self.template.name, 'goals_total': len(self.template.goals),
             'started': time.time()})
         self.dispatch(Start(self.now(), self.user_id, self.template, feasible, constraints,
-                            self.episode_id))
+                            self.episode_id,
+                            '' if record.positions else record.detail or 'an empty map'))
 
     def _with_pending_evidence(self, constraints):
         """Return ``constraints`` with this user's unacknowledged evidence applied, in order."""
