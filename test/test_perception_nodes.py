@@ -35,8 +35,10 @@ class Perception:
             node.create_subscription(PoseArray, 'user/body_parts', self.parts.append, SENSOR)
             self.requests = node.create_publisher(String, 'user/request', RELIABLE)
             self.expectations = node.create_publisher(String, 'vision/expectation', RELIABLE)
+            # The motion state is latched; the body parts stream may match a moment later.
             assert self.client.spin_until(
-                lambda: self.motion and self.motion[-1] == 'stopped', 20), self.logs()
+                lambda: self.motion and self.motion[-1] == 'stopped' and self.parts,
+                20), self.logs()
         except BaseException:
             self.close()
             raise
