@@ -103,6 +103,10 @@ def record_corpus():
         ('status future id', record('trajectory_status', trajectory_id='99999999999.5',
                                     status='succeeded')),
         ('constraints path user', record('constraints', user_id='../x', constraints=[])),
+        # Well formed, for another user: it once took the place of this user's (latched, sent
+        # once), and the next episode waited for constraints that never came.
+        ('constraints another user', record('constraints', user_id='someone_else',
+                                            constraints=[])),
         ('hat far', record('hat', state='on_head', position=[1e9, 0.0, 0.0])),
         ('safety NaN', '{"schema": "baxter_dressing/safety/1", "trajectory_id": "1.0", '
                        '"min_distance": NaN}'),

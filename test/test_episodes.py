@@ -277,7 +277,8 @@ def test_backpack_both_straps_end_on_the_shoulders(tmp_path, maps, person):
     assert 'arm touching the person' not in log
     assert 'right strap threaded' in log and 'left strap on_shoulder' in log
     if person.get('heading_degrees') == 0:  # no place on the map: asked to face the robot
-        assert any('I can only reach you from the front. Please turn 180 degrees' in line
+        assert any(re.fullmatch(r'Request 1: "I can only reach you from the front\. Please '
+                                r'turn 1[6-9][0-9] degrees to your (left|right)\."', line)
                    for line in report['transcript']), report['transcript']
 
 

@@ -75,7 +75,7 @@ def decodes_or_refuses(text):
 def test_corpus_is_refused_with_a_reason(name, text):
     """Every text of the corpus is refused with a RecordError saying why (or is harmless)."""
     if name in ('verdict unknown id', 'status future id', 'plan short start',
-                'map unknown template'):
+                'map unknown template', 'constraints another user'):
         assert decodes_or_refuses(text) == 'ok'  # valid records; their receivers refuse them
         return
     with pytest.raises(RecordError) as refusal:

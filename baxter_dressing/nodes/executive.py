@@ -202,7 +202,8 @@ class ExecutiveNode(GuardedNode):
         self.map_request = None
         self.map_requested_at = 0.0
         self.map_started_at = 0.0
-        self.constraints_record = None
+        self.constraints_record = None  # this user's, from constraint_kb
+        self.other_constraints = None  # the last of another user's
         self.constraints_behind = False
         self.min_distance = None
         self.contacts = set()
@@ -450,8 +451,8 @@ class ExecutiveNode(GuardedNode):
             # is chosen: constraint_kb (its latched /constraints) may start after the map
             # arrives. The episode starts when they come, or fails at the map's deadline.
             self.map_waiting = record
-            served = (f' (it serves {self.constraints_record.user_id!r})'
-                      if self.constraints_record is not None else '')
+            served = (f' (it serves {self.other_constraints.user_id!r})'
+                      if self.other_constraints is not None else '')
             self.map_detail = (f'the map came, but no constraints of user {self.user_id!r} '
                                f'from constraint_kb yet{served}')
             return
@@ -637,7 +638,9 @@ class ExecutiveNode(GuardedNode):
         if record is None:
             return
         if record.user_id != self.user_id:
-            self.constraints_record = record  # named when an episode waits for the user's
+            # Another user's (a knowledge base serving someone else, or a stray publisher):
+            # named when an episode waits for this user's, never in place of them.
+            self.other_constraints = record
             return
         self.constraints_record = record
         if self.map_waiting is not None and self.map_request is not None:
