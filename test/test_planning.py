@@ -167,6 +167,22 @@ def test_reachability_map_and_its_cache(scene, tmp_path):
     assert load_cached(tmp_path, 'missing', signature) is None
 
 
+def test_a_map_is_abandoned_when_asked_to_stop(scene):
+    """stop() true before a cell: no map (None), at once, for a node shutting down."""
+    joints = person(1.3)
+    parts = body_parts_from_skeleton(joints)
+    grid = Grid(0.6, 1.2, -0.2, 0.2, 0.1)
+    asked = []
+
+    def stop():
+        asked.append(True)
+        return len(asked) > 3
+    feasible, statistics = build_map(scene, HAT, parts, occupancy_voxels(joints, 0.05), 0.05,
+                                     grid, np.random.default_rng(0), stop=stop)
+    assert feasible is None and statistics['stopped'] and len(asked) == 4
+    assert statistics['cells'] == 35
+
+
 def shape(anchor_z=0.585, extent=(-0.2, -0.3, -1.5, 0.2, 0.3, 0.1), **points):
     """Return a person's signature in the form person_signature gives it."""
     signature = {'anchor_z': anchor_z, 'extent': list(extent)}

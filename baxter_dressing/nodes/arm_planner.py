@@ -379,7 +379,10 @@ class ArmPlanner(GuardedNode):
         if not cached:
             feasible, statistics = build_map(self.scene, template, parts, voxels,
                                              self.voxel_size, self.grid, self.rng,
-                                             self.map_ik_attempts)
+                                             self.map_ik_attempts,
+                                             stop=lambda: self._stopping)
+            if feasible is None:
+                return  # the node is stopping: the map is left unmade and uncached
             seconds = statistics['seconds']
             try:
                 save_cached(self.cache_dir, key, signature, feasible, statistics,

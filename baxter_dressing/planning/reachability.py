@@ -115,8 +115,14 @@ def cache_key(urdf_text, template_text, grid, scene_settings=None):
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
-def build_map(scene, template, parts, voxels, voxel_size, grid, rng, ik_attempts=20):
-    """Return (FeasibleSet, statistics) for ``template`` and this person."""
+def build_map(scene, template, parts, voxels, voxel_size, grid, rng, ik_attempts=20,
+              stop=None):
+    """
+    Return (FeasibleSet, statistics) for ``template`` and this person.
+
+    ``stop()`` is asked before each cell: True abandons the map, which returns (None,
+    statistics), so that a node shutting down does not wait for seconds of IK.
+    """
     began = time.perf_counter()
     anchor = np.asarray(parts[template.anchor_part].position)
     voxels = np.asarray(voxels).reshape(-1, 3)
@@ -127,6 +133,10 @@ def build_map(scene, template, parts, voxels, voxel_size, grid, rng, ik_attempts
     found = {}
     scene.set_person_voxels(voxels, voxel_size, head=parts['head'].position)
     for cell in cells:
+        if stop is not None and stop():
+            scene.move_person((0.0, 0.0, 0.0))
+            return None, {'cells': len(cells), 'feasible': len(feasible), 'stopped': True,
+                          'seconds': time.perf_counter() - began}
         offset = cell - anchor
         moved = {name: pose.translated(offset) for name, pose in parts.items()}
         scene.move_person(offset)
