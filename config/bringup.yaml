@@ -51,6 +51,7 @@ arguments:
   reachability_cache: [[arm_planner, reachability_cache]]
   tracking_loss_after_motion: [[skeleton_publisher, tracking_loss_after_motion]]
   occlusion: [[skeleton_publisher, occlusion]]
+  untracked_joints: [[skeleton_publisher, untracked_joints]]
   auto_start: [[executive, auto_start]]   # ros2 launch: start once the person is seen
   web_port: [[caregiver_web, port]]
   web_host: [[caregiver_web, host]]
@@ -78,6 +79,7 @@ argument_types:
   reachability_cache: [string, 'folder of cached reachability maps']
   tracking_loss_after_motion: [double, 'lose tracking this long after the arm first moves']
   occlusion: [bool, 'the simulated Kinect loses the joints behind the arm and the garment']
+  untracked_joints: [string, 'joints the simulated tracker never reports, comma-separated']
   auto_start: [bool, 'start an episode as soon as the person is seen']
   web_port: [integer, 'TCP port of the caregiver page']
   web_host: [string, 'address of the caregiver page (not localhost: needs web_token)']

@@ -22,3 +22,7 @@ skeleton_publisher:
     # default: from the head-mounted camera the arm, halted in front of the person, hides up
     # to 11 of the 15 joints, and the episode then waits until it times out (docs/interfaces.md).
     occlusion: false
+    # Joints never reported (NaN), comma-separated, as from a tracker in a seated or
+    # upper-body mode: "left_knee,left_foot,right_knee,right_foot"; vision places legs never
+    # seen (vision's estimate_unseen_legs).
+    untracked_joints: ''

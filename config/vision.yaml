@@ -37,3 +37,9 @@ vision:
     # than this (s) it is reported stale. A part with none of its joints seen is judged on
     # the rest of the body while at least 5 of the 15 joints are seen (core/occlusion.py).
     occlusion_hold: 1.0
+    # Knees and feet never seen (a tracker in a seated or upper-body mode, feet below the
+    # camera's view) are placed from the hips standing on the floor, floor_z in base_frame
+    # (Baxter's base is 0.93 m above the floor), and reported estimated on /user/occlusion.
+    # false: a frame with a joint never seen is rejected (the person stays lost).
+    estimate_unseen_legs: true
+    floor_z: -0.93

@@ -146,6 +146,16 @@ def test_wheelchair_user_is_dressed(tmp_path, maps):
             assert constraint.value == pytest.approx(TRUTH[key], abs=0.03)
 
 
+def test_a_tracker_that_never_reports_the_legs_dresses_the_seated_user(tmp_path, maps):
+    """An upper-body tracker: vision places the legs, and the seated user is dressed."""
+    legs = 'left_knee,left_foot,right_knee,right_foot'
+    code, report, output = episode(tmp_path, maps, '--profile', 'wheelchair_175',
+                                   '--limits', 'none', '--untracked-joints', legs)
+    assert_dressed_without_contact(code, report, output)
+    assert 'never seen by the camera: left_knee, left_foot, right_knee, right_foot' in (
+        output / 'logs' / 'vision.log').read_text()
+
+
 def test_case_d_two_limitations(tmp_path, maps):
     """D: head.x > 0.9 and head.y > -0.2; what is learned is true, and the hat goes on."""
     _, output = discover(tmp_path, maps, 'head.x > 0.9; head.y > -0.2')

@@ -4,11 +4,13 @@
 import math
 
 from baxter_dressing.core.body import (
-    body_parts_from_skeleton, JOINT_INDEX, SkeletonError, split_tracked)
+    body_parts_from_skeleton, estimate_legs, JOINT_INDEX, LEG_JOINTS, SkeletonError,
+    split_tracked)
 from baxter_dressing.core.motion import MotionMonitor, MOVING, STOPPED
 from baxter_dressing.core.occlusion import OcclusionFiller
 from baxter_dressing.robot_model import NEUTRAL_POSITIONS, right_arm_capsules, tip_position
-from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
+from baxter_dressing.sim.human_model import (
+    BASE_HEIGHT, local_skeleton, shape_arms, skeleton_in_base)
 from baxter_dressing.sim.occlusion import hidden_joints
 import numpy as np
 import pytest
@@ -91,6 +93,64 @@ def test_a_joint_never_seen_cannot_be_placed():
     filler.reset()
     with pytest.raises(SkeletonError, match='not seen since tracking began: head'):
         filler.fill(0.1, *split_tracked(hide(person(), 'head')))
+
+
+LEGS = tuple(JOINT_INDEX[name] for name in LEG_JOINTS)
+
+
+@pytest.mark.parametrize('height, posture', [(1.45, 'standing'), (1.62, 'standing'),
+                                             (2.0, 'standing'), (1.55, 'seated'),
+                                             (1.75, 'seated'), (1.95, 'seated')])
+@pytest.mark.parametrize('heading', [math.pi, math.pi / 2, 2.5])
+def test_legs_never_seen_are_placed_near_where_the_simulated_people_have_them(
+        height, posture, heading):
+    """Standing and seated people of any stature and heading: knees and feet within 3 cm."""
+    truth = skeleton_in_base(shape_arms(local_skeleton(height, posture), 'hanging'),
+                             (0.9, -0.1), heading)
+    placed = estimate_legs(hide(truth, *LEG_JOINTS), LEG_JOINTS, floor_z=-BASE_HEIGHT)
+    errors = np.linalg.norm(placed[list(LEGS)] - truth[list(LEGS)], axis=1)
+    assert errors.max() < 0.03, dict(zip(LEG_JOINTS, errors.round(3)))
+    assert np.allclose(np.delete(placed, LEGS, axis=0), np.delete(truth, LEGS, axis=0))
+    body_parts_from_skeleton(placed)  # a valid skeleton: bones apart, near the torso
+
+
+def test_a_seen_knee_or_foot_is_kept_and_the_other_placed_from_it():
+    """A foot seen places the knee on the two-link bend; a knee seen puts the foot below it."""
+    truth = skeleton_in_base(local_skeleton(1.75, 'seated'), (0.9, 0.0), math.pi)
+    knee, foot = JOINT_INDEX['left_knee'], JOINT_INDEX['left_foot']
+    no_knee = estimate_legs(truth, ('left_knee',), floor_z=-BASE_HEIGHT)
+    assert np.allclose(no_knee[foot], truth[foot])
+    # The simulated seated person's shank reaches the floor, 7 cm longer than a shank.
+    assert np.linalg.norm(no_knee[knee] - truth[knee]) < 0.08
+    no_foot = estimate_legs(truth, ('left_foot',), floor_z=-BASE_HEIGHT)
+    assert np.allclose(no_foot[knee], truth[knee])
+    assert np.linalg.norm(no_foot[foot] - truth[foot]) < 0.03
+    with pytest.raises(ValueError, match='only leg joints'):
+        estimate_legs(truth, ('left_hip',), floor_z=-BASE_HEIGHT)
+
+
+def test_legs_never_seen_are_estimated_when_the_floor_is_known():
+    """An upper-body tracker: frames pass with the legs estimated, never stale; the rest held."""
+    filler = OcclusionFiller(hold=1.0, floor_z=-BASE_HEIGHT)
+    upper_body = hide(person(), *LEG_JOINTS)
+    frame = filler.fill(0.0, *split_tracked(upper_body))
+    assert frame.estimated_joints == LEG_JOINTS and frame.unjudged_parts == ()
+    assert np.isfinite(frame.joints).all()
+    filler.accept(0.0, frame)
+    later = filler.fill(5.0, *split_tracked(hide(person(0.95), *LEG_JOINTS)))
+    assert later.stale_joints == () and later.estimated_joints == LEG_JOINTS
+    knee = JOINT_INDEX['right_knee']
+    assert np.isclose(later.joints[knee, 0] - frame.joints[knee, 0], 0.05)  # with the hips
+    # Once a knee is seen, it is held where last seen like any joint, not estimated again.
+    filler.accept(5.0, filler.fill(5.0, *split_tracked(hide(person(), 'left_foot'))))
+    held = filler.fill(5.1, *split_tracked(hide(person(1.2), *LEG_JOINTS)))
+    assert held.estimated_joints == ('left_foot',)
+    assert np.allclose(held.joints[knee], person()[knee])
+    with pytest.raises(SkeletonError, match='hips must|right_hip'):
+        OcclusionFiller(hold=1.0, floor_z=-BASE_HEIGHT).fill(
+            0.0, *split_tracked(hide(person(), 'right_hip', 'left_foot')))
+    with pytest.raises(SkeletonError, match='left_foot'):  # the floor unknown: as before
+        OcclusionFiller(hold=1.0).fill(0.0, *split_tracked(hide(person(), 'left_foot')))
 
 
 def test_nothing_is_remembered_until_accepted():

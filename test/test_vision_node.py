@@ -227,6 +227,35 @@ def test_partial_skeletons_hidden_joints_held_a_hidden_part_halts(vision):
     assert vision.process.alive()
 
 
+def test_a_tracker_that_never_reports_the_legs_is_followed(vision):
+    """Knees and feet never seen (an upper-body tracker): stopped, the legs on the floor."""
+    joints = []
+    vision.client.node.create_subscription(PoseArray, 'user/joints', joints.append, SENSOR)
+    legs = ('left_knee', 'left_foot', 'right_knee', 'right_foot')
+    for _ in range(24):
+        vision.send(hidden(kinect_joints(1.2), *legs))
+    assert vision.client.spin_until(lambda: vision.motion[-1] == 'stopped', 2), \
+        vision.process.log()[-3000:]
+    assert vision.client.spin_until(
+        lambda: vision.occlusion and vision.occlusion[-1].estimated_joints == list(legs), 2)
+    truth = skeleton_in_base(local_skeleton(1.62), (1.2, 0.0), math.pi)
+    placed = np.array([(p.position.x, p.position.y, p.position.z) for p in joints[-1].poses])
+    rows = [SKELETON_JOINTS.index(name) for name in legs]
+    assert np.abs(placed[rows] - truth[rows]).max() < 0.03
+    assert 'never seen by the camera: left_knee, left_foot, right_knee, right_foot' in \
+        vision.process.log()
+    for _ in range(5):  # a hip never seen cannot be placed: as good as nobody tracked
+        vision.send(hidden(kinect_joints(1.2), 'left_hip', *legs))
+    assert vision.motion[-1] == 'stopped'  # the left hip was seen: held where it was
+    for _ in range(3):
+        vision.send(hidden(kinect_joints(1.2), *SKELETON_JOINTS))
+    assert vision.client.spin_until(lambda: vision.motion[-1] == 'lost', 1)
+    for _ in range(5):  # after the person was lost, a hip must be seen again first
+        vision.send(hidden(kinect_joints(1.2), 'left_hip', *legs))
+    assert vision.motion[-1] == 'lost'
+    assert 'every joint but the legs must be seen once' in vision.process.log()
+
+
 def test_lost_when_nobody_is_tracked_or_frames_stop(vision):
     """Empty skeletons, or silence longer than lost_timeout, mean lost."""
     vision.hold(1.2, 0.5)

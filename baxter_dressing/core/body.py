@@ -100,6 +100,87 @@ def validate_skeleton(joints):
     return array
 
 
+# Joints a tracker may never see without the person being lost: the legs (a tracker in a
+# seated or upper-body mode, feet below the camera's view). The rest must be seen once.
+LEG_JOINTS = ('left_knee', 'left_foot', 'right_knee', 'right_foot')
+# Stature fractions (Drillis and Contini via Winter; ../facts): the base of the neck and
+# the hip joints above the floor standing, the thigh, the shank and the ankle's height.
+_NECK_HEIGHT, _HIP_HEIGHT, _THIGH, _SHANK, _ANKLE_HEIGHT = 0.845, 0.530, 0.245, 0.246, 0.039
+
+
+def _horizontal_unit(vector):
+    flat = np.array([vector[0], vector[1], 0.0])
+    norm = np.linalg.norm(flat)
+    return flat / norm if norm > 1e-6 else None
+
+
+def estimate_legs(joints, names, floor_z):
+    """
+    Return a copy of ``joints`` (15, 3) with the leg joints in ``names`` placed from the rest.
+
+    For joints a tracker has never seen (``LEG_JOINTS`` only): the lengths come from the
+    neck-to-hips distance (stature fractions), the person faces where their hips do, and the
+    floor is at ``floor_z`` (in the joints' frame, z up). How high the hips are over the
+    ankles, against a leg's length, says how the person stands: at 90 % of it or more
+    (standing) the thigh hangs straight down; at 80 % or less (seated: a wheelchair's seat
+    puts the hips at 53-75 % of a leg above the floor) it is horizontal, forward; between, it
+    turns from one to the other. A foot is placed below its knee on the floor (below a
+    seated person's knees the shank and the footrest down to it). A seen knee or foot is kept
+    and the other joint of the leg placed from it. Raises ValueError for a name that is not
+    a leg joint.
+    """
+    unknown = [name for name in names if name not in LEG_JOINTS]
+    if unknown:
+        raise ValueError(f'only leg joints are estimated, not {", ".join(unknown)}')
+    j = np.array(joints, dtype=float)
+    left_hip, right_hip = j[JOINT_INDEX['left_hip']], j[JOINT_INDEX['right_hip']]
+    hips = (left_hip + right_hip) / 2.0
+    stature = max(float(np.linalg.norm(j[JOINT_INDEX['neck']] - hips)), 0.05) / (
+        _NECK_HEIGHT - _HIP_HEIGHT)
+    thigh, shank = _THIGH * stature, _SHANK * stature
+    ankle_z = floor_z + _ANKLE_HEIGHT * stature
+    forward = _horizontal_unit(np.cross(left_hip - right_hip, (0.0, 0.0, 1.0)))
+    if forward is None:  # hips one above the other: face the robot's base
+        forward = _horizontal_unit(-hips)
+    if forward is None:
+        forward = np.array([-1.0, 0.0, 0.0])
+    up = np.array([0.0, 0.0, 1.0])
+    standing = (hips[2] - ankle_z) / (thigh + shank)
+    thigh_angle = 0.5 * np.pi * float(np.clip((0.9 - standing) / 0.1, 0.0, 1.0))
+    for side in ('left', 'right'):
+        hip = j[JOINT_INDEX[f'{side}_hip']]
+        knee_index, foot_index = JOINT_INDEX[f'{side}_knee'], JOINT_INDEX[f'{side}_foot']
+        knee_unseen, foot_unseen = f'{side}_knee' in names, f'{side}_foot' in names
+        if knee_unseen and foot_unseen:
+            j[knee_index] = hip + thigh * (np.sin(thigh_angle) * forward
+                                           - np.cos(thigh_angle) * up)
+        if foot_unseen:
+            knee = j[knee_index]
+            j[foot_index] = knee - max(knee[2] - ankle_z, 0.02) * up
+        elif knee_unseen:
+            j[knee_index] = _bent_knee(hip, j[foot_index], thigh, shank, forward)
+    return j
+
+
+def _bent_knee(hip, foot, thigh, shank, forward):
+    """Return the knee between a hip and a foot, bent forward (two-link, lengths kept)."""
+    along = foot - hip
+    reach = float(np.linalg.norm(along))
+    if reach < 1e-6:
+        return hip + forward * thigh
+    unit = along / reach
+    if reach >= thigh + shank or reach <= abs(thigh - shank):
+        return hip + unit * reach * thigh / (thigh + shank)
+    to_knee = (thigh ** 2 - shank ** 2 + reach ** 2) / (2.0 * reach)
+    height = np.sqrt(max(thigh ** 2 - to_knee ** 2, 0.0))
+    bend = forward - (forward @ unit) * unit
+    if np.linalg.norm(bend) < 1e-6:
+        bend = np.cross(unit, (0.0, 1.0, 0.0)) if abs(unit[1]) < 0.9 else np.cross(
+            unit, (1.0, 0.0, 0.0))
+    bend = bend / np.linalg.norm(bend)
+    return hip + to_knee * unit + height * bend
+
+
 def split_tracked(joints):
     """
     Return ((15, 3) array, tracked mask) of a frame in which hidden joints are all NaN.

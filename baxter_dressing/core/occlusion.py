@@ -15,7 +15,12 @@ al., section 4.1). A tracker reports a joint it does not see with all three coor
   halted in front of the person hides most of one side), while at least ``MIN_SEEN`` joints
   are seen; with less of the body seen it cannot be judged (vision then takes the frame
   as one without a person: lost, and the arm halts);
-- a joint never seen since tracking began cannot be placed: the frame is rejected.
+- a joint never seen since tracking began cannot be placed: the frame is rejected, unless
+  it is a knee or a foot (``LEG_JOINTS``) and the floor is known: a tracker in a seated or
+  upper-body mode never reports the legs, nor does a camera that cannot see the feet of a
+  person close to it. Those are placed from the hips each frame (core/body.py
+  ``estimate_legs``: legs standing on the floor, straight down or with the thigh forward as
+  far as the hips are low) and reported as estimated.
 
 Why a hidden part is still judged: the robot's own gripper hides the head whenever it
 holds the hat over it, and a halted arm keeps hiding it; counting the head as moving then
@@ -26,8 +31,9 @@ at its reduced speed (0.25 m/s at the gripper) with the hat first (docs/safety.m
 
 from dataclasses import dataclass, field
 
-from baxter_dressing.core.body import BODY_PARTS, JOINT_INDEX, PART_JOINTS, SKELETON_JOINTS
-from baxter_dressing.core.body import SkeletonError
+from baxter_dressing.core.body import (
+    BODY_PARTS, estimate_legs, JOINT_INDEX, LEG_JOINTS, PART_JOINTS, SKELETON_JOINTS,
+    SkeletonError)
 import numpy as np
 
 # Joints (of 15) that must be seen for a wholly hidden part to be judged on the rest.
@@ -44,17 +50,26 @@ class FilledFrame:
     stale_joints: tuple = ()     # of them, the ones hidden for longer than the hold
     unjudged_parts: tuple = ()   # parts whose stillness cannot be judged from this frame
     inferred_parts: tuple = ()   # parts wholly hidden, judged on the rest of the body
+    estimated_joints: tuple = ()  # never seen (legs only), placed from the hips
     why: dict = field(default_factory=dict)  # hidden part -> how it is judged, or why not
 
 
 class OcclusionFiller:
     """Where each joint was last seen and when; fills the hidden joints of a frame."""
 
-    def __init__(self, hold):
-        """Create a filler; a joint hidden for longer than ``hold`` s is reported stale."""
+    def __init__(self, hold, floor_z=None):
+        """
+        Create a filler; a joint hidden for longer than ``hold`` s is reported stale.
+
+        ``floor_z``: the floor's height in the frame of the joints, so that legs never seen
+        can be estimated; None rejects every frame with a joint never seen.
+        """
         if not hold > 0.0:
             raise ValueError('hold must be positive')
+        if floor_z is not None and not np.isfinite(floor_z):
+            raise ValueError('floor_z must be a finite height or None')
         self.hold = float(hold)
+        self.floor_z = None if floor_z is None else float(floor_z)
         self.reset()
 
     def reset(self):
@@ -66,19 +81,26 @@ class OcclusionFiller:
         """
         Return the FilledFrame of ``joints`` (hidden rows NaN) seen at ``stamp``.
 
-        Raises SkeletonError when a hidden joint was never seen. Nothing is remembered until
-        ``accept`` is called with the result (a frame may still fail later checks).
+        Raises SkeletonError when a hidden joint was never seen (but for the legs, which are
+        estimated when the floor is known). Nothing is remembered until ``accept`` is called
+        with the result (a frame may still fail later checks).
         """
         joints = np.asarray(joints, dtype=float)
         tracked = np.asarray(tracked, dtype=bool)
         hidden = [SKELETON_JOINTS[i] for i in np.flatnonzero(~tracked)]
         never = [name for name in hidden if not np.isfinite(self.seen_at[JOINT_INDEX[name]])]
-        if never:
+        estimable = self.floor_z is not None
+        unplaceable = [name for name in never if not (estimable and name in LEG_JOINTS)]
+        if unplaceable:
+            legs = ' (knees and feet may be: they are estimated)' if estimable else ''
             raise SkeletonError(f'not tracked and not seen since tracking began: '
-                                f'{", ".join(never)}')
+                                f'{", ".join(unplaceable)}; every joint but the legs must be '
+                                f'seen once{legs}')
         filled = np.where(tracked[:, None], joints, self.last_seen)
-        stale = tuple(name for name in hidden
-                      if stamp - self.seen_at[JOINT_INDEX[name]] > self.hold)
+        if never:
+            filled = estimate_legs(filled, never, self.floor_z)
+        stale = tuple(name for name in hidden if name not in never
+                      and stamp - self.seen_at[JOINT_INDEX[name]] > self.hold)
         seen = int(tracked.sum())
         unjudged, inferred, why = [], [], {}
         for part in BODY_PARTS:
@@ -94,7 +116,7 @@ class OcclusionFiller:
                              f'(fewer than {MIN_SEEN})')
         return FilledFrame(filled, tracked, hidden_joints=tuple(hidden), stale_joints=stale,
                            unjudged_parts=tuple(unjudged), inferred_parts=tuple(inferred),
-                           why=why)
+                           estimated_joints=tuple(never), why=why)
 
     def accept(self, stamp, frame):
         """Remember the seen joints of a frame that passed every check."""

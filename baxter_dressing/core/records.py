@@ -24,7 +24,7 @@ import math
 import re
 
 from baxter_dressing.core.actions import ACTIONS, MotionRequest
-from baxter_dressing.core.body import BODY_PARTS, SKELETON_JOINTS
+from baxter_dressing.core.body import BODY_PARTS, LEG_JOINTS, SKELETON_JOINTS
 from baxter_dressing.core.constraints import (
     Constraint, CONSTRAINT_DIMENSIONS, Evidence, EVIDENCE_KINDS, MAX_COORDINATE, MAX_COUNT,
     RELATIONS, USER_ID_PATTERN)
@@ -627,7 +627,8 @@ class OcclusionRecord:
               'unjudged_parts': _list_of(_choice(*BODY_PARTS), len(BODY_PARTS)),
               'frames': _count, 'occluded_frames': _count, 'stamp': _stamp,
               'stale_joints': _list_of(_choice(*SKELETON_JOINTS), len(SKELETON_JOINTS)),
-              'inferred_parts': _list_of(_choice(*BODY_PARTS), len(BODY_PARTS))}
+              'inferred_parts': _list_of(_choice(*BODY_PARTS), len(BODY_PARTS)),
+              'estimated_joints': _list_of(_choice(*LEG_JOINTS), len(LEG_JOINTS))}
     hidden_joints: list
     unjudged_parts: list
     frames: int = 0            # valid frames since vision started
@@ -635,6 +636,7 @@ class OcclusionRecord:
     stamp: float = 0.0
     stale_joints: list = field(default_factory=list)  # hidden for longer than the hold
     inferred_parts: list = field(default_factory=list)  # wholly hidden, judged on the rest
+    estimated_joints: list = field(default_factory=list)  # legs never seen, placed on the floor
 
 
 CAREGIVER_ACTIONS = ('set', 'delete', 'reset')

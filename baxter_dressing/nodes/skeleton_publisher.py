@@ -9,9 +9,11 @@ joints on /sim/user/skeleton for the simulated arm. A real tracker replaces this
 With ``occlusion`` the Kinect does not see joints behind the robot's right arm (from
 /robot/joint_states) or behind the garment it holds (the hat or a strap, from arm_sim's
 /sim/garment; sim/occlusion.py): they go out with all three coordinates NaN, as the
-driver contract says a tracker reports a joint it does not see.
+driver contract says a tracker reports a joint it does not see. ``untracked_joints`` are
+never reported (a tracker in a seated or upper-body mode: the knees and feet).
 """
 
+from baxter_dressing.core.body import JOINT_INDEX, SKELETON_JOINTS
 from baxter_dressing.core.constraints import parse_constraint
 from baxter_dressing.core.records import decode, GarmentRecord, RecordError, RequestRecord
 from baxter_dressing.nodes.common import (
@@ -74,6 +76,17 @@ class SkeletonPublisher(GuardedNode):
         self.occlusion = declare(self, 'occlusion', False,
                                  "Hide the joints behind the robot's arm and the garment it "
                                  'holds, as a depth camera would (reported NaN)')
+        untracked = declare(
+            self, 'untracked_joints', '',
+            'Joints the simulated tracker never reports (sent NaN), comma-separated, as a '
+            'tracker in a seated or upper-body mode never reports the legs; empty: none')
+        untracked = [name.strip() for name in untracked.split(',') if name.strip()]
+        unknown = [name for name in untracked if name not in JOINT_INDEX]
+        if unknown:
+            raise StartupError(f'untracked_joints: unknown joints {", ".join(unknown)}; the '
+                               f'joints are {", ".join(SKELETON_JOINTS)}')
+        self.untracked = np.zeros(len(SKELETON_JOINTS), dtype=bool)
+        self.untracked[[JOINT_INDEX[name] for name in untracked]] = True
         try:
             profile = load_profile(named_config(profile_name, 'users'))
             if start_override:
@@ -186,6 +199,7 @@ class SkeletonPublisher(GuardedNode):
             if hidden.any():
                 self.hidden_frames += 1
                 seen[hidden] = np.nan
+        seen[self.untracked] = np.nan
         self.skeleton_publisher.publish(joints_to_pose_array(seen, self.kinect_frame, stamp))
 
 

@@ -14,10 +14,10 @@ the last); when the clock or the stamps jump back (a restarted simulator), the h
 cleared and the person must be seen still for gamma again.
 
 A joint the tracker does not see (all three coordinates NaN) is held where it was last seen
-(core/occlusion.py); a part none of whose joints is seen is judged on the rest of the
-body; with too little of it seen the frame counts as one without a person (lost after
-``lost_after_frames``). What is hidden is
-published on /user/occlusion on every change and once a second.
+(core/occlusion.py); knees and feet never seen are placed from the hips, on the floor; a
+part none of whose joints is seen is judged on the rest of the body; with too little of it
+seen the frame counts as one without a person (lost after ``lost_after_frames``). What is
+hidden is published on /user/occlusion on every change and once a second.
 """
 
 import math
@@ -145,6 +145,15 @@ class Vision(GuardedNode):
             self, 'occlusion_hold', 1.0,
             'Seconds after which a joint the tracker does not see (NaN), held where it was '
             'last seen, is reported stale', low=0.05, high=10.0)
+        floor_z = declare(self, 'floor_z', -0.93,
+                          'Height (m) of the floor in base_frame (Baxter on its pedestal: '
+                          '-0.93); knees and feet never seen are placed on it',
+                          low=-5.0, high=5.0)
+        estimate_legs = declare(
+            self, 'estimate_unseen_legs', True,
+            'Place knees and feet the tracker has never seen (a seated or upper-body mode, '
+            'feet out of view) from the hips, standing on the floor; false: such a frame '
+            'is rejected until every joint has been seen once')
         if len(translation) != 3 or len(rpy) != 3:
             raise StartupError('kinect_translation and kinect_rpy need three numbers each')
         if min(gamma, epsilon, self.voxel_size, watch_rate, self.future_tolerance,
@@ -164,9 +173,10 @@ class Vision(GuardedNode):
         # Stillness from each part's joints (core/motion.py), whatever the posture.
         self.monitor = MotionMonitor(gamma, epsilon, lost_after_frames=lost_frames,
                                      lost_timeout=self.lost_timeout)
-        self.filler = OcclusionFiller(occlusion_hold)
+        self.filler = OcclusionFiller(occlusion_hold, floor_z if estimate_legs else None)
         self.occluded_frames = 0
-        self.hidden = ((), (), (), ())  # (hidden, unjudged, stale, on torso): last valid frame
+        # (hidden, unjudged, stale, inferred, estimated) of the last valid frame
+        self.hidden = ((), (), (), (), ())
         self.rejected = 0
         self.valid_frames = 0
         self.last_stamp = None
@@ -201,16 +211,21 @@ class Vision(GuardedNode):
 
     def publish_occlusion(self):
         """Publish what the camera does not see of the person, and the frame counts."""
-        hidden_joints, unjudged_parts, stale_joints, inferred = self.hidden
+        hidden_joints, unjudged_parts, stale_joints, inferred, estimated = self.hidden
         self.occlusion_publisher.publish(String(data=encode(OcclusionRecord(
             list(hidden_joints), list(unjudged_parts), self.valid_frames, self.occluded_frames,
-            max(self.now(), 0.0), list(stale_joints), list(inferred)))))
+            max(self.now(), 0.0), list(stale_joints), list(inferred), list(estimated)))))
 
     def _note_hidden(self, frame):
         hidden = (frame.hidden_joints, frame.unjudged_parts, frame.stale_joints,
-                  frame.inferred_parts)
+                  frame.inferred_parts, frame.estimated_joints)
         if hidden == self.hidden:
             return
+        if frame.estimated_joints != self.hidden[4] and frame.estimated_joints:
+            self._complaints.warn(
+                f'estimated {frame.estimated_joints}',
+                f'never seen by the camera: {", ".join(frame.estimated_joints)}, placed from '
+                f'the hips on the floor (the planner avoids them there)', 'info')
         if frame.unjudged_parts:
             self._complaints.warn(
                 f'unjudged {frame.unjudged_parts}', 'cannot tell whether the person is still: '

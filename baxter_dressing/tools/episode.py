@@ -385,6 +385,10 @@ def build_parser():
     parser.add_argument('--occlusion', action='store_true',
                         help='the simulated Kinect loses the joints behind the arm and the '
                              'garment it holds, as a depth camera does')
+    parser.add_argument('--untracked-joints', default='', metavar='NAMES',
+                        help='joints the simulated tracker never reports, comma-separated '
+                             '(an upper-body tracker: left_knee,left_foot,right_knee,'
+                             'right_foot)')
     parser.add_argument('--reachability-cache', default='',
                         help='folder of cached maps (default: $ROS_HOME/baxter_dressing/...)')
     parser.add_argument('--timeout', type=float, default=300.0, help='wall seconds at most')
@@ -479,6 +483,7 @@ def run(args):
         'tracking_loss_after_motion': (args.tracking_loss_after_motion
                                        if args.tracking_loss_after_motion >= 0 else ''),
         'occlusion': True if args.occlusion else '',
+        'untracked_joints': args.untracked_joints,
         'web_port': web_port(args),
         'language': args.language,
         # Without an audio device every utterance is a WAV beside the report.
