@@ -308,6 +308,54 @@ def test_plan_request_errors(arm):
     assert 'rejected plan request' in arm.processes[1].log()
 
 
+def test_the_planner_refuses_to_plan_from_joint_states_that_stopped(tmp_path):
+    """A driver gone silent: joint_states_stale, not a path from where the arm was."""
+    planner = NodeProcess('arm_planner', {'reachability_cache': str(tmp_path / 'maps'),
+                                          'joint_states_timeout': 0.3}, tmp_path)
+    client = Client()
+    try:
+        node = client.node
+        results = []
+        node.create_subscription(String, 'arm_planner/result',
+                                 lambda m: results.append(decode(m.data)), RELIABLE)
+        requests = node.create_publisher(String, 'arm_planner/request', RELIABLE)
+        states = node.create_publisher(JointState, 'robot/joint_states', SENSOR)
+        assert client.spin_until(lambda: requests.get_subscription_count() > 0
+                                 and states.get_subscription_count() > 0, 30), planner.log()
+        goal = PoseGoal(Pose((0.6, -0.3, 0.3), (0.0, 0.0, 0.0, 1.0)))
+        names = [f'right_{joint}' for joint in ('s0', 's1', 'e0', 'e1', 'w0', 'w1', 'w2')]
+
+        def publish(joint_names):
+            message = JointState(name=joint_names,
+                                 position=[0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0])
+            message.header.stamp = node.get_clock().now().to_msg()
+            states.publish(message)
+
+        def ask(request_id):
+            requests.publish(String(data=encode(PlanRequestRecord(
+                request_id, {'pose': goal.pose, 'tolerance': list(goal.tolerance)}))))
+            assert client.spin_until(lambda: any(r.id == request_id for r in results), 30), \
+                planner.log()
+            return next(r for r in results if r.id == request_id)
+
+        for _ in range(10):  # names of another robot's driver: no joint states at all
+            publish([name + '_joint' for name in names])
+            client.spin_for(0.02)
+        assert ask('wrong-names').reason == 'no_joint_states'
+        assert 'rejected joint states: no position of right_s0, right_s1' in planner.log()
+        for _ in range(10):
+            publish(names)
+            client.spin_for(0.02)
+        fresh = ask('fresh')
+        assert fresh.reason != 'joint_states_stale', fresh
+        client.spin_for(0.5)  # the driver went silent
+        assert ask('silent').reason == 'joint_states_stale'
+        assert 'the last /robot/joint_states is' in planner.log()
+    finally:
+        client.close()
+        planner.stop()
+
+
 def test_a_flood_of_plan_requests_drops_the_oldest_and_answers_the_newest(arm):
     """40 requests at once: at most 16 wait for the worker; the oldest go with a log line."""
     (goal,) = instantiate(HAT, body_parts_from_skeleton(arm.joints))

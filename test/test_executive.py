@@ -11,7 +11,7 @@ from baxter_dressing.core.constraints import Constraint
 from baxter_dressing.core.executive import (
     Abort, AskUser, BodyParts, ExecutePlan, ExecutionAccepted, ExecutionFinished, Executive,
     ExecutiveConfig, Finished, GripperPose, GripperReleased, HaltArm, MapResult, Motion,
-    OpenGripper, PlanGoal, PlanResult, RequestMap, SendEvidence, Start, Tick, Verdict)
+    OpenGripper, PlanGoal, PlanResult, RequestMap, Say, SendEvidence, Start, Tick, Verdict)
 from baxter_dressing.core.poses import PoseGoal
 from baxter_dressing.core.records import VerdictRecord
 from baxter_dressing.core.repositioning import FeasibleSet
@@ -239,6 +239,51 @@ def test_watchdog_halts_when_body_parts_stop_arriving():
     assert [c.reason for c in commands if isinstance(c, HaltArm)] == [
         'body parts stopped arriving']
     assert executive.state == 'waiting_for_still'
+
+
+@pytest.mark.parametrize('reason', ['no_joint_states', 'joint_states_stale'])
+def test_a_plan_refused_for_want_of_joint_states_is_the_driver_not_the_person(reason):
+    """The person is not asked to move: planned again after a wait, then a named end."""
+    executive = Executive(ExecutiveConfig(plan_attempts=3, retry_delay=0.5))
+    executive.handle(BodyParts(0.0, person_parts(0.85, 0.0)))
+    executive.handle(Motion(0.0, 'stopped'))
+    (plan,) = commands_of(executive.handle(Start(0.0, 'u', HAT, feasible_set(0.58))), PlanGoal)
+    now, spoken, ends = 0.0, [], []
+    for attempt in range(3):
+        commands = executive.handle(PlanResult(plan.token, False, reason))
+        assert not commands_of(commands, AskUser), commands
+        spoken += [c.text for c in commands_of(commands, Say)]
+        ends += commands_of(commands, Finished)
+        if ends:
+            break
+        assert executive.state == 'waiting_for_still'
+        # Not planned again before the wait is over, then at once.
+        assert not commands_of(executive.handle(Tick(now + 0.2)), PlanGoal)
+        now += 0.6
+        executive.handle(BodyParts(now, person_parts(0.85, 0.0)))
+        executive.handle(Motion(now, 'stopped'))
+        (plan,) = commands_of(executive.handle(Tick(now)), PlanGoal)
+    assert attempt == 2 and ends
+    report = ends[0].report
+    assert not report.success and report.interactions == 0
+    assert 'from the arm driver, 3 times in a row' in report.reason
+    assert '/robot/joint_states' in report.reason
+    assert all('out of reach' not in text for text in spoken), spoken
+    assert 'from the arm driver; trying again.' in spoken[0]
+
+
+def test_a_plan_refused_for_joint_states_then_planned_goes_on():
+    """Joint states back (a driver restarted): the count starts again, the hat goes on."""
+    executive = Executive(ExecutiveConfig(plan_attempts=2))
+    executive.handle(BodyParts(0.0, person_parts(0.85, 0.0)))
+    executive.handle(Motion(0.0, 'stopped'))
+    (plan,) = commands_of(executive.handle(Start(0.0, 'u', HAT, feasible_set(0.58))), PlanGoal)
+    executive.handle(PlanResult(plan.token, False, 'joint_states_stale'))
+    executive.handle(BodyParts(1.0, person_parts(0.85, 0.0)))
+    executive.handle(Motion(1.0, 'stopped'))
+    (plan,) = commands_of(executive.handle(Tick(1.0)), PlanGoal)
+    assert commands_of(executive.handle(PlanResult(plan.token, True)), ExecutePlan)
+    assert executive.joint_state_failures == 0
 
 
 def test_unresponsive_person_ends_the_episode_with_a_reason():

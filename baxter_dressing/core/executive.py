@@ -64,6 +64,8 @@ FINAL_STATES = (SUCCEEDED, FAILED)
 
 # What the transcript says of a request not complied with (actions.how_missed); only a stop
 # short can teach a limit, and the numbers tell a researcher which it was.
+# Plan answers that are about the arm driver, not the goal: the person is not asked to move.
+ARM_STATE_REASONS = ('no_joint_states', 'joint_states_stale')
 MISSED_WORDS = {'short': 'The person stopped short of where I asked',
                 'past': 'The person went past where I asked',
                 'off': 'The person stopped away from where I asked'}
@@ -474,6 +476,7 @@ class Executive:
         self.retry_after = None    # a trajectory the arm refused or stopped: not before this
         self.plan_failures = 0     # plans the planner did not answer in time, in a row
         self.driver_failures = 0   # trajectories the arm driver did not finish in time
+        self.joint_state_failures = 0  # plans refused in a row: no fresh joint states
         self.counts = {'interactions': 0, 'failed_requests': 0, 'unanswered_requests': 0,
                        'pauses': 0, 'replans': 0}
         self.planning_time = 0.0
@@ -615,6 +618,8 @@ class Executive:
             return
         self.plan_failures = 0
         self.planning_time += event.planning_time
+        if event.feasible:
+            self.joint_state_failures = 0
         if self.motion != STOPPED:
             self._pause(commands, 'the person moved while I planned')
             return
@@ -628,6 +633,10 @@ class Executive:
                                 f'{len(self.template.goals)} ({goal.name}).')
             commands.append(ExecutePlan(event.token))
             return
+        if event.reason in ARM_STATE_REASONS:
+            self._no_arm_state(commands, event.reason)
+            return
+        self.joint_state_failures = 0
         self._say(commands, f'Goal {goal.name} is out of reach ({event.reason}).')
         if self.threading == self.goal_index:
             # The loop cannot be brought over the hand: the person is asked once more.
@@ -642,6 +651,26 @@ class Executive:
         if self._map_again(commands, reason):
             return
         self._reposition(commands, reason)
+
+    def _no_arm_state(self, commands, reason):
+        """
+        Handle a plan refused for want of fresh joint states from the arm driver.
+
+        That is the driver, not the goal: the person is not asked to move. Planned again
+        after ``retry_delay``, at most ``plan_attempts`` times in a row, then the episode ends.
+        """
+        self.joint_state_failures += 1
+        what = ('no joint states' if reason == 'no_joint_states' else
+                'no fresh joint states')
+        if self.joint_state_failures >= self.config.plan_attempts:
+            self._finish(commands, False, f'the arm planner had {what} from the arm driver, '
+                                          f'{self.joint_state_failures} times in a row (is the '
+                                          f'driver publishing /robot/joint_states?)')
+            return
+        self._say(commands, f'The arm planner has {what} from the arm driver; '
+                            f'trying again.')
+        self._wait_for_still()
+        self.retry_after = self.clock + max(self.config.retry_delay, 0.5)
 
     def _step_again_from_the_garment(self, commands):
         """

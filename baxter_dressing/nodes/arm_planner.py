@@ -132,6 +132,11 @@ class ArmPlanner(GuardedNode):
         self.camera = np.array(camera, dtype=float)
         self.voxel_size = declare(self, 'voxel_size', 0.04, 'Edge (m) of /user/occupancy voxels',
                                   low=0.005, high=0.5)
+        self.joint_states_timeout = declare(
+            self, 'joint_states_timeout', 0.5,
+            'Seconds (ROS clock, by arrival) after which the last /robot/joint_states is too '
+            'old to plan from: the plan is refused as joint_states_stale', low=0.01,
+            high=60.0)
         cache = declare(self, 'reachability_cache', '',
                         'Folder of cached maps; empty: $ROS_HOME/baxter_dressing/reachability')
         resolution = declare(self, 'reachability_resolution', 0.05, 'Map grid spacing (m)',
@@ -161,6 +166,7 @@ class ArmPlanner(GuardedNode):
         self.map_answers = {}
         self.heads = collections.deque(maxlen=HEAD_FRAMES)
         self.joint_positions = None
+        self.joint_states_at = None  # ROS time the last usable /robot/joint_states arrived
         self.voxels = None
         self.parts = None
         self._complaints = RateLimitedLog(self.get_logger())
@@ -222,16 +228,26 @@ class ArmPlanner(GuardedNode):
             # Guarded as a callback is: a job that raises is logged, and the worker goes on.
             self._guard(job, what)()
 
+    def _now(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
     def on_joint_states(self, message):
         """Keep the arm's latest joint positions (finite ones of every joint it plans)."""
         positions = dict(zip(message.name, message.position))
-        if all(name in positions for name in self.scene.joint_names):
-            values = [positions[name] for name in self.scene.joint_names]
-            if not np.all(np.isfinite(values)) or np.max(np.abs(values)) > 2 * np.pi:
-                self._complaints.warn('joints', 'rejected joint states: positions not finite '
-                                                'or beyond 2 pi')
-                return
-            self.joint_positions = values
+        missing = [name for name in self.scene.joint_names if name not in positions]
+        if missing:
+            self._complaints.warn('joint names', f'rejected joint states: no position of '
+                                                 f'{", ".join(missing)} (names and positions '
+                                                 f'must pair up; got {len(message.name)} '
+                                                 f'names, {len(message.position)} positions)')
+            return
+        values = [positions[name] for name in self.scene.joint_names]
+        if not np.all(np.isfinite(values)) or np.max(np.abs(values)) > 2 * np.pi:
+            self._complaints.warn('joints', 'rejected joint states: positions not finite '
+                                            'or beyond 2 pi')
+            return
+        self.joint_positions = values
+        self.joint_states_at = self._now()
 
     def on_occupancy(self, message):
         """Keep the person's latest occupancy."""
@@ -295,6 +311,15 @@ class ArmPlanner(GuardedNode):
         start = request.start or self.joint_positions
         if start is None:
             self._answer(PlanResultRecord(request.id, False, 'no_joint_states'))
+            return
+        age = None if request.start else self._now() - self.joint_states_at
+        if age is not None and abs(age) > self.joint_states_timeout:
+            # Planned from where the arm was, a path's first segment from where it is now
+            # would go unchecked: a driver that stopped publishing is not planned for.
+            self._complaints.warn('stale joints', f'refused plan {request.id}: the last '
+                                                  f'/robot/joint_states is {age:.2f} s old '
+                                                  f'(limit {self.joint_states_timeout:g} s)')
+            self._answer(PlanResultRecord(request.id, False, 'joint_states_stale'))
             return
         if len(start) != len(self.scene.joints):
             self._answer(PlanResultRecord(request.id, False, 'start_invalid'))
