@@ -8,8 +8,10 @@ import pathlib
 import subprocess
 import sys
 
-from baxter_dressing.tools.check_driver import check_skeleton
+from baxter_dressing.robot_model import NEUTRAL_POSITIONS, tip_position
+from baxter_dressing.tools.check_driver import check_skeleton, MAX_TIP_SPEED, peak_tip_speed
 from geometry_msgs.msg import Pose, PoseArray
+import numpy as np
 import pytest
 from ros_harness import NodeProcess
 
@@ -113,3 +115,26 @@ def test_hardware_needs_the_real_person_s_user_id(tmp_path):
         [sys.executable, '-m', 'baxter_dressing.tools.episode', '--hardware', '--output',
          str(tmp_path / 'out')], capture_output=True, text=True, timeout=60)
     assert completed.returncode == 2 and 'needs --user-id' in completed.stderr
+
+
+def test_the_gripper_speed_is_measured_over_50_ms_not_between_two_noisy_samples():
+    """1 mrad of encoder noise at 100 Hz passes at 0.2 m/s; 0.4 m/s fails however sampled."""
+    def samples(tip_speed, noise, rate=100.0, seconds=1.0, seed=0):
+        rng = np.random.default_rng(seed)
+        start = np.array(NEUTRAL_POSITIONS, dtype=float)
+        lever = np.linalg.norm(np.subtract(
+            tip_position(start + [1e-4, 0, 0, 0, 0, 0, 0]), tip_position(start))) / 1e-4
+        rate_s0 = tip_speed / lever  # rad/s of right_s0 that moves the tip at tip_speed
+        times = np.arange(0.0, seconds, 1.0 / rate)
+        return [(t, start + [rate_s0 * t, 0, 0, 0, 0, 0, 0]
+                 + noise * rng.standard_normal(7)) for t in times]
+
+    noisy = samples(0.20, 0.001)
+    pairwise = max(math.dist(tip_position(q1), tip_position(q0)) / (t1 - t0)
+                   for (t0, q0), (t1, q1) in zip(noisy, noisy[1:]))
+    assert pairwise > MAX_TIP_SPEED * 1.1  # two samples apart, the noise alone fails it
+    assert peak_tip_speed(noisy) <= MAX_TIP_SPEED * 1.1
+    assert peak_tip_speed(samples(0.20, 0.0)) == pytest.approx(0.20, rel=0.05)
+    assert peak_tip_speed(samples(0.40, 0.001)) > MAX_TIP_SPEED * 1.1
+    assert peak_tip_speed(samples(0.40, 0.0, rate=20.0)) == pytest.approx(0.40, rel=0.05)
+    assert peak_tip_speed(samples(0.40, 0.0)[:3]) == 0.0  # less than 50 ms: nothing to say

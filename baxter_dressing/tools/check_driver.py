@@ -369,6 +369,30 @@ def check_stale(checker, which):
     return passed, text
 
 
+SPEED_WINDOW = 0.05  # s: the shortest span a speed is measured over
+
+
+def peak_tip_speed(samples, window=SPEED_WINDOW):
+    """
+    Return the gripper's peak speed (m/s) from [(stamp, joint positions)] in stamp order.
+
+    Each speed is the tip's displacement from one sample to the first at least ``window``
+    later, over the time between: at 100 Hz a measured position's 1 mm of noise between two
+    consecutive samples would read as 0.1 m/s on its own, over 50 ms as 0.02 m/s.
+    """
+    tips = [(when, tip_position(positions)) for when, positions in samples]
+    peak, later = 0.0, 0
+    for index, (t0, p0) in enumerate(tips):
+        later = max(later, index + 1)
+        while later < len(tips) and tips[later][0] - t0 < window:
+            later += 1
+        if later == len(tips):
+            break
+        t1, p1 = tips[later]
+        peak = max(peak, math.dist(p1, p0) / (t1 - t0))
+    return peak
+
+
 def check_tip_speed(checker):
     """Check: a move timed far too fast is followed at 0.25 m/s at the gripper at most."""
     start = checker.positions()
@@ -379,16 +403,11 @@ def check_tip_speed(checker):
     checker.spin_for(0.2)
     pairs = zip(checker.joint_stamps[first:], checker.joint_states[first:])
     samples = [(when, entry[1]) for when, entry in pairs if entry[1] is not None]
-    speeds = []
-    for (t0, q0), (t1, q1) in zip(samples, samples[1:]):
-        if t1 > t0:
-            distance = math.dist(tip_position(q1), tip_position(q0))
-            speeds.append(distance / (t1 - t0))
-    peak = max(speeds) if speeds else 0.0
+    peak = peak_tip_speed(samples)
     reached = max(abs(a - b) for a, b in zip(checker.positions(), target)) <= 0.02
     status = done[1].status if done else 'no status'
-    # Speeds come from consecutive joint states by their own stamps; 10 % over the cap
-    # allows for a stamp taken a little before or after the positions were read.
+    # Speeds come from joint states by their own stamps, over SPEED_WINDOW; 10 % over the
+    # cap allows for a stamp taken a little before or after the positions were read.
     return (peak <= MAX_TIP_SPEED * 1.1 and reached and status == 'succeeded',
             f'0.4 rad asked in 0.05 s: {status}, peak gripper speed {peak:.3f} m/s '
             f'(cap {MAX_TIP_SPEED} m/s), reached: {reached}')
