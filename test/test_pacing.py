@@ -136,9 +136,13 @@ def test_a_long_stall_carries_at_most_one_step():
     assert clock.advance(0.10, 0.002, wall=1.004) == pytest.approx(0.02)  # 0.01 + 0.01
 
 
-def test_time_spent_waiting_for_a_node_is_not_made_up_afterwards():
+def test_time_spent_waiting_for_a_node_is_made_up_by_one_step_at_most_within_the_lead():
+    """Held back, the world goes on when the node catches up: one step more, never past it."""
     clock = pacer()
     clock.heard('vision', 1.0, wall=10.0)
     assert clock.advance(1.08, 0.03, wall=10.03) == 0.0
-    clock.heard('vision', 1.08, wall=10.04)
-    assert clock.advance(1.08, 0.004, wall=10.04) == pytest.approx(0.02)
+    assert clock.owed == pytest.approx(0.05)  # 0.15 asked: at most a step is carried
+    clock.heard('vision', 1.08, wall=10.031)  # caught up: arm_sim ticks again at once
+    assert clock.advance(1.08, 0.001, wall=10.031) == pytest.approx(0.05)
+    assert clock.advance(1.13, 0.01, wall=10.041) == pytest.approx(0.03)  # the lead: 1.16
+    assert clock.advance(1.16, 0.01, wall=10.051) == pytest.approx(0.0)  # vision at 1.08

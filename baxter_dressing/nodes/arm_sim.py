@@ -37,7 +37,7 @@ from baxter_dressing.nodes.common import (
 from baxter_dressing.nodes.conversions import (
     duration_seconds, pose_array_to_joints, stamp_seconds)
 from baxter_dressing.resources import urdf_path
-from baxter_dressing.robot_model import right_arm_capsules
+from baxter_dressing.robot_model import NEUTRAL_POSITIONS, right_arm_capsules
 from baxter_dressing.sim.arm_world import ArmWorld
 from baxter_dressing.sim.backpack import Backpack, LOOP_RADIUS, SHOULDER_REACH
 from baxter_dressing.sim.pacing import ClockPacer
@@ -153,6 +153,7 @@ class ArmSim(GuardedNode):
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.last_tick = self.started_wall = time.monotonic()
         self.world_due = 0.0  # where the world's time should be after this tick
+        self.waiting = False  # the last tick was held back by a lagging node
         # Without /clock the world's time runs with the wall (world_due keeps it within a
         # physics step), from here: stamps then say exactly when positions were reached.
         self.clock_origin = self.get_clock().now().nanoseconds * 1e-9
@@ -187,6 +188,7 @@ class ArmSim(GuardedNode):
         self.create_service(Trigger, 'robot/right_gripper/release', self.on_release)
         self.create_service(Trigger, '~/reset_hat', self.on_reset_hat)
         self.create_service(Trigger, '~/reset_garment', self.on_reset_garment)
+        self.create_service(Trigger, '~/reset', self.on_reset)
         self.create_service(Trigger, '~/snapshot', self.on_snapshot)
         self.create_timer(1.0 / tick_rate, self.on_tick, clock=self.steady)
         self.physics_steps_per_second = physics_rate
@@ -248,6 +250,10 @@ class ArmSim(GuardedNode):
             return
         if message.frame_id != self.get_name():
             self.pacer.heard(message.frame_id[:64], clock, time.monotonic())
+            if self.waiting:
+                # Held back by the slowest node: go on the moment it has caught up, not a
+                # tick later (at a factor of 5 a tick is a whole step of the world).
+                self.on_tick()
 
     def on_tick(self):
         """Advance the world by the wall time since the last tick (times the factor)."""
@@ -256,7 +262,8 @@ class ArmSim(GuardedNode):
         self.last_tick = now
         if self.publish_clock:
             advance = self.pacer.advance(self.sim_time, elapsed, now)
-            if advance <= 0.0:
+            self.waiting = advance <= 0.0
+            if self.waiting:
                 return
         else:
             advance = min(self.max_step, elapsed)
@@ -420,6 +427,32 @@ class ArmSim(GuardedNode):
             response.success, response.message = True, 'a backpack in the gripper'
             return response
         return self.on_reset_hat(request, response)
+
+    def on_reset(self, request, response):
+        """
+        Service: a new trial in the same world: the arm still at neutral, a new garment.
+
+        Simulation only (the arm is put there, not moved): an evaluation that keeps its nodes
+        running between trials begins each one as a fresh world would. Refused while the
+        arm follows a trajectory.
+        """
+        if self.execution is not None:
+            response.success = False
+            response.message = f'the arm is following trajectory {self.execution.id}'
+            return response
+        self.world.set_arm(NEUTRAL_POSITIONS)
+        if self.garment == 'backpack':
+            self.backpack = Backpack()
+        elif self.garment == 'hat':
+            self.world.regrip_hat()
+            self.hat_state = None
+        self.min_distance, self.contacts = None, set()
+        self._publish_hat()
+        self._publish_garment()
+        response.success = True
+        response.message = f'the arm at neutral, a new {self.garment} in the gripper'
+        self.get_logger().info(f'reset: {response.message}')
+        return response
 
     def on_reset_hat(self, request, response):
         """Service: put a hat back in the gripper."""

@@ -18,6 +18,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock as ClockMessage
 from std_msgs.msg import Header
 
 # Latched: a late subscriber gets the last message (constraints, episode report, screen).
@@ -43,6 +44,10 @@ SENSOR_IN = QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST,
 # transient local with depth 1, which every subscriber's QoS matches; a fresh sample comes
 # at a fixed rate, so a subscriber judges the sender's health by the age of the last one.
 STREAM = LATCHED
+# /clock as each node answers it on /dressing/alive: only the newest matters.
+CLOCK_IN = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                      durability=DurabilityPolicy.VOLATILE,
+                      reliability=ReliabilityPolicy.BEST_EFFORT)
 # Supervision streams as subscribed: best effort, volatile, depth 10 (matches any publisher;
 # history is useless for a stream, freshness is the point).
 STREAM_IN = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
@@ -142,7 +147,11 @@ class GuardedNode(Node):
 
     Every node publishes std_msgs/Header on /dressing/alive at ALIVE_RATE (frame_id: its
     name), from its executor like every other callback, so a node that died or hangs goes
-    silent there and the executive, which needs it, halts the arm.
+    silent there and the executive, which needs it, halts the arm. Under ``use_sim_time`` it
+    answers every /clock message instead, with that clock: the world (arm_sim), which must
+    not run ahead of the slowest node, then knows each node's clock as soon as the node has
+    it, where a 30 Hz heartbeat told it up to a period late and held the world back (at a
+    real-time factor of 5 it waited 40 % of the time).
     """
 
     def __init__(self, node_name, **kwargs):
@@ -160,11 +169,17 @@ class GuardedNode(Node):
         self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._alive_publisher = self.create_publisher(Header, ALIVE_TOPIC, STREAM)
-        self.create_timer(1.0 / ALIVE_RATE, self._say_alive)
+        if self.get_parameter('use_sim_time').value:
+            self.create_subscription(ClockMessage, '/clock', self._echo_clock, CLOCK_IN)
+        else:
+            self.create_timer(1.0 / ALIVE_RATE, self._say_alive)
         # On the wall clock, whatever the node's clock: under use_sim_time a stopped /clock
         # stops every ROS-time timer, and the executor's wait would then never return to
         # let a Ctrl-C or SIGTERM through.
         self.create_timer(WAKE_PERIOD, _wake, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _echo_clock(self, message):
+        self._alive_publisher.publish(Header(stamp=message.clock, frame_id=self.get_name()))
 
     def _say_alive(self):
         self._alive_publisher.publish(Header(stamp=self.get_clock().now().to_msg(),

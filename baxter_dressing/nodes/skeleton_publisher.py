@@ -29,6 +29,7 @@ from baxter_dressing.sim.simulated_user import (
     kinect_observation, load_profile, ProfileError, SimulatedUser)
 from geometry_msgs.msg import PoseArray
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -41,15 +42,22 @@ class SkeletonPublisher(GuardedNode):
     def __init__(self):
         """Load the profile and start publishing."""
         super().__init__(self.NODE_NAME)
-        profile_name = declare(self, 'profile', 'standing_162',
-                               'User profile: a name in config/users/ or a YAML path')
-        start_override = declare(self, 'start_override', '',
-                                 'Hip position "x,y" in base instead of the profile start')
-        limits_override = declare(self, 'limits_override', '',
-                                  'Hidden limits instead of the profile ones, ";"-separated '
-                                  '(e.g. "head.x > 0.9; head.y > -0.2"), or "none"')
-        seed = declare(self, 'seed', 0, 'Seed of the randomness of the person and the Kinect',
-                       low=0, high=2 ** 32 - 1)
+        # The person may be changed while the node runs (an evaluation's next trial, with
+        # the nodes kept running): set any of these four and the person starts anew.
+        person = {
+            'profile': declare(self, 'profile', 'standing_162',
+                               'User profile: a name in config/users/ or a YAML path; set '
+                               'while running: a new person', read_only=False),
+            'start_override': declare(self, 'start_override', '',
+                                      'Hip position "x,y" in base instead of the profile '
+                                      'start', read_only=False),
+            'limits_override': declare(self, 'limits_override', '',
+                                       'Hidden limits instead of the profile ones, '
+                                       '";"-separated (e.g. "head.x > 0.9; head.y > -0.2"), '
+                                       'or "none"', read_only=False),
+            'seed': declare(self, 'seed', 0,
+                            'Seed of the randomness of the person and the Kinect',
+                            low=0, high=2 ** 32 - 1, read_only=False)}
         rate = declare(self, 'rate', 30.0, 'Skeleton frames per second (the Kinect runs 30)',
                        low=1.0, high=240.0)
         translation = declare(self, 'kinect_translation', [0.10, 0.0, 0.80],
@@ -88,16 +96,8 @@ class SkeletonPublisher(GuardedNode):
         self.untracked = np.zeros(len(SKELETON_JOINTS), dtype=bool)
         self.untracked[[JOINT_INDEX[name] for name in untracked]] = True
         try:
-            profile = load_profile(named_config(profile_name, 'users'))
-            if start_override:
-                x, y = (float(v) for v in start_override.split(','))
-                profile.start = (x, y)
-            if limits_override:
-                profile.limits = [] if limits_override.strip() == 'none' else [
-                    parse_constraint(text.strip()) for text in limits_override.split(';')
-                    if text.strip()]
-            self.rng = np.random.default_rng(seed)
-            self.user = SimulatedUser(profile, self.rng, self.now())
+            self.person = person
+            self.rng, self.user = self._new_person(person)
         except (ProfileError, FileNotFoundError, ValueError) as error:
             raise StartupError(f'simulated user not started: {error}') from None
         if rate <= 0.0 or len(translation) != 3 or len(rpy) != 3:
@@ -121,11 +121,47 @@ class SkeletonPublisher(GuardedNode):
             self.create_subscription(JointState, 'robot/joint_states', self.on_joint_states,
                                      SENSOR_IN)
             self.create_subscription(String, 'sim/garment', self.on_garment, LATCHED)
+        self.loss_start_asked = self.loss_start
         self.create_timer(1.0 / rate, self.on_frame)
+        self.add_on_set_parameters_callback(self.on_parameters)
+        self._log_person()
+
+    def _new_person(self, person):
+        """Return (rng, SimulatedUser) of the person parameters; raise for bad ones."""
+        profile = load_profile(named_config(person['profile'], 'users'))
+        if person['start_override']:
+            x, y = (float(v) for v in person['start_override'].split(','))
+            profile.start = (x, y)
+        limits = person['limits_override']
+        if limits:
+            profile.limits = [] if limits.strip() == 'none' else [
+                parse_constraint(text.strip()) for text in limits.split(';') if text.strip()]
+        rng = np.random.default_rng(person['seed'])
+        return rng, SimulatedUser(profile, rng, self.now())
+
+    def _log_person(self):
+        profile = self.user.profile
         self.get_logger().info(
             f'simulated user {profile.name}: {profile.height:.2f} m {profile.posture}, hips at '
             f'({profile.start[0]:.2f}, {profile.start[1]:.2f}), '
             f'{len(profile.limits)} hidden limitations')
+
+    def on_parameters(self, parameters):
+        """Start a new person on changed person parameters, or refuse them all with the reason."""
+        changes = {p.name: p.value for p in parameters if p.name in self.person}
+        if not changes:
+            return SetParametersResult(successful=True)
+        person = {**self.person, **changes}
+        try:
+            rng, user = self._new_person(person)
+        except (ProfileError, FileNotFoundError, ValueError, TypeError) as error:
+            return SetParametersResult(successful=False, reason=f'no such person: {error}')
+        # The person steps in anew where the profile says: as a trial of the paper begins.
+        self.person, self.rng, self.user = person, rng, user
+        self.started = self.now()
+        self.loss_start = self.loss_start_asked
+        self._log_person()
+        return SetParametersResult(successful=True)
 
     def now(self):
         """Return the ROS clock's time in seconds."""

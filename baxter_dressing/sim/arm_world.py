@@ -180,6 +180,16 @@ class ArmWorld:
             [0, 0, 0], childFrameOrientation=list(level_tip_orientation), physicsClientId=c)
         pybullet.changeConstraint(self.hat_constraint, maxForce=50.0, physicsClientId=c)
 
+    def regrip_hat(self):
+        """Take the hat, wherever it lies, back into the gripper, still (a new trial)."""
+        if self.hat is None:
+            return False
+        self.release_hat()
+        pybullet.resetBaseVelocity(self.hat, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0],
+                                   physicsClientId=self.client)
+        self.attach_hat()
+        return True
+
     def release_hat(self):
         """Open the gripper: the hat is free."""
         if self.hat_constraint is not None:
@@ -217,7 +227,7 @@ class ArmWorld:
     # ------------------------------------------------------------------ the arm
 
     def set_arm(self, positions):
-        """Put the dressing arm at ``positions`` and hold it there against gravity."""
+        """Put the dressing arm at ``positions``, still, and hold it there against gravity."""
         self.positions = np.clip(np.asarray(positions, dtype=float), self.lower, self.upper)
         for joint, value in zip(self.joints, self.positions):
             pybullet.resetJointState(self.robot, joint, float(value), physicsClientId=self.client)

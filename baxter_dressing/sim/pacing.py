@@ -13,7 +13,8 @@ period must stay below every supervision timeout.
 real-time factor, at most ``max_step``; what a late tick's step could not hold is carried
 to the next, at most one step of it, so the factor is kept while the CPU allows it) when
 the slowest node lets it, only the part of it that keeps the lead when it does not, and
-nothing while the slowest node is at the bound; a node that has been the bound for
+nothing while the slowest node is at the bound (what it could not have is carried too, at
+most a step: the world ticks again when that node catches up); a node that has been the bound for
 ``patience`` wall seconds is stepped past once (it is hung, not slow, and has its own
 supervision), and a node not heard for ``patience`` wall seconds is no longer waited for.
 It is plain Python, tested without ROS.
@@ -84,6 +85,9 @@ class ClockPacer:
         if allowed >= wanted:
             self.owed = min(asked - wanted, self.max_step)
         else:
+            # Owed to the next tick, which the world runs as soon as the slowest node says
+            # it has caught up (arm_sim's on_alive): it loses that node's lag, not a tick.
+            self.owed = min(asked - allowed, self.max_step)
             lost = elapsed * (1.0 - allowed / wanted)
             self.waited += lost
             for name, clock in clocks.items():

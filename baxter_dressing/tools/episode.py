@@ -217,6 +217,8 @@ class Observer:
         self.report_arrived = None  # wall clock (monotonic) of the report's arrival
         self.report_arrived_clock = None  # the ROS clock (simulated s) at its arrival
         self.constraints = []
+        self.constraints_record = None
+        self.torso = None  # the latest torso position seen by vision, in base
         self.feasible = []
 
         def on_report(message):
@@ -231,6 +233,7 @@ class Observer:
                 return
             stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
             self.heads.append((stamp, *parts['head'].position))
+            self.torso = parts['torso'].position
 
         def on_transcript(message):
             self.transcript.append((self.now(), message.data))
@@ -241,7 +244,8 @@ class Observer:
             self.requests.append((self.now(), decode(message.data)))
 
         def on_constraints(message):
-            self.constraints = decode(message.data).constraints
+            self.constraints_record = decode(message.data)
+            self.constraints = self.constraints_record.constraints
 
         def on_map(message):
             self.feasible = decode(message.data).positions
@@ -309,6 +313,30 @@ class Observer:
                 return None
             print(f'dressing_episode: no answer from {service} in {retry_every:g} s; '
                   f'calling again', file=sys.stderr)
+
+    def set_parameters(self, node, values, timeout=10.0):
+        """
+        Set ``values`` ({name: value}) on ``node`` at once (all or none); raise on refusal.
+
+        Raises RuntimeError with the node's reason when it refuses them or does not answer.
+        """
+        from rcl_interfaces.srv import SetParametersAtomically
+        from rclpy.parameter import Parameter
+        client = self.node.create_client(SetParametersAtomically,
+                                         f'{node}/set_parameters_atomically')
+        try:
+            if not self.spin_until(client.service_is_ready, timeout):
+                raise RuntimeError(f'{node} offers no parameter service')
+            future = client.call_async(SetParametersAtomically.Request(parameters=[
+                Parameter(name, value=value).to_parameter_msg()
+                for name, value in values.items()]))
+            if not self.spin_until(future.done, timeout):
+                raise RuntimeError(f'{node} did not answer the parameters {sorted(values)}')
+            result = future.result().result
+            if not result.successful:
+                raise RuntimeError(f'{node} refused {values}: {result.reason}')
+        finally:
+            self.node.destroy_client(client)
 
     def close(self):
         """Shut the client down."""

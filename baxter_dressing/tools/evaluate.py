@@ -76,10 +76,7 @@ def one_episode(output, user, extra, seed, database, cache, real_time_factor):
     with contextlib.redirect_stdout(io.StringIO()):
         code, report = run_episode(episode_parser().parse_args(arguments))
     if report is None:
-        return {'success': False, 'reason': f'did not run (exit {code})', 'duration': 0.0,
-                'interactions': 0, 'failed_requests': 0, 'pauses': 0, 'replans': 0,
-                'planning_time': 0.0, 'hat_on_head': None, 'min_arm_body_distance': None,
-                'constraints_learned': [], 'wall_time': 0.0, 'peak_memory_mb': {}}
+        return not_run(f'did not run (exit {code})')
     return report
 
 
@@ -147,6 +144,7 @@ class Unit:
     episodes: list
     teach: str = None  # the user whose true constraints are taught into the database first
     rows: list = field(default_factory=list)
+    session: pathlib.Path = None  # the folder of a Session whose nodes run all the episodes
 
 
 def paper_units(args, output):
@@ -159,11 +157,20 @@ def paper_units(args, output):
 
     for case in args.cases:
         for user in users:
+            trials = []
             for trial in range(args.trials):
                 folder = output / 'episodes' / f'{case}-{user}-{trial}'
-                add([{'experiment': 'table1', 'case': case, 'user': user, 'trial': trial,
-                      'folder': folder, 'profile': user, 'extra': CASES[case], 'seed': trial,
-                      'database': folder / 'kb.db'}])
+                trials.append({'experiment': 'table1', 'case': case, 'user': user,
+                               'trial': trial, 'folder': folder, 'profile': user,
+                               'extra': CASES[case], 'seed': trial,
+                               'database': folder / 'kb.db'})
+            if args.fresh_nodes:
+                for episode in trials:
+                    add([episode])
+            elif trials:
+                # One case of one person: the nodes kept running, every trial reset.
+                units.append(Unit(len(units), trials,
+                                  session=output / 'episodes' / f'session-{case}-{user}'))
     for user in users:
         database = output / 'episodes' / f'learned-{user}.db'
         add([{'experiment': 'learned', 'case': 'D', 'user': user, 'trial': trial,
@@ -219,31 +226,91 @@ def shard_of(units, shard):
     return [unit for unit in units if unit.index % n == k - 1]
 
 
+def trial_values(extra):
+    """Return {start, limits, strategy} of a Table 1 case's episode arguments."""
+    values = dict(zip(extra[::2], extra[1::2]))
+    return {'start': values.get('--start', ''), 'limits': values.get('--limits', 'none'),
+            'strategy': values.get('--strategy', 'nearest')}
+
+
+def not_run(reason):
+    """Return the report of an episode that did not run, with the reason."""
+    return {'success': False, 'reason': reason, 'duration': 0.0,
+            'interactions': 0, 'failed_requests': 0, 'pauses': 0, 'replans': 0,
+            'planning_time': 0.0, 'hat_on_head': None, 'min_arm_body_distance': None,
+            'constraints_learned': [], 'wall_time': 0.0, 'peak_memory_mb': {}}
+
+
+class SessionRunner:
+    """Runs a session unit's episodes in one Session, started again after a failure."""
+
+    def __init__(self, unit, cache, real_time_factor):
+        """Keep what a Session for ``unit`` needs; nothing starts until the first episode."""
+        self.unit, self.cache, self.real_time_factor = unit, cache, real_time_factor
+        self.session = None
+        self.started = 0
+
+    def episode(self, episode):
+        """Run one episode in the session; return its report (a failed one if it broke)."""
+        from baxter_dressing.tools.session import Session, SessionError
+        try:
+            if self.session is None:
+                self.started += 1
+                self.session = Session(self.unit.session / f'nodes-{self.started}',
+                                       episode['profile'], 'hat', self.real_time_factor,
+                                       self.cache, seed=episode['seed'],
+                                       occlusion='--occlusion' in episode['extra'])
+            return self.session.trial(episode['folder'], seed=episode['seed'],
+                                      **trial_values(episode['extra']))
+        except SessionError as error:
+            self.close()
+            return not_run(f'did not run: {error}')
+
+    def close(self):
+        """Stop the session's nodes."""
+        if self.session is not None:
+            self.session.close()
+            self.session = None
+
+
 def run_unit(unit, cache, real_time_factor):
     """Run a unit's episodes in order; return the unit with its rows."""
     if unit.teach:
         teach_perfect_model(unit.episodes[0]['database'], unit.teach)
     unit.rows = []
-    for episode in unit.episodes:
+    runner = SessionRunner(unit, cache, real_time_factor) if unit.session else None
+    try:
+        for episode in unit.episodes:
+            run_one(unit, episode, runner, cache, real_time_factor)
+    finally:
+        if runner is not None:
+            runner.close()
+    return unit
+
+
+def run_one(unit, episode, runner, cache, real_time_factor):
+    """Run one episode of ``unit`` (in ``runner``'s session if given); add its row."""
+    if runner is not None:
+        report = runner.episode(episode)
+    else:
         report = one_episode(episode['folder'], episode['profile'], episode['extra'],
                              episode['seed'], episode['database'], cache, real_time_factor)
-        line = row(episode['experiment'], episode['case'], episode['user'], episode['trial'],
-                   report)
-        if episode['experiment'] == 'population':
-            line.update({'garment_worn': report.get('garment_worn'),
-                         'reason': report['reason'], 'frames': report.get('frames'),
-                         'occluded_frames': report.get('occluded_frames'),
-                         **episode['group']})
-            label = f'{episode["user"]} ({", ".join(episode["group"].values())}) ' \
-                    f'{episode["case"]}'
-        else:
-            label = f'{episode["experiment"]} {episode["case"]} {episode["user"]} ' \
-                    f'#{episode["trial"] + 1}'
-        unit.rows.append(line)
-        print(f'{label}: '
-              f'{"dressed" if report["success"] else "FAILED " + report["reason"]}, '
-              f'{report["duration"]:.1f} s, {report["interactions"]} requests', flush=True)
-    return unit
+    line = row(episode['experiment'], episode['case'], episode['user'], episode['trial'],
+               report)
+    if episode['experiment'] == 'population':
+        line.update({'garment_worn': report.get('garment_worn'),
+                     'reason': report['reason'], 'frames': report.get('frames'),
+                     'occluded_frames': report.get('occluded_frames'),
+                     **episode['group']})
+        label = f'{episode["user"]} ({", ".join(episode["group"].values())}) ' \
+                f'{episode["case"]}'
+    else:
+        label = f'{episode["experiment"]} {episode["case"]} {episode["user"]} ' \
+                f'#{episode["trial"] + 1}'
+    unit.rows.append(line)
+    print(f'{label}: '
+          f'{"dressed" if report["success"] else "FAILED " + report["reason"]}, '
+          f'{report["duration"]:.1f} s, {report["interactions"]} requests', flush=True)
 
 
 def _start_worker(domains):
@@ -539,6 +606,9 @@ def main(argv=None):
     parser.add_argument('--figures', action='store_true',
                         help="draw each episode's final_scene.png and episode.png (about a "
                              'second an episode; left out by default)')
+    parser.add_argument('--fresh-nodes', action='store_true',
+                        help="start every Table 1 trial's nodes anew (by default one case of "
+                             'one person runs in nodes kept running, each trial reset)')
     parser.add_argument('--jobs', type=int, default=1, metavar='N',
                         help='episodes at once, each in its own ROS domain (default 1)')
     parser.add_argument('--shard', type=parse_shard, default=None, metavar='K/N',
