@@ -227,6 +227,18 @@ def test_a_sharded_evaluation(tmp_path):
     assert 'merged 2 episodes of 2 files' in outputs[2]
 
 
+def test_the_ros2_control_controller_names_the_bridge_joints():
+    """The contract's controller YAML commands the seven joints the bridge sends, in order."""
+    import yaml
+    from baxter_dressing.robot_model import RIGHT_ARM_JOINTS
+    (text,) = blocks_of('test_the_ros2_control_controller_names_the_bridge_joints')
+    parameters = yaml.safe_load(text)['joint_trajectory_controller']['ros__parameters']
+    assert tuple(parameters['joints']) == RIGHT_ARM_JOINTS
+    assert parameters['command_interfaces'] == ['position']  # the bridge sends positions
+    bridge = (ROOT / 'baxter_dressing' / 'nodes' / 'ros2_control_bridge.py').read_text()
+    assert 'JointTrajectory(joint_names=list(RIGHT_ARM_JOINTS))' in bridge
+
+
 def test_dressing_kb(tmp_path):
     """Each dressing_kb line of docs/tools.md, in order, on a fresh knowledge base."""
     outputs = run_lines('test_dressing_kb', tmp_path, timeout=60)

@@ -67,7 +67,7 @@ def test_a_file_that_is_not_results_is_refused(tmp_path, capsys):
 def paper_arguments(**changes):
     """Return dressing_evaluate's arguments for the paper's experiments, with ``changes``."""
     values = {'users': 'standing_162,standing_183', 'cases': 'ABCD', 'trials': 3,
-              'learned_trials': 2, 'curve': 3}
+              'learned_trials': 2, 'curve': 3, 'fresh_nodes': False}
     values.update(changes)
     return argparse.Namespace(**values)
 
@@ -87,6 +87,35 @@ def test_shards_split_the_episodes_and_keep_a_shared_database_together(tmp_path)
         indices = sorted(unit.index for shard in shards for unit in shard)
         assert indices == list(range(len(units)))
         assert max(map(len, shards)) - min(map(len, shards)) <= 1
+
+
+def test_the_trials_of_one_case_and_person_share_nodes_and_their_rows_keep_the_order():
+    """In sessions: one a case and person (split among the jobs); --fresh-nodes: none."""
+    units = evaluate.paper_units(paper_arguments(), pathlib.Path('out'))
+    merged = evaluate.in_sessions(units)
+    sessions = [unit for unit in merged if unit.session]
+    assert len(sessions) == 4 * 2 and all(len(unit.episodes) == 3 for unit in sessions)
+    for unit in sessions:
+        assert len({(e['case'], e['user']) for e in unit.episodes}) == 1
+        assert [e['trial'] for e in unit.episodes] == [0, 1, 2]
+    assert len(merged) == len(sessions) + 3  # the learned trials and the curve as they were
+    shared = evaluate.in_sessions(units, jobs=2)
+    assert sorted(len(unit.episodes) for unit in shared if unit.session) == [1] * 8 + [2] * 8
+    for unit in shared:  # the rows of a finished run come back in the trials' order
+        unit.rows = [{'index': index} for index in (unit.order or [unit.index] * len(
+            unit.episodes))]
+    rows = evaluate.run_units(shared, 1, None, 5.0,
+                              runner=lambda unit, cache, factor: unit)
+    assert [r['index'] for r in rows] == sorted(
+        unit.index for unit in units for _ in unit.episodes)
+    fresh = evaluate.paper_units(paper_arguments(fresh_nodes=True), pathlib.Path('out'))
+    assert not any(unit.session for unit in evaluate.in_sessions(fresh))
+    # Sharded first, then merged: every trial in exactly one shard's sessions.
+    shards = [evaluate.in_sessions(evaluate.shard_of(units, (k, 2))) for k in (1, 2)]
+    trials = sorted((e['case'], e['user'], e['trial'])
+                    for shard in shards for unit in shard if unit.session for e in unit.episodes)
+    assert trials == sorted((c, u, t) for c in 'ABCD' for u in ('standing_162', 'standing_183')
+                            for t in range(3))
 
 
 def test_episodes_leave_out_their_figures_unless_asked():
@@ -158,3 +187,22 @@ def test_an_older_results_file_without_the_real_time_factor_reads(tmp_path):
         writer.writerows(rows)
     old = evaluate.read_rows(tmp_path / 'old.csv')[0]
     assert old['achieved_real_time_factor'] is None and old['map_cached'] is None
+
+
+@pytest.mark.ros
+def test_a_session_begins_each_trial_as_a_fresh_world(tmp_path):
+    """Nodes kept running: each trial from neutral, an empty knowledge base, its own report."""
+    from baxter_dressing.tools.session import Session, SessionError
+    with Session(tmp_path / 'session', 'standing_162', 'hat', 5.0, tmp_path / 'maps') as session:
+        moved = session.trial(tmp_path / 'b', limits='none', seed=0)  # out of reach: asks
+        assert moved['success'] and moved['interactions'] >= 1, moved
+        near = session.trial(tmp_path / 'a', start='0.9,0.0', limits='none', seed=1)
+        assert near['success'] and near['interactions'] == 0, near
+        assert near['episode_id'] != moved['episode_id']
+        assert near['achieved_real_time_factor'] > 1.0
+        with pytest.raises(SessionError, match='refused.*head.q'):
+            session.trial(tmp_path / 'bad', limits='head.q > 1')
+    logs = tmp_path / 'session' / 'logs'
+    assert (logs / 'executive.log').read_text().count('(0 known constraints)') == 2
+    assert (logs / 'arm_sim.log').read_text().count('reset: the arm at neutral') == 3
+    assert (tmp_path / 'a' / 'report.json').exists()

@@ -145,6 +145,7 @@ class Unit:
     teach: str = None  # the user whose true constraints are taught into the database first
     rows: list = field(default_factory=list)
     session: pathlib.Path = None  # the folder of a Session whose nodes run all the episodes
+    order: list = None  # merged session units: the index of each episode's trial
 
 
 def paper_units(args, output):
@@ -157,20 +158,14 @@ def paper_units(args, output):
 
     for case in args.cases:
         for user in users:
-            trials = []
             for trial in range(args.trials):
                 folder = output / 'episodes' / f'{case}-{user}-{trial}'
-                trials.append({'experiment': 'table1', 'case': case, 'user': user,
-                               'trial': trial, 'folder': folder, 'profile': user,
-                               'extra': CASES[case], 'seed': trial,
-                               'database': folder / 'kb.db'})
-            if args.fresh_nodes:
-                for episode in trials:
-                    add([episode])
-            elif trials:
-                # One case of one person: the nodes kept running, every trial reset.
-                units.append(Unit(len(units), trials,
-                                  session=output / 'episodes' / f'session-{case}-{user}'))
+                add([{'experiment': 'table1', 'case': case, 'user': user, 'trial': trial,
+                      'folder': folder, 'profile': user, 'extra': CASES[case], 'seed': trial,
+                      'database': folder / 'kb.db'}])
+                if not args.fresh_nodes:
+                    # A trial of one case of one person: it may share nodes with the others.
+                    units[-1].session = output / 'episodes' / f'session-{case}-{user}'
     for user in users:
         database = output / 'episodes' / f'learned-{user}.db'
         add([{'experiment': 'learned', 'case': 'D', 'user': user, 'trial': trial,
@@ -224,6 +219,30 @@ def shard_of(units, shard):
     """Return the units of shard (k, n): every n-th, from the k-th, so shares are alike."""
     k, n = shard
     return [unit for unit in units if unit.index % n == k - 1]
+
+
+def in_sessions(units, jobs=1):
+    """
+    Return ``units`` with those of one session merged: their episodes run in one Session.
+
+    A session's trials are split into ``jobs`` interleaved groups, so that each worker of a
+    parallel run has a share. The merged unit keeps its first trial's index, and the rows
+    come back in the trials' order (``run_units`` orders them by the trials' indices).
+    """
+    merged, sessions = [], {}
+    for unit in units:
+        if unit.session is None:
+            merged.append(unit)
+            continue
+        group = sessions.setdefault(unit.session, [])
+        group.append(unit)
+    for folder, group in sessions.items():
+        for share in range(min(jobs, len(group))):
+            members = group[share::jobs]
+            merged.append(Unit(members[0].index, [e for m in members for e in m.episodes],
+                               session=folder / f'share-{share + 1}' if jobs > 1 else folder,
+                               order=[m.index for m in members]))
+    return merged
 
 
 def trial_values(extra):
@@ -364,8 +383,12 @@ def run_units(units, jobs, cache, real_time_factor, runner=run_unit):
             raise
         finally:
             pool.join()
-    return [line for unit in sorted(finished, key=lambda unit: unit.index)
-            for line in unit.rows]
+    keyed = []
+    for unit in finished:
+        order = unit.order or [unit.index] * len(unit.rows)
+        keyed += [((index, position), line)
+                  for position, (index, line) in enumerate(zip(order, unit.rows))]
+    return [line for _, line in sorted(keyed, key=lambda item: item[0])]
 
 
 def summarise_population(rows):
@@ -644,6 +667,7 @@ def main(argv=None):
     add_switches(units, args.occlusion, args.figures)
     if args.shard:
         units = shard_of(units, args.shard)
+    units = in_sessions(units, args.jobs)
     rows = run_units(units, args.jobs, cache, args.real_time_factor)
     stem = 'population' if args.population else 'results'
     path = output / results_name(stem, args.shard)
