@@ -14,6 +14,7 @@ from baxter_dressing.nodes.conversions import (
     joints_to_pose_array, parts_to_pose_array, points_to_cloud)
 from baxter_dressing.planning.scene import PlanningScene
 from baxter_dressing.resources import config_path, urdf_path
+from baxter_dressing.robot_model import NEUTRAL_POSITIONS
 from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import PoseArray, PoseStamped
@@ -271,6 +272,36 @@ def test_a_motion_starts_where_the_person_pushed_the_still_arm_not_in_them(arm):
     record = next(r for r in arm.safety if r.trajectory_id == stay)
     # Started from where it was held (as before), the wrist was 6 cm inside the forearm.
     assert record.min_distance > -0.005, record
+
+
+def test_a_reset_between_episodes_puts_the_arm_at_neutral_with_a_new_hat(arm):
+    """~/reset: refused while an episode runs or the arm moves; then neutral, still, held."""
+    arm.place(1.5)
+    identifier, _, target = small_move(arm, 3, offset=0.3, seconds=1)
+    assert arm.status_of(identifier, 'succeeded') is not None, arm.statuses
+    reset = arm.client.node.create_client(Trigger, 'arm_sim/reset')
+    release = arm.client.node.create_client(Trigger, 'robot/right_gripper/release')
+    state = arm.client.node.create_publisher(String, 'dressing/state', LATCHED)
+
+    def call(client=reset):
+        assert arm.client.spin_until(client.service_is_ready, 10)
+        future = client.call_async(Trigger.Request())
+        assert arm.client.spin_until(future.done, 10)
+        return future.result()
+    assert call(release).success  # the hat falls to the floor
+    assert arm.client.spin_until(lambda: arm.hats[-1].state != 'held', 10), arm.hats
+    state.publish(String(data='executing'))
+    arm.client.spin_for(0.3)
+    refused = call()
+    assert not refused.success and 'an episode is running (executing)' in refused.message
+    assert abs(arm_positions(arm)[0] - target[0]) < 0.02  # untouched
+    state.publish(String(data='succeeded'))
+    arm.client.spin_for(0.3)
+    done = call()
+    assert done.success, done.message
+    arm.client.spin_for(0.3)
+    assert np.abs(arm_positions(arm) - np.array(NEUTRAL_POSITIONS)).max() < 0.01
+    assert arm.client.spin_until(lambda: arm.hats[-1].state == 'held', 5), arm.hats
 
 
 def test_person_moving_halts_the_arm_and_blocks_new_motions(arm):

@@ -184,6 +184,8 @@ class ArmSim(GuardedNode):
         self.create_subscription(Header, 'executive/heartbeat', self.on_heartbeat, STREAM_IN)
         self.create_subscription(Header, ALIVE_TOPIC, self.on_alive, STREAM_IN)
         self.create_subscription(PoseArray, 'sim/user/skeleton', self.on_person, SENSOR_IN)
+        self.episode_state = 'idle'  # the executive's /dressing/state: ~/reset waits for an end
+        self.create_subscription(String, 'dressing/state', self.on_episode_state, LATCHED)
         self.create_service(Trigger, 'robot/limb/right/halt', self.on_halt)
         self.create_service(Trigger, 'robot/right_gripper/release', self.on_release)
         self.create_service(Trigger, '~/reset_hat', self.on_reset_hat)
@@ -428,14 +430,23 @@ class ArmSim(GuardedNode):
             return response
         return self.on_reset_hat(request, response)
 
+    def on_episode_state(self, message):
+        """Note the executive's state: the world is not reset under a running episode."""
+        self.episode_state = message.data[:40]
+
     def on_reset(self, request, response):
         """
         Service: a new trial in the same world: the arm still at neutral, a new garment.
 
         Simulation only (the arm is put there, not moved): an evaluation that keeps its nodes
-        running between trials begins each one as a fresh world would. Refused while the
-        arm follows a trajectory.
+        running between trials begins each one as a fresh world would. Refused while an
+        episode runs or the arm follows a trajectory.
         """
+        if self.episode_state not in ('idle', 'succeeded', 'failed'):
+            response.success = False
+            response.message = (f'an episode is running ({self.episode_state}): the world is '
+                                f'reset between episodes only')
+            return response
         if self.execution is not None:
             response.success = False
             response.message = f'the arm is following trajectory {self.execution.id}'
