@@ -41,6 +41,24 @@ RESTARTS = 3  # a node that crashes during an episode is started again this many
 START_RETRY_SECONDS = 5.0  # the start service unanswered this long is called again
 
 
+def simulation_environment(description):
+    """
+    Return the environment of a simulated episode's nodes, and give it to this process too.
+
+    A simulated episode is a world of its own: its own domain (ROS_DOMAIN_ID when set, else
+    a random one), this machine only, and quick discovery (config/fastdds_simulation.xml)
+    unless a DDS profile is set.
+    """
+    env = dict(os.environ)
+    env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.update(simulation_dds_environment(description.parent, env))
+    os.environ.update({name: env[name] for name in (
+        'ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', *DDS_PROFILE_VARIABLES)
+        if name in env})
+    return env
+
+
 def start_nodes(nodes, overrides, log_dir, env, sim_time=True):
     """
     Start every node as ``python -m baxter_dressing.nodes.<name>``; return the processes.
@@ -519,16 +537,7 @@ def run(args):
         # Each person's last scene picture for the caregiver page, beside their knowledge base.
         'scene_directory': str(pathlib.Path(database).parent / 'scenes'),
     }
-    env = dict(os.environ)
-    if not args.hardware:
-        # A simulated episode is a world of its own: its own domain, this machine only, and
-        # quick discovery (config/fastdds_simulation.xml) unless a DDS profile is set.
-        env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
-        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-        env.update(simulation_dds_environment(description.parent, env))
-        os.environ.update({name: env[name] for name in (
-            'ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', *DDS_PROFILE_VARIABLES)
-            if name in env})
+    env = simulation_environment(description) if not args.hardware else dict(os.environ)
     # With --hardware the driver and the tracker may run on the robot's computer: the
     # environment's ROS_DOMAIN_ID and discovery range are used as they are.
     overrides = node_overrides(arguments, values)

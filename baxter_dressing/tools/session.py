@@ -25,19 +25,17 @@ started again, as in dressing_episode.
 
 import json
 import math
-import os
 import pathlib
-import random
 import time
 
-from baxter_dressing.bringup_description import (
-    DDS_PROFILE_VARIABLES, load_description, node_overrides, simulation_dds_environment)
+from baxter_dressing.bringup_description import load_description, node_overrides
 from baxter_dressing.core.records import encode
 from baxter_dressing.resources import config_path, named_config
 from baxter_dressing.sim.simulated_user import load_profile
 from baxter_dressing.storage.private_files import private_directory, write_private_file
 from baxter_dressing.tools.episode import (
-    MemorySampler, Observer, real_time_figures, start_nodes, stop_nodes, Supervisor)
+    MemorySampler, Observer, real_time_figures, simulation_environment, start_nodes,
+    stop_nodes, Supervisor)
 
 SIMULATED_NODES = ('arm_sim', 'skeleton_publisher', 'vision', 'constraint_kb', 'arm_planner',
                    'executive')
@@ -75,13 +73,7 @@ class Session:
                   'real_time_factor': real_time_factor, 'seed': seed,
                   'reachability_cache': str(cache), 'occlusion': True if occlusion else '',
                   'scene_directory': str(self.output / 'scenes')}
-        env = dict(os.environ)
-        env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
-        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-        env.update(simulation_dds_environment(description.parent, env))
-        os.environ.update({name: env[name] for name in (
-            'ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', *DDS_PROFILE_VARIABLES)
-            if name in env})
+        env = simulation_environment(description)
         overrides = node_overrides(arguments, values)
         self.processes = start_nodes(nodes, overrides, self.output / 'logs', env, True)
         self.supervisor = Supervisor(nodes, overrides, self.output / 'logs', env, True,
