@@ -1071,3 +1071,20 @@ def test_a_person_who_turned_to_face_the_robot_is_mapped_again():
     commands += executive.handle(Tick(5.05))
     assert commands_of(commands, RequestMap), [getattr(c, 'text', c) for c in commands]
     assert not commands_of(commands, Finished)
+
+
+def test_the_report_carries_the_longest_wait_for_vision_while_the_arm_could_move():
+    """/user/motion gaps count while planning or moving only, not before the episode began."""
+    executive = Executive(ExecutiveConfig(supervision_timeout=0.5, watchdog_timeout=5.0))
+    executive.handle(BodyParts(0.0, person_parts(0.85, 0.0)))
+    executive.handle(Motion(0.0, 'stopped'))
+    executive.handle(Motion(2.0, 'stopped'))  # idle: a long gap that does not count
+    (plan,) = commands_of(executive.handle(Start(2.0, 'u', HAT, feasible_set(0.58))), PlanGoal)
+    executive.handle(Motion(2.05, 'stopped'))
+    assert commands_of(executive.handle(PlanResult(plan.token, True, duration=1.0)),
+                       ExecutePlan)
+    executive.handle(Motion(2.20, 'stopped'))  # 0.15 s after the last one, while moving
+    executive.handle(Motion(2.25, 'stopped'))
+    commands = executive.handle(Abort(2.3, 'test'))
+    (finished,) = commands_of(commands, Finished)
+    assert finished.report.longest_motion_gap == pytest.approx(0.15)

@@ -440,6 +440,7 @@ class Executive:
         self._reset_episode()
 
     def _reset_episode(self):
+        self.longest_motion_gap = 0.0  # s between /user/motion arrivals, planning or moving
         self.template = None
         self.feasible = None
         self.user_id = ''
@@ -606,6 +607,10 @@ class Executive:
 
     def _on_motion(self, event, commands):
         previous, self.motion = self.motion, event.state
+        if self.motion_stamp is not None and self.state in (PLANNING, EXECUTING):
+            # How near vision's stream came to the supervision timeout while it mattered.
+            self.longest_motion_gap = max(self.longest_motion_gap,
+                                          event.now - self.motion_stamp)
         self.motion_stamp = event.now
         if event.state in (MOVING, LOST):
             if self.state in (PLANNING, EXECUTING):
@@ -1436,5 +1441,6 @@ class Executive:
             pauses=self.counts['pauses'], replans=self.counts['replans'],
             goals_done=min(self.goal_index, len(self.template.goals)),
             goals_total=len(self.template.goals), planning_time=self.planning_time,
-            constraints_learned=list(self.learned), transcript=list(self.transcript))
+            constraints_learned=list(self.learned), transcript=list(self.transcript),
+            longest_motion_gap=round(self.longest_motion_gap, 4))
         commands.append(Finished(self.report))

@@ -401,7 +401,8 @@ class EpisodeReportRecord:
         'transcript': _list_of(_text(400), MAX_TRANSCRIPT_LINES),
         'garment_worn': _optional(_boolean), 'frames': _optional(_count),
         'occluded_frames': _optional(_count), 'map_cells': _optional(_count),
-        'map_cached': _optional(_boolean), 'map_build_seconds': _optional(_seconds)}
+        'map_cached': _optional(_boolean), 'map_build_seconds': _optional(_seconds),
+        'longest_motion_gap': _optional(_seconds)}
     episode_id: str
     user_id: str
     template: str
@@ -426,6 +427,9 @@ class EpisodeReportRecord:
     map_cells: int = None        # the reachability map the episode started with: its cells,
     map_cached: bool = None      # whether arm_planner had it cached,
     map_build_seconds: float = None  # and how long it took to build (0 when cached)
+    # The longest wait (s, the executive's clock) between two /user/motion messages while the
+    # arm planned or moved: against supervision_timeout, how close to a false halt it came.
+    longest_motion_gap: float = None
 
 
 def _goal(value, where):

@@ -61,9 +61,9 @@ PAPER_LEARNED_INTERACTIONS = 2.6
 FIELDS = ('experiment', 'case', 'user', 'trial', 'success', 'hat_on_head', 'duration',
           'wall_time', 'interactions', 'failed_requests', 'pauses', 'replans',
           'planning_time', 'min_arm_body_distance', 'constraints_learned', 'peak_memory_mb',
-          'achieved_real_time_factor', 'map_cached')
+          'achieved_real_time_factor', 'map_cached', 'longest_motion_gap')
 # Columns a results file of an earlier version may lack (read as None).
-OPTIONAL_FIELDS = ('achieved_real_time_factor', 'map_cached')
+OPTIONAL_FIELDS = ('achieved_real_time_factor', 'map_cached', 'longest_motion_gap')
 
 
 def one_episode(output, user, extra, seed, database, cache, real_time_factor):
@@ -93,7 +93,8 @@ def row(experiment, case, user, trial, report):
             'constraints_learned': '; '.join(report['constraints_learned']),
             'peak_memory_mb': report.get('peak_memory_mb', {}).get('all'),
             'achieved_real_time_factor': report.get('achieved_real_time_factor'),
-            'map_cached': report.get('map_cached')}
+            'map_cached': report.get('map_cached'),
+            'longest_motion_gap': report.get('longest_motion_gap')}
 
 
 def read_rows(path):
@@ -109,7 +110,7 @@ def read_rows(path):
              'replans': int, 'planning_time': float, 'min_arm_body_distance': number(float),
              'peak_memory_mb': number(float), 'achieved_real_time_factor': number(float),
              'frames': number(int), 'occluded_frames': number(int),
-             'garment_worn': flag, 'map_cached': flag}
+             'garment_worn': flag, 'map_cached': flag, 'longest_motion_gap': number(float)}
     with open(path, newline='', encoding='utf-8') as stream:
         reader = csv.DictReader(stream)
         missing = set(FIELDS) - set(OPTIONAL_FIELDS) - set(reader.fieldnames or ())
@@ -472,6 +473,12 @@ def print_real_time_factor(rows):
         print(f'Real-time factor achieved per episode (start to report): median '
               f'{statistics.median(factors):.2f}, lowest {min(factors):.2f}, '
               f'{len(factors)} episodes')
+    gaps = [r['longest_motion_gap'] for r in rows if r.get('longest_motion_gap')]
+    if gaps:
+        # The executive halts the arm when /user/motion is older than its 0.12 s.
+        print(f'Longest wait between two /user/motion messages while the arm planned or '
+              f'moved, per episode: median {statistics.median(gaps):.3f} s, highest '
+              f'{max(gaps):.3f} s (simulated; supervision_timeout 0.12 s)')
 
 
 def mean_sd(values):
