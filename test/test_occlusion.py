@@ -114,6 +114,16 @@ def test_legs_never_seen_are_placed_near_where_the_simulated_people_have_them(
     body_parts_from_skeleton(placed)  # a valid skeleton: bones apart, near the torso
 
 
+def test_a_floor_set_wrong_never_puts_a_foot_metres_away():
+    """floor_z 5 m too low: the feet stop a long shank below the knees; the frame is valid."""
+    truth = skeleton_in_base(local_skeleton(1.62), (0.9, 0.0), math.pi)
+    placed = estimate_legs(hide(truth, *LEG_JOINTS), LEG_JOINTS, floor_z=-BASE_HEIGHT - 5.0)
+    for side in ('left', 'right'):
+        knee, foot = placed[JOINT_INDEX[f'{side}_knee']], placed[JOINT_INDEX[f'{side}_foot']]
+        assert 0.0 < knee[2] - foot[2] <= 1.5 * 0.246 * 1.62 + 0.02
+    body_parts_from_skeleton(placed)  # every joint within 1.5 m of the torso
+
+
 def test_a_seen_knee_or_foot_is_kept_and_the_other_placed_from_it():
     """A foot seen places the knee on the two-link bend; a knee seen puts the foot below it."""
     truth = skeleton_in_base(local_skeleton(1.75, 'seated'), (0.9, 0.0), math.pi)

@@ -106,6 +106,9 @@ LEG_JOINTS = ('left_knee', 'left_foot', 'right_knee', 'right_foot')
 # Stature fractions (Drillis and Contini via Winter; ../facts): the base of the neck and
 # the hip joints above the floor standing, the thigh, the shank and the ankle's height.
 _NECK_HEIGHT, _HIP_HEIGHT, _THIGH, _SHANK, _ANKLE_HEIGHT = 0.845, 0.530, 0.245, 0.246, 0.039
+# A foot below a knee drops to the floor by at most this many shanks: a seated person's
+# footrest or floor is at most about 1.3 shanks below the knee (a wheelchair's seat height).
+_LONGEST_SHANK = 1.5
 
 
 def _horizontal_unit(vector):
@@ -156,7 +159,10 @@ def estimate_legs(joints, names, floor_z):
                                            - np.cos(thigh_angle) * up)
         if foot_unseen:
             knee = j[knee_index]
-            j[foot_index] = knee - max(knee[2] - ankle_z, 0.02) * up
+            # Down to the floor, but never more than a long shank: a floor_z set wrong must
+            # not put a foot metres away (a joint 1.5 m from the torso rejects the frame).
+            drop = float(np.clip(knee[2] - ankle_z, 0.02, _LONGEST_SHANK * shank))
+            j[foot_index] = knee - drop * up
         elif knee_unseen:
             j[knee_index] = _bent_knee(hip, j[foot_index], thigh, shank, forward)
     return j

@@ -662,7 +662,8 @@ class Executive:
         Handle a plan refused for want of fresh joint states from the arm driver.
 
         That is the driver, not the goal: the person is not asked to move. Planned again
-        after ``retry_delay``, at most ``plan_attempts`` times in a row, then the episode ends.
+        after ``retry_delay`` (0.5 s at least: the planner answers at once), at most
+        ``plan_attempts`` times in a row, then the episode ends.
         """
         self.joint_state_failures += 1
         what = ('no joint states' if reason == 'no_joint_states' else
