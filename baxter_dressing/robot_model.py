@@ -133,6 +133,75 @@ def _mount(side):
                       (0.0, 0.0, sign * MOUNT_YAW))
 
 
+def _signed_columns(rotation):
+    """
+    Return [(source column, sign)] for each column of ``rotation``, or None.
+
+    The URDF's fixed joint rotations are right angles: each column of R @ O is then a
+    column of R, signed, and the batched kinematics take it without a product.
+    """
+    picked = []
+    for column in range(3):
+        nonzero = np.flatnonzero(np.abs(rotation[:, column]) > 1e-9)
+        if len(nonzero) != 1 or abs(abs(rotation[nonzero[0], column]) - 1.0) > 1e-9:
+            return None
+        picked.append((int(nonzero[0]), float(np.sign(rotation[nonzero[0], column]))))
+    return picked
+
+
+_FIXED_COLUMNS = [_signed_columns(origin[:3, :3]) for origin in _ORIGINS]
+_OFFSET_AXES = [tuple(np.flatnonzero(origin[:3, 3] != 0.0)) for origin in _ORIGINS]
+
+
+def arm_chain_batch(positions, side='right', dtype=float, axes=False):
+    """
+    Return (origins, hand) of the arm's frames for (N, 7) joint positions, by component.
+
+    ``origins`` is (9, 3, N): each joint's link (ARM_CHAIN order), the hand (on the wrist's
+    mounting plate) and the gripper tip; ``hand`` is (3, 3, N): the hand's rotation, its
+    axes first (``hand[k]`` is column k). Components last, so each step of the chain is a
+    few products on contiguous rows: numpy's stacked 3 x 3 products cost more than the
+    arithmetic. ``dtype`` float32 halves the cost. With ``axes`` a third array (7, 3, N)
+    holds each joint's axis (its link's z axis), for Jacobians.
+    """
+    positions = np.asarray(positions, dtype=dtype).reshape(-1, 7)
+    count = len(positions)
+    cosines, sines = np.cos(positions.T), np.sin(positions.T)
+    mount = _mount(side).astype(dtype)
+    columns = [np.repeat(mount[:3, k, None], count, axis=1) for k in range(3)]
+    translation = np.repeat(mount[:3, 3, None], count, axis=1)
+    origins = np.empty((9, 3, count), dtype=dtype)
+    joint_axes = np.empty((7, 3, count), dtype=dtype) if axes else None
+    for index, origin in enumerate(_ORIGINS):
+        for axis in _OFFSET_AXES[index]:
+            translation = translation + columns[axis] * dtype(origin[axis, 3])
+        picked = _FIXED_COLUMNS[index]
+        if picked is None:
+            fixed = [sum(columns[j] * dtype(origin[j, k]) for j in range(3)) for k in range(3)]
+            signs = (1.0, 1.0, 1.0)
+        else:
+            fixed = [columns[j] for j, _ in picked]
+            signs = [sign for _, sign in picked]
+        cosine, sine = cosines[index], sines[index]
+        # The joint turns about its own z: columns x and y mix, z stays.
+        if signs[0] < 0.0:
+            fixed[0] = -fixed[0]
+        if signs[1] < 0.0:
+            fixed[1] = -fixed[1]
+        columns = [fixed[0] * cosine + fixed[1] * sine, fixed[1] * cosine - fixed[0] * sine,
+                   fixed[2] if signs[2] > 0.0 else -fixed[2]]
+        origins[index] = translation
+        if axes:
+            joint_axes[index] = columns[2]
+    origins[7] = translation
+    for axis in np.flatnonzero(np.asarray(HAND_OFFSET) != 0.0):
+        origins[7] = origins[7] + columns[axis] * dtype(HAND_OFFSET[axis])
+    origins[8] = origins[7] + columns[2] * dtype(GRIPPER_TIP_OFFSET)
+    if axes:
+        return origins, np.array(columns), joint_axes
+    return origins, np.array(columns)
+
+
 def arm_frames_batch(positions, side='right'):
     """
     Return the (N, 8, 4, 4) transforms in ``base`` of each joint's link and of the hand.

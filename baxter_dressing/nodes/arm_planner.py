@@ -95,7 +95,8 @@ class ArmPlanner(GuardedNode):
             'Margin (m) the links behind the hand keep from the head, even at the goal',
             low=0.0, high=0.2)
         backend = declare(self, 'collision_backend', 'pybullet',
-                          'Collision checks: pybullet, or numpy (the same rules batched)',
+                          'Collision checks: pybullet, numpy (the same rules batched, in '
+                          'closed form) or spheres (batched on spheres and distance grids)',
                           choices=COLLISION_BACKENDS)
         self.config = PlannerConfig(
             time_budget=declare(self, 'time_budget', 1.0, 'Seconds to find a path',
@@ -108,8 +109,8 @@ class ArmPlanner(GuardedNode):
                                    'Fraction of the joint velocity limits used',
                                    low=0.01, high=1.0),
             reference_recheck=declare(self, 'reference_recheck', True,
-                                      'With the numpy backend, pybullet checks the final '
-                                      'path once more'),
+                                      'With a batched backend (numpy, spheres), pybullet '
+                                      'checks the final path once more'),
             sight_paths=declare(self, 'sight_paths', 3,
                                 'Valid paths planned at most to take the one that blocks '
                                 "the camera's view of head and torso least (1: the first)",

@@ -340,6 +340,17 @@ class BatchCollision:
         self.box_halves = np.array([(box[:, 1] - box[:, 0]) / 2.0 for box in boxes]
                                    + [self.fingers_half])
         self.other_hand = (hand_centre[0], hand_axis[0])
+        # The box around each fixed shape: the segments, the boxes (by their diagonals) and
+        # the other hand, in that order.
+        reach = np.linalg.norm(self.box_halves, axis=1)[:, None]
+        hand_reach = math.hypot(HAND_RADIUS, HAND_LENGTH / 2.0)
+        self.fixed_boxes = (
+            np.vstack([np.minimum(self.static_starts, self.static_ends)
+                       - self.static_radii[:, None], self.box_centres - reach,
+                       [self.other_hand[0] - hand_reach]]),
+            np.vstack([np.maximum(self.static_starts, self.static_ends)
+                       + self.static_radii[:, None], self.box_centres + reach,
+                       [self.other_hand[0] + hand_reach]]))
 
     def _pairs(self):
         """
@@ -649,32 +660,76 @@ class BatchCollision:
 
     def person_clear_of_robot(self):
         """Return True when the person overlaps none of the robot's fixed parts."""
+        return bool(self.persons_clear_of_robot(self.offset[None])[0])
+
+    def persons_clear_of_robot(self, offsets):
+        """
+        Return (K,) True where the person, moved by each offset (K, 3), overlaps no fixed part.
+
+        Only the pairs whose boxes overlap are measured: at most cells of a reachability
+        map none do.
+        """
+        offsets = np.asarray(offsets, dtype=float).reshape(-1, 3)
+        clear = np.ones(len(offsets), bool)
         clusters = self._clusters
         real = clusters.members[clusters.members < len(clusters.bottoms) - 1]
-        bottoms = clusters.bottoms[real] + self.offset
-        tops = clusters.tops[real] + self.offset
-        heads = [] if self._head is None else [self._head + self.offset]
-        starts = np.vstack([bottoms] + heads)
-        ends = np.vstack([tops] + heads)
-        radii = np.array([self.column_radius] * len(bottoms)
-                         + [PERSON_HEAD_RADIUS] * len(heads))
+        heads = [] if self._head is None else [self._head]
+        starts = np.vstack([clusters.bottoms[real]] + heads)
+        ends = np.vstack([clusters.tops[real]] + heads)
+        radii = np.array([self.column_radius] * len(real) + [PERSON_HEAD_RADIUS] * len(heads))
         if not len(starts):
-            return True
-        segment_gap = segment_distances(starts[:, None], ends[:, None],
-                                        self.static_starts[None], self.static_ends[None])
-        if np.any(segment_gap - self.static_radii - radii[:, None] < 0.0):
-            return False
-        count = len(starts)
-        gap = segment_shape_distances(
-            np.repeat(starts[:, None], 3, axis=1), np.repeat(ends[:, None], 3, axis=1),
-            lambda points: box_point_distances(
-                points, np.broadcast_to(self.box_centres, (count, 3, 3)),
-                np.broadcast_to(self.box_rotations, (count, 3, 3, 3)),
-                np.broadcast_to(self.box_halves, (count, 3, 3))))
-        if np.any(gap - radii[:, None] < 0.0):
-            return False
-        centre, axis = self.other_hand
-        gap = segment_shape_distances(starts, ends, lambda points: cylinder_point_distances(
-            points, np.broadcast_to(centre, (count, 3)), np.broadcast_to(axis, (count, 3)),
-            np.full(count, HAND_RADIUS), np.full(count, HAND_LENGTH / 2.0)))
-        return not np.any(gap - radii < 0.0)
+            return clear
+        low = np.minimum(starts, ends) - radii[:, None]
+        high = np.maximum(starts, ends) + radii[:, None]
+        fixed_low, fixed_high = self.fixed_boxes
+        overlap = np.all((high[None, :, None] + offsets[:, None, None] >= fixed_low)
+                         & (low[None, :, None] + offsets[:, None, None] <= fixed_high), axis=3)
+        moved, person, fixed = np.nonzero(overlap)
+        a, b = starts[person] + offsets[moved], ends[person] + offsets[moved]
+        gap = np.full(len(moved), np.inf)
+        segments = len(self.static_starts)
+        chosen = fixed < segments
+        if chosen.any():
+            f = fixed[chosen]
+            gap[chosen] = segment_distances(a[chosen], b[chosen], self.static_starts[f],
+                                            self.static_ends[f]) - self.static_radii[f]
+        chosen = (fixed >= segments) & (fixed < segments + len(self.box_centres))
+        if chosen.any():
+            box = fixed[chosen] - segments
+            gap[chosen] = segment_shape_distances(
+                a[chosen], b[chosen], lambda points: box_point_distances(
+                    points, self.box_centres[box], self.box_rotations[box],
+                    self.box_halves[box]))
+        chosen = fixed == segments + len(self.box_centres)
+        if chosen.any():
+            count = int(chosen.sum())
+            centre, axis = self.other_hand
+            gap[chosen] = segment_shape_distances(
+                a[chosen], b[chosen], lambda points: cylinder_point_distances(
+                    points, np.broadcast_to(centre, (count, 3)),
+                    np.broadcast_to(axis, (count, 3)), np.full(count, HAND_RADIUS),
+                    np.full(count, HAND_LENGTH / 2.0)))
+        clear[moved[gap - radii[person] < 0.0]] = False
+        return clear
+
+    def valid_at(self, states, offsets, goals):
+        """
+        Return (N,) validity of each state with the person moved by its own offset.
+
+        ``offsets`` (N, 3) as move_person's, ``goals`` (N, 3) each state's goal position
+        (set_endpoints' goal; the start is set_endpoints' as it is). The states are checked
+        in groups of the same offset and goal.
+        """
+        states = np.asarray(states, dtype=float).reshape(-1, 7)
+        keys = np.hstack([np.asarray(offsets, float).reshape(-1, 3),
+                          np.asarray(goals, float).reshape(-1, 3)])
+        kept = (self.offset.copy(), self.goal_position)
+        ok = np.zeros(len(states), bool)
+        try:
+            for key in np.unique(keys, axis=0):
+                group = np.flatnonzero(np.all(keys == key, axis=1))
+                self.offset, self.goal_position = key[:3], key[3:]
+                ok[group] = self.valid(states[group])
+        finally:
+            self.offset, self.goal_position = kept
+        return ok

@@ -26,10 +26,17 @@ import time
 from baxter_dressing.core.body import ARM_POINTS
 from baxter_dressing.core.repositioning import FeasibleSet
 from baxter_dressing.core.templates import instantiate
+from baxter_dressing.planning import batch_ik
+from baxter_dressing.robot_model import NEUTRAL_POSITIONS, tip_can_reach
 from baxter_dressing.storage.private_files import write_private_file
 import numpy as np
 
-CACHE_VERSION = 6
+CACHE_VERSION = 7
+# IK rounds of the map: the first from the neutral pose, then from neighbouring cells'
+# solutions; (seeds from there at most, random seeds) a goal of a cell in each round.
+MAP_ROUNDS = ((1, 2), (4, 1), (4, 1))
+MAP_IK_ITERATIONS = 40
+DISTINCT = 0.1  # rad: two solutions this far apart (norm) are distinct, as solve_ik's
 
 # How far (m) a person may differ from the person a map was built for and still use it: the
 # anchor's height, each bound of the body's extent, each coordinate of an arm point.
@@ -120,46 +127,81 @@ def build_map(scene, template, parts, voxels, voxel_size, grid, rng, ik_attempts
     """
     Return (FeasibleSet, statistics) for ``template`` and this person.
 
-    ``stop()`` is asked before each cell: True abandons the map, which returns (None,
-    statistics), so that a node shutting down does not wait for seconds of IK.
+    The person is moved to each cell; a cell where they would overlap the robot, or where
+    a goal is beyond any reach of the arm, is out. IK for every goal of the other cells is
+    solved at once (batch_ik), in rounds: first from the neutral pose and random seeds,
+    then from the solutions of neighbouring cells (neighbouring cells have neighbouring
+    solutions). Each goal needs two distinct valid solutions, checked by the scene with the
+    person in that cell. ``ik_attempts`` is the most IK runs (seeds) a goal of a cell gets
+    in all. ``stop()`` is asked between steps: True abandons the map, which returns (None,
+    statistics), so that a node shutting down does not wait for it.
     """
     began = time.perf_counter()
     anchor = np.asarray(parts[template.anchor_part].position)
     voxels = np.asarray(voxels).reshape(-1, 3)
-    feasible = []
     cells = grid.cells(float(anchor[2]))
-    # Neighbouring cells have neighbouring solutions: IK seeded from a neighbour's solution
-    # succeeds where random seeds rarely do (the sweep goes along y, then x).
-    found = {}
     scene.set_person_voxels(voxels, voxel_size, head=parts['head'].position)
-    for cell in cells:
+    scene.set_endpoints(None, None)  # each answer is judged near its own goal (valid_at)
+
+    def abandoned():
+        scene.move_person((0.0, 0.0, 0.0))
+        return None, {'cells': len(cells), 'feasible': 0, 'stopped': True,
+                      'seconds': time.perf_counter() - began}
+
+    keys = [tuple(np.round(cell[:2] / grid.resolution).astype(int)) for cell in cells]
+    if stop is not None and stop():
+        return abandoned()
+    offsets = cells - anchor
+    clear = scene.persons_clear_of_robot(offsets)  # the person cannot stand in the pedestal
+    goals = {}  # cell index: its goals
+    for index in np.flatnonzero(clear):
+        moved = {name: pose.translated(offsets[index]) for name, pose in parts.items()}
+        cell_goals = instantiate(template, moved)
+        if all(tip_can_reach(goal.pose.position, float(np.linalg.norm(goal.tolerance[:3])),
+                             scene.arm) for goal in cell_goals):
+            goals[index] = cell_goals
+    solutions = {(index, number): [] for index, cell_goals in goals.items()
+                 for number in range(len(cell_goals))}
+    tried = dict.fromkeys(solutions, 0)
+    by_key = {keys[index]: index for index in goals}
+    for number_of_round, (seeds_of_round, random_seeds) in enumerate(MAP_ROUNDS):
         if stop is not None and stop():
-            scene.move_person((0.0, 0.0, 0.0))
-            return None, {'cells': len(cells), 'feasible': len(feasible), 'stopped': True,
-                          'seconds': time.perf_counter() - began}
-        offset = cell - anchor
-        moved = {name: pose.translated(offset) for name, pose in parts.items()}
-        scene.move_person(offset)
-        if not scene.person_clear_of_robot():
-            continue  # the person cannot stand inside the pedestal
-        key = tuple(np.round(cell[:2] / grid.resolution).astype(int))
-        seeds = [solution for dx, dy in ((0, -1), (-1, 0), (-1, -1), (-1, 1))
-                 for solution in found.get((key[0] + dx, key[1] + dy), [])]
-        reachable = True
-        solutions = []
-        for goal in instantiate(template, moved):
-            scene.set_endpoints(None, goal.pose.position)
-            # Two distinct solutions, not one lucky one: a cell the planner can use reliably.
-            goal_solutions = scene.solve_ik(goal, rng, attempts=ik_attempts + len(seeds),
-                                            wanted=2, seeds=seeds)
-            if len(goal_solutions) < 2:
-                reachable = False
-                break
-            solutions = solutions or goal_solutions
-        if reachable:
-            feasible.append(cell)
-            found[key] = solutions
+            return abandoned()
+        pending = [entry for entry, found in solutions.items() if len(found) < 2]
+        if not pending:
+            break
+        rows, owners = [], []
+        for index, number in pending:
+            left = ik_attempts - tried[(index, number)]
+            seeds = [np.asarray(NEUTRAL_POSITIONS)] if not number_of_round else [
+                solution for dx in (-1, 0, 1) for dy in (-1, 0, 1)
+                for solution in solutions.get((by_key.get(
+                    (keys[index][0] + dx, keys[index][1] + dy), -1), number), [])]
+            seeds = (seeds[:seeds_of_round] + list(rng.uniform(
+                scene.lower, scene.upper, size=(random_seeds, 7))))[:max(left, 0)]
+            tried[(index, number)] += len(seeds)
+            rows.extend(seeds)
+            owners.extend([(index, number)] * len(seeds))
+        if not rows:
+            break
+        cell_goals = [goals[index][number] for index, number in owners]
+        answers = batch_ik.solve([goal.pose.position for goal in cell_goals],
+                                 [goal.pose.orientation for goal in cell_goals],
+                                 np.array(rows), scene.arm, MAP_IK_ITERATIONS,
+                                 lower=scene.lower, upper=scene.upper)
+        good = batch_ik.satisfied(answers, cell_goals, scene.arm)
+        chosen = np.flatnonzero(good)
+        valid = scene.valid_at(answers[chosen], offsets[[owners[i][0] for i in chosen]],
+                               [cell_goals[i].pose.position for i in chosen])
+        for i in chosen[valid]:
+            found = solutions[owners[i]]
+            if all(np.linalg.norm(answers[i] - other) >= DISTINCT for other in found):
+                found.append(answers[i])
+    feasible = [cells[index] for index, cell_goals in goals.items()
+                if all(len(solutions[(index, number)]) >= 2
+                       for number in range(len(cell_goals)))]
     scene.move_person((0.0, 0.0, 0.0))
+    scene.set_endpoints(None, None)
     statistics = {'cells': len(cells), 'feasible': len(feasible),
                   'seconds': time.perf_counter() - began}
     return FeasibleSet(template.anchor_part, np.array(feasible).reshape(-1, 3),

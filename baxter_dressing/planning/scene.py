@@ -29,6 +29,7 @@ from baxter_dressing.core.poses import Pose
 from baxter_dressing.planning.batch_collision import (  # noqa: F401 (merge_columns re-exported)
     BatchCollision, merge_columns, person_columns)
 from baxter_dressing.planning.capsules import fuse_capsules
+from baxter_dressing.planning.sphere_collision import SphereCollision
 from baxter_dressing.robot_model import ARM_JOINTS, NEUTRAL_POSITIONS, tip_can_reach
 from baxter_dressing.sim.collision_pairs import link_names, self_collision_pairs
 import numpy as np
@@ -39,7 +40,7 @@ COMPOUND_LIMIT = 16  # pybullet's most shapes in one compound collision shape
 ARM_GROUP, STATIC_GROUP, PERSON_GROUP = 1, 2, 4
 REMEMBERED_SOLUTIONS = 64  # recent IK solutions kept as seeds for the next goals
 REMEMBERED_SEEDS = 3  # of them tried first, the nearest to the new goal
-COLLISION_BACKENDS = ('numpy', 'pybullet')
+COLLISION_BACKENDS = ('numpy', 'pybullet', 'spheres')
 ESCAPE_SLACK = 0.001  # m: leaving a contact, a state may be this much deeper (contact noise)
 # m: the deepest the arm may be in the robot's own body at a start that is still left
 # (set_escape). A compliant arm pushed by the person, or capsules fused a little wider than
@@ -71,8 +72,9 @@ class PlanningScene:
             raise ValueError(f'collision_backend must be one of {", ".join(COLLISION_BACKENDS)}'
                              f', not {collision_backend!r}')
         self.collision_backend = collision_backend
-        self.batch = (BatchCollision(arm, clearance, approach_radius, head_clearance)
-                      if collision_backend == 'numpy' else None)
+        batched = {'numpy': BatchCollision, 'spheres': SphereCollision}.get(collision_backend)
+        self.batch = (None if batched is None
+                      else batched(arm, clearance, approach_radius, head_clearance))
         self.client = pybullet.connect(pybullet.DIRECT)
         # This client never renders. pybullet's built-in software renderer would tessellate
         # every capsule made (about 0.15 ms each), most of the cost of setting the person.
@@ -248,6 +250,39 @@ class PlanningScene:
         if self.batch is not None:
             return self.batch.person_clear_of_robot()
         return self.person_clear_of_robot_reference()
+
+    def persons_clear_of_robot(self, offsets):
+        """Return (K,) person_clear_of_robot with the person moved by each offset (K, 3)."""
+        if self.batch is not None:
+            return self.batch.persons_clear_of_robot(offsets)
+        clear = []
+        for offset in np.asarray(offsets, dtype=float).reshape(-1, 3):
+            self.move_person(offset)
+            clear.append(self.person_clear_of_robot_reference())
+        self.move_person((0.0, 0.0, 0.0))
+        return np.array(clear, dtype=bool)
+
+    def valid_at(self, states, offsets, goals):
+        """
+        Return (N,) validity of each state with the person moved by its own offset.
+
+        ``offsets`` (N, 3) as move_person's, ``goals`` (N, 3) each state's goal position (as
+        set_endpoints(None, goal)): the reachability map's answers for all its cells at
+        once. The person is left at no offset.
+        """
+        states = np.asarray(states, dtype=float).reshape(-1, len(self.joints))
+        offsets = np.asarray(offsets, dtype=float).reshape(-1, 3)
+        goals = np.asarray(goals, dtype=float).reshape(-1, 3)
+        if self.batch is not None and self.escape is None:
+            self.checks += len(states)
+            return self.batch.valid_at(states, offsets, goals)
+        ok = np.zeros(len(states), bool)
+        for index, (state, offset, goal) in enumerate(zip(states, offsets, goals)):
+            self.move_person(offset)
+            self.set_endpoints(None, goal)
+            ok[index] = self.valid_reference(state)
+        self.move_person((0.0, 0.0, 0.0))
+        return ok
 
     def person_clear_of_robot_reference(self):
         """Return person_clear_of_robot as pybullet sees it."""

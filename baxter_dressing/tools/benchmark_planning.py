@@ -180,14 +180,16 @@ def main(argv=None):
                                      description=__doc__.strip().splitlines()[0])
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--repeats', type=int, default=1, help='plans per goal')
-    parser.add_argument('--backend', choices=COLLISION_BACKENDS + ('both',), default='both',
-                        help='collision backend(s) to measure (default both)')
+    parser.add_argument('--backend', choices=COLLISION_BACKENDS + ('all', 'both'),
+                        default='all', help='collision backend(s) to measure (default all; '
+                        'both is the old name of all)')
     parser.add_argument('--sight-paths', type=int, default=1,
                         help='valid paths planned at most for the clearest camera view '
                              '(arm_planner uses 3; 1, the default, measures planning alone)')
     parser.add_argument('--json', help='also write the figures to this file')
     args = parser.parse_args(argv)
-    backends = COLLISION_BACKENDS if args.backend == 'both' else (args.backend,)
+    backends = (COLLISION_BACKENDS if args.backend in ('all', 'both')
+                else (args.backend,))
     seed_ompl(args.seed + 1)  # once: OMPL's generator cannot be seeded again
     # On shared cores the figures depend on what else runs: the load is printed with them.
     load_before = os.getloadavg()[0]

@@ -1,0 +1,73 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Batched IK (damped least squares in numpy) against pybullet's kinematics."""
+
+from baxter_dressing.core.geometry import quaternion_from_matrix
+from baxter_dressing.core.poses import Pose, PoseGoal
+from baxter_dressing.planning import batch_ik
+from baxter_dressing.planning.scene import PlanningScene
+from baxter_dressing.resources import urdf_path
+from baxter_dressing.robot_model import arm_chain_batch, LOWER_LIMITS, UPPER_LIMITS
+import numpy as np
+import pytest
+
+TOLERANCE = (0.02, 0.02, 0.02, 0.1, 0.1, 0.1, 0.1)
+
+
+def test_quaternions_match_the_single_conversion():
+    """Batched matrix-to-quaternion equals geometry.quaternion_from_matrix, w >= 0."""
+    states = np.random.default_rng(0).uniform(LOWER_LIMITS, UPPER_LIMITS, size=(400, 7))
+    _, hand = arm_chain_batch(states)
+    rotations = hand.transpose(2, 1, 0)
+    batch = batch_ik.quaternions_from_matrices(rotations)
+    single = np.array([quaternion_from_matrix(rotation) for rotation in rotations])
+    assert np.allclose(batch, single, atol=1e-9)
+    assert np.all(batch[:, 3] >= 0.0)
+
+
+@pytest.mark.parametrize('side', ['right', 'left'])
+def test_reachable_poses_are_solved_from_nearby_and_random_seeds(side):
+    """
+    Tip poses of random joint states are found again.
+
+    From seeds 0.3 rad away nearly always, from random seeds about half the time, and
+    pybullet's tip agrees with each answer.
+    """
+    rng = np.random.default_rng(1)
+    truth = rng.uniform(LOWER_LIMITS, UPPER_LIMITS, size=(300, 7))
+    positions, quaternions = batch_ik.tip_poses(truth, side)
+    goals = [PoseGoal(Pose(tuple(p), tuple(q)), TOLERANCE)
+             for p, q in zip(positions, quaternions)]
+    near = np.clip(truth + rng.uniform(-0.3, 0.3, size=truth.shape), LOWER_LIMITS,
+                   UPPER_LIMITS)
+    answers = batch_ik.solve(positions, quaternions, near, side)
+    assert batch_ik.satisfied(answers, goals, side).mean() > 0.95
+    random = rng.uniform(LOWER_LIMITS, UPPER_LIMITS, size=truth.shape)
+    answers = batch_ik.solve(positions, quaternions, random, side)
+    solved = batch_ik.satisfied(answers, goals, side)
+    assert 0.35 < solved.mean() < 0.9
+    assert np.all((answers >= np.array(LOWER_LIMITS) - 1e-12)
+                  & (answers <= np.array(UPPER_LIMITS) + 1e-12))
+    scene = PlanningScene(urdf_path(), arm=side)
+    try:
+        for answer, goal in list(zip(answers[solved], np.array(goals)[solved]))[:40]:
+            assert goal.satisfied_by(scene.tip_pose(answer))
+    finally:
+        scene.close()
+
+
+def test_satisfied_is_the_goals_own_rule():
+    """satisfied() agrees with PoseGoal.satisfied_by, quaternion sign included."""
+    rng = np.random.default_rng(2)
+    states = rng.uniform(LOWER_LIMITS, UPPER_LIMITS, size=(200, 7))
+    positions, quaternions = batch_ik.tip_poses(states)
+    shifted = positions + rng.uniform(-0.03, 0.03, size=positions.shape)
+    signs = rng.choice([-1.0, 1.0], size=(200, 1))
+    goals = [PoseGoal(Pose(tuple(p), tuple(q)), TOLERANCE)
+             for p, q in zip(shifted, quaternions * signs)]
+    batch = batch_ik.satisfied(states, goals)
+    single = [goal.satisfied_by(Pose(tuple(p), tuple(q)))
+              for goal, p, q in zip(goals, positions, quaternions)]
+    # The batch keeps 0.1 mm to spare at each position bound.
+    near_edge = np.any(np.abs(np.abs(positions - shifted) - 0.02) < 2e-4, axis=1)
+    assert np.array_equal(batch[~near_edge], np.array(single)[~near_edge])
+    assert 20 < batch.sum() < 180

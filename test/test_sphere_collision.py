@@ -1,0 +1,224 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The spheres backend (spheres and distance grids) against pybullet, its reference."""
+
+import math
+
+from baxter_dressing.core.body import body_parts_from_skeleton
+from baxter_dressing.core.occupancy import occupancy_voxels
+from baxter_dressing.core.templates import instantiate, load_template
+from baxter_dressing.planning.batch_collision import (
+    MARGIN, person_columns, segment_distances)
+from baxter_dressing.planning.planner import plan, PlannerConfig
+from baxter_dressing.planning.scene import PlanningScene
+from baxter_dressing.planning.sphere_collision import (
+    capsule_spheres, DistanceGrid, person_grid, SphereCollision)
+from baxter_dressing.resources import config_path, urdf_path
+from baxter_dressing.robot_model import (
+    arm_chain_batch, arm_frames_batch, LOWER_LIMITS, NEUTRAL_POSITIONS, tip_positions_batch,
+    UPPER_LIMITS)
+from baxter_dressing.sim.collision_pairs import self_collision_pairs
+from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
+import numpy as np
+import pybullet
+import pytest
+
+# The most a rejected state may be from breaking a rule by pybullet's measure: the person's
+# grid (nodes 2 cm apart: up to 17.3 mm from a node), the spheres' cover of the capsules
+# (at most 3.5 mm outside them) and of the fingers' box, and MARGIN.
+SLACK = 0.03
+
+
+@pytest.fixture(scope='module')
+def scene():
+    """Yield a planning scene with the spheres backend (pybullet loaded beside it)."""
+    planning_scene = PlanningScene(urdf_path(), collision_backend='spheres')
+    yield planning_scene
+    planning_scene.close()
+
+
+def person(x, y=0.0, height=1.62, posture='standing'):
+    """Joints of a person facing the robot."""
+    return skeleton_in_base(local_skeleton(height, posture), (x, y), math.pi)
+
+
+def set_person(scene, joints):
+    """Give the scene (both checkers) the person's voxels and head; return the head."""
+    head = body_parts_from_skeleton(joints)['head'].position
+    scene.set_person_voxels(occupancy_voxels(joints, 0.04), 0.04, head=head)
+    return np.asarray(head)
+
+
+def pybullet_gap(scene, state):
+    """Return pybullet's smallest distance (m) to breaking a rule of valid(), up to 0.1 m."""
+    scene.set_arm(state)
+    client = scene.client
+    gap = 0.1
+    for a, b in self_collision_pairs(scene.robot, client):
+        if a in scene.arm_links or b in scene.arm_links:
+            for point in pybullet.getClosestPoints(scene.robot, scene.robot, 0.1, a, b,
+                                                   physicsClientId=client):
+                gap = min(gap, point[8])
+    near = scene._near_endpoint()
+    for body in (scene.exact_bodies if near else scene.grown_bodies):
+        for point in pybullet.getClosestPoints(scene.robot, body, 0.1, physicsClientId=client):
+            if point[3] in scene.arm_links and not (near and point[3] in scene.gripper_links):
+                gap = min(gap, point[8])
+    return gap
+
+
+@pytest.mark.parametrize('x', [0.6, 0.9])
+@pytest.mark.parametrize('near_goal', [False, True])
+def test_never_less_safe_than_pybullet_and_close_to_it(scene, x, near_goal):
+    """
+    On 1,500 random states the spheres never pass a state pybullet rejects.
+
+    They reject at most 10 % of the states pybullet passes (5-8 % measured), each within
+    SLACK of breaking a rule by pybullet's measure.
+    """
+    head = set_person(scene, person(x))
+    scene.set_endpoints(None, head + (0.0, 0.0, 0.1) if near_goal else None)
+    states = np.random.default_rng(int(x * 10) + near_goal).uniform(
+        scene.lower, scene.upper, size=(1500, 7))
+    reference = np.array([scene.valid_reference(state) for state in states])
+    fast = scene.valid_batch(states)
+    assert not np.any(fast & ~reference)
+    assert 200 < reference.sum() < 1400  # both kinds of state are there
+    stricter = states[~fast & reference]
+    assert len(stricter) < 0.1 * reference.sum()
+    for state in stricter:
+        assert pybullet_gap(scene, state) < SLACK
+
+
+def test_the_robot_alone_is_clear_at_rest_and_blocked_in_itself(scene):
+    """Neutral is valid with no person; the arm folded into the torso or pedestal is not."""
+    scene.set_person_voxels(np.zeros((0, 3)), 0.04)
+    scene.set_endpoints(None, None)
+    into_pedestal = [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    states = [NEUTRAL_POSITIONS, into_pedestal]
+    assert [scene.valid_reference(state) for state in states] == [True, False]
+    assert scene.valid_batch(states).tolist() == [True, False]
+
+
+def test_spheres_cover_a_capsule():
+    """Every point of a capsule lies in one of its spheres; the spheres stay close to it."""
+    length, radius = 0.27, 0.075
+    fractions, sphere_radius = capsule_spheres(length, radius)
+    assert sphere_radius - radius < 0.004
+    rng = np.random.default_rng(0)
+    axis_points = rng.uniform(-radius, length + radius, 20000)
+    directions = rng.normal(size=(20000, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    points = np.zeros((20000, 3))
+    points[:, 2] = axis_points
+    points += directions * rng.uniform(0.0, radius, (20000, 1))
+    on_axis = np.clip(points[:, 2], 0.0, length)
+    inside = np.hypot(np.hypot(points[:, 0], points[:, 1]), points[:, 2] - on_axis) <= radius
+    centres = fractions * length
+    nearest = np.min(np.hypot(np.hypot(points[:, 0, None], points[:, 1, None]),
+                              points[:, 2, None] - centres), axis=1)
+    assert inside.sum() > 10000
+    assert np.all(nearest[inside] <= sphere_radius + 1e-12)
+
+
+def test_a_grid_lookup_never_exceeds_the_distance():
+    """A grid of a ball's distances gives lower bounds: never above, close below."""
+    step, cap, centre, radius = 0.02, 0.3, np.array([0.1, -0.2, 0.3]), 0.15
+    low = centre - radius - cap
+    shape = np.full(3, int(math.ceil(2 * (radius + cap) / step)) + 1)
+    axes = [low[d] + step * np.arange(shape[d]) for d in range(3)]
+    nodes = np.stack(np.meshgrid(*axes, indexing='ij'), axis=-1)
+    values = np.minimum(np.linalg.norm(nodes - centre, axis=-1) - radius, cap)
+    for exact in (True, False):
+        grid = DistanceGrid(low, step, values[None], exact=exact)
+        points = np.random.default_rng(1).uniform(low - 0.2, low + shape * step + 0.2,
+                                                  (4000, 3))
+        true = np.linalg.norm(points - centre, axis=1) - radius
+        bound = grid.lower_bounds(points.T[None].astype(np.float32))[0]
+        inside = np.all((points >= low) & (points <= low + (shape - 1) * step), axis=1)
+        # Beyond the cap a lookup says only "at least the cap".
+        assert np.all(np.minimum(bound, cap) <= true + 1e-5)
+        close = inside & (true < cap - step)
+        # Off by at most twice a point's distance to its node: a cell's diagonal.
+        assert np.all(true[close] - bound[close] <= math.sqrt(3) * step + 1e-5)
+        beyond = np.any((points < low - step) | (points > low + shape * step), axis=1)
+        assert beyond.sum() > 100 and np.all(bound[beyond] > 100.0)  # outside: clear
+
+
+def test_the_person_grid_is_a_lower_bound_of_the_columns(scene):
+    """Distances to the person's column axes: never above the exact ones, within the grid."""
+    joints = person(0.9)
+    boxes, _ = person_columns(occupancy_voxels(joints, 0.04), 0.04)
+    grid = person_grid(boxes, 0.04, 0.2)
+    bottoms = np.array([[c[0], c[1], c[2] - h[2]] for c, h in boxes])
+    tops = np.array([[c[0], c[1], c[2] + h[2]] for c, h in boxes])
+    points = np.random.default_rng(2).uniform((0.3, -0.6, -1.0), (1.5, 0.6, 1.2), (3000, 3))
+    exact = np.min(segment_distances(points[:, None], points[:, None], bottoms[None],
+                                     tops[None]), axis=1)
+    bound = grid.lower_bounds(points.T[None].astype(np.float32))[0]
+    assert np.all(np.minimum(bound, 0.2) <= exact + 1e-5)
+    near = exact < 0.15
+    assert near.sum() > 100
+    assert np.all(exact[near] - bound[near] <= math.sqrt(3) * 0.02 + 1e-5)
+
+
+def test_valid_at_equals_moving_the_person_for_each_state(scene):
+    """valid_at (the map's check of every cell at once) is valid() with move_person."""
+    joints = person(0.9)
+    head = set_person(scene, joints)
+    rng = np.random.default_rng(5)
+    states = rng.uniform(scene.lower, scene.upper, size=(300, 7))
+    offsets = np.round(rng.uniform(-0.3, 0.3, size=(300, 3)) / 0.04) * 0.04
+    offsets[:, 2] = 0.0
+    goals = head + offsets + (0.0, 0.0, 0.1)
+    together = scene.valid_at(states, offsets, goals)
+    one_by_one = []
+    for state, offset, goal in zip(states, offsets, goals):
+        scene.move_person(offset)
+        scene.set_endpoints(None, goal)
+        one_by_one.append(bool(scene.valid_batch([state])[0]))
+    scene.move_person((0.0, 0.0, 0.0))
+    assert together.tolist() == one_by_one
+    assert 0 < together.sum() < len(together)
+    clear = scene.persons_clear_of_robot(offsets[:40] * 3)
+    for offset, answer in zip(offsets[:40] * 3, clear):
+        scene.move_person(offset)
+        assert answer == scene.person_clear_of_robot()
+        assert scene.person_clear_of_robot_reference() or not answer
+    scene.move_person((0.0, 0.0, 0.0))
+
+
+def test_a_plan_with_the_spheres_backend_is_valid_for_pybullet(scene):
+    """The hat goal planned on spheres: every timed state passes pybullet's check too."""
+    joints = person(0.9)
+    set_person(scene, joints)
+    (goal,) = instantiate(load_template(config_path('templates', 'hat.yaml')),
+                          body_parts_from_skeleton(joints))
+    outcome = plan(scene, NEUTRAL_POSITIONS, goal, PlannerConfig(time_budget=2.0),
+                   np.random.default_rng(1))
+    assert outcome.feasible, outcome.reason
+    assert goal.satisfied_by(scene.tip_pose(outcome.positions[-1]))
+    scene.set_endpoints(outcome.positions[0], goal.pose.position)
+    assert all(scene.valid_reference(state) for state in outcome.positions)
+    assert scene.first_invalid(outcome.positions) == -1
+
+
+@pytest.mark.parametrize('side', ['right', 'left'])
+def test_the_chain_by_component_matches_the_frames(side):
+    """arm_chain_batch's origins, hand axes and joint axes are arm_frames_batch's."""
+    states = np.random.default_rng(3).uniform(LOWER_LIMITS, UPPER_LIMITS, size=(50, 7))
+    frames = arm_frames_batch(states, side)
+    origins, hand, axes = arm_chain_batch(states, side, axes=True)
+    assert np.allclose(origins[:8].transpose(2, 0, 1), frames[:, :, :3, 3], atol=1e-12)
+    assert np.allclose(origins[8].T, tip_positions_batch(states, side), atol=1e-12)
+    assert np.allclose(hand.transpose(2, 1, 0), frames[:, 7, :3, :3], atol=1e-12)
+    assert np.allclose(axes.transpose(2, 0, 1), frames[:, :7, :3, 2], atol=1e-12)
+    single, _ = arm_chain_batch(states, side, np.float32)
+    assert single.dtype == np.float32
+    assert np.allclose(single, origins, atol=1e-5)
+
+
+def test_bad_settings_are_refused():
+    """A grid step of zero is an error."""
+    with pytest.raises(ValueError):
+        SphereCollision(grid_step=0.0)
+    assert MARGIN > 0.0
