@@ -99,6 +99,40 @@ def test_the_robot_alone_is_clear_at_rest_and_blocked_in_itself(scene):
     assert scene.valid_batch(states).tolist() == [True, False]
 
 
+# Joint states in which pybullet finds the dressing arm in contact with itself only (its
+# hand or wrist against its upper arm; found among 40,000 random states with the elbow bent).
+SELF_CONTACTS = (
+    (-1.343, -0.848, -0.274, 2.575, 0.481, 2.072, -1.669),
+    (0.426, -0.441, -0.333, 2.167, -0.214, 1.847, -1.977),
+    (-1.47, -0.225, 0.877, 2.013, -0.376, 1.774, -1.893),
+    (-1.002, -0.649, 0.063, 2.071, -0.139, 1.748, -1.318),
+    (-0.96, -0.198, 0.123, 2.59, -1.227, -1.412, -1.125),
+    (-0.041, -1.087, -0.993, 2.348, 0.201, 1.509, -0.885),
+    (-0.407, -1.051, -1.379, 2.482, -2.755, -1.369, 0.908),
+    (-1.302, -0.673, -0.488, 2.605, 0.637, 1.934, 0.535),
+)
+
+
+def test_the_arm_against_itself(scene):
+    """Every state where pybullet sees the arm touch only itself is rejected, by its pairs."""
+    scene.set_person_voxels(np.zeros((0, 3)), 0.04)
+    scene.set_endpoints(None, None)
+    for state in SELF_CONTACTS:
+        scene.set_arm(state)
+        pybullet.performCollisionDetection(physicsClientId=scene.client)
+        contacts = [contact for contact in pybullet.getContactPoints(
+            bodyA=scene.robot, physicsClientId=scene.client) if contact[8] < 0.0]
+        assert contacts and all(contact[3] in scene.arm_links and contact[4] in scene.arm_links
+                                for contact in contacts)
+    assert not scene.valid_batch(SELF_CONTACTS).any()
+    batch = scene.batch
+    assert len(batch.own_capsule_pairs) == 10 and len(batch.own_sphere_pairs) == 11
+    origins, hand = arm_chain_batch(SELF_CONTACTS, batch.arm, np.float32)
+    points = np.concatenate([origins, origins[7] + hand]).reshape(12, -1)
+    centres = (batch.sphere_weights @ points).reshape(-1, 3, len(SELF_CONTACTS))
+    assert batch._own_collision(points, centres, len(SELF_CONTACTS)).all()
+
+
 def test_spheres_cover_a_capsule():
     """Every point of a capsule lies in one of its spheres; the spheres stay close to it."""
     length, radius = 0.27, 0.075

@@ -17,8 +17,8 @@ sphere-approximated robots:
 - the person's voxel columns are a grid of distances to the columns' axes, made when the
   person is set (about 10 ms), looked up the same way; the head is a sphere, measured
   exactly;
-- the dressing arm against itself: its capsules against each other in closed form, the
-  hand's and fingers' spheres against the capsules.
+- the dressing arm against itself: its capsules against each other in closed form, and a
+  sphere around the hand and one around the fingers against them.
 
 Every answer errs the safe way (a test compares with pybullet on thousands of random
 states): what the sphere cover adds (SPHERE_SPACING), the grid's node distance (at most
@@ -93,12 +93,7 @@ def _arm_spheres():
             radii.append(sphere_radius)
             owners.append(index)
 
-    def in_hand(x, y, z):
-        point = np.zeros(12)
-        point[7], point[9], point[10], point[11] = 1.0 - x - y - z, x, y, z
-        return point
-
-    weights.append(in_hand(0.0, 0.0, HAND_LENGTH / 2.0))
+    weights.append(_in_hand(0.0, 0.0, HAND_LENGTH / 2.0))
     radii.append(math.hypot(HAND_RADIUS, HAND_LENGTH / 2.0))
     owners.append(7)
     across, up = FINGER_SPHERES
@@ -108,11 +103,18 @@ def _arm_spheres():
         for k in range(up):
             y = -half[1] + (2 * j + 1) * piece[1]
             z = HAND_LENGTH + (2 * k + 1) * piece[2]
-            weights.append(in_hand(0.0, y, z))
+            weights.append(_in_hand(0.0, y, z))
             radii.append(float(np.linalg.norm(piece)))
             owners.append(8)
     return ((np.array(weights), np.array(radii), np.array(owners)),
             (np.array(starts), np.array(ends), np.array(capsule_radii)))
+
+
+def _in_hand(x, y, z):
+    """Return the chain-point weights of the point (x, y, z) in the hand's frame."""
+    point = np.zeros(12)
+    point[7], point[9], point[10], point[11] = 1.0 - x - y - z, x, y, z
+    return point
 
 
 def _capsule_lengths():
@@ -349,25 +351,44 @@ class SphereCollision(BatchCollision):
         self.sphere_fields = self.static.offsets(
             [fields[frozenset(sets[owner_links[owner]])] for owner in self.sphere_owners])
         self.static_thresholds = (self.sphere_radii + np.float32(margin + ROUNDING))[:, None]
-        self._own_pairs(sets)
+        self._own_pairs()
         self._person_thresholds()
 
-    def _own_pairs(self, sets):
+    def _own_pairs(self):
         """Index the dressing arm's pairs with itself: capsule pairs, sphere-capsule pairs."""
         own = f'{self.arm}_'
         names = [own + link for link in CAPSULE_LINKS]
-        capsule_pairs, sphere_pairs = [], []
-        for a, index_a in zip(names, range(7)):
-            for b in sets.get(a, ()):
-                if b in names and names.index(b) > index_a:
-                    capsule_pairs.append((index_a, names.index(b)))
-        for owner, link in ((7, own + 'hand'), (8, own + 'gripper_base')):
-            for sphere in np.flatnonzero(self.sphere_owners == owner):
-                for b in sets.get(link, ()):
-                    if b in names:
-                        sphere_pairs.append((sphere, names.index(b)))
-        self.own_capsule_pairs = np.array(sorted(capsule_pairs)).reshape(-1, 2)
-        self.own_sphere_pairs = np.array(sorted(sphere_pairs)).reshape(-1, 2)
+        pairs = {tuple(sorted(pair)) for pair in link_pairs()
+                 if pair[0].startswith(own) and pair[1].startswith(own)}
+        capsule_pairs = sorted((names.index(a), names.index(b)) for a, b in pairs
+                               if a in names and b in names)
+        # Against its own links the hand and the fingers are a sphere each (around the hand's
+        # cylinder, around the fingers' box: 3.5 cm wider than the box at most), not seven.
+        half = np.array(FINGERS_SIZE) / 2.0
+        self._own_gripper = (np.array([_in_hand(0.0, 0.0, HAND_LENGTH / 2.0),
+                                       _in_hand(0.0, 0.0, HAND_LENGTH + half[2])],
+                                      dtype=np.float32),
+                             np.array([math.hypot(HAND_RADIUS, HAND_LENGTH / 2.0),
+                                       float(np.linalg.norm(half))]))
+        sphere_pairs = []
+        for sphere, link in ((0, own + 'hand'), (1, own + 'gripper_base')):
+            sphere_pairs.extend((sphere, names.index(b)) for pair in sorted(pairs)
+                                if link in pair for b in pair if b in names)
+        self.own_capsule_pairs = np.array(capsule_pairs).reshape(-1, 2)
+        self.own_sphere_pairs = np.array(sphere_pairs).reshape(-1, 2)
+        # Each capsule lies within half its length plus its radius of its middle; a pair is
+        # measured when those spheres come within the margin (squared distances).
+        lengths = np.array(_capsule_lengths())
+        around = lengths / 2.0 + self._capsule_radii
+        spare = self.margin + ROUNDING
+        i, j = self.own_capsule_pairs.T
+        self._capsule_limits = (self._capsule_radii[i] + self._capsule_radii[j]
+                                + spare).astype(np.float32)
+        self._capsule_reach = ((around[i] + around[j] + spare) ** 2).astype(np.float32)[:, None]
+        s, j = self.own_sphere_pairs.T
+        radii = self._own_gripper[1]
+        self._sphere_limits = (radii[s] + self._capsule_radii[j] + spare).astype(np.float32)
+        self._sphere_reach = ((radii[s] + around[j] + spare) ** 2).astype(np.float32)[:, None]
 
     def _person_thresholds(self):
         """Set the least distance each sphere keeps from a column axis and the head's centre."""
@@ -445,21 +466,33 @@ class SphereCollision(BatchCollision):
         return ok
 
     def _own_collision(self, flat, centres, count):
-        """Return (N,) True where the dressing arm meets itself."""
+        """
+        Return (N,) True where the dressing arm meets itself.
+
+        A pair is measured only in the states where the spheres around the two capsules
+        (around their middles) or the hand's sphere and the capsule's come within reach.
+        """
         ends = (self.capsule_weights @ flat).reshape(2, 7, 3, count)
+        middles = (ends[0] + ends[1]) * np.float32(0.5)
+        gripper = (self._own_gripper[0] @ flat).reshape(2, 3, count)
         hit = np.zeros(count, bool)
         if len(self.own_capsule_pairs):
             i, j = self.own_capsule_pairs.T
-            gaps = _segment_gaps(ends[0, i], ends[1, i], ends[0, j], ends[1, j])
-            limits = (self._capsule_radii[i] + self._capsule_radii[j] + self.margin
-                      + ROUNDING).astype(np.float32)[:, None]
-            hit |= np.any(gaps < limits, axis=0)
+            apart = middles[i] - middles[j]
+            k, n = np.nonzero(_dot3(apart, apart) < self._capsule_reach)
+            if len(k):
+                p = ends[:, i[k], :, n][..., None]  # (K, 2, 3, 1): the capsules' ends
+                q = ends[:, j[k], :, n][..., None]
+                gaps = _segment_gaps(p[:, 0], p[:, 1], q[:, 0], q[:, 1])
+                hit[n[gaps[:, 0] < self._capsule_limits[k]]] = True
         if len(self.own_sphere_pairs):
-            s, j = self.own_sphere_pairs.T
-            gaps = _point_gaps(centres[s], ends[0, j], ends[1, j])
-            limits = (self.sphere_radii[s] + self._capsule_radii[j] + self.margin
-                      + ROUNDING).astype(np.float32)[:, None]
-            hit |= np.any(gaps < limits, axis=0)
+            i, j = self.own_sphere_pairs.T
+            apart = gripper[i] - middles[j]
+            k, n = np.nonzero(_dot3(apart, apart) < self._sphere_reach)
+            if len(k):
+                q = ends[:, j[k], :, n][..., None]
+                gaps = _point_gaps(gripper[i[k], :, n][..., None], q[:, 0], q[:, 1])
+                hit[n[gaps[:, 0] < self._sphere_limits[k]]] = True
         return hit
 
 
