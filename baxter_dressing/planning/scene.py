@@ -419,8 +419,11 @@ class PlanningScene:
     def valid_batch(self, states, check_limits=True):
         """Return (N,) validity of the states (N, 7), in one batch where the backend can."""
         states = np.asarray(states, dtype=float).reshape(-1, len(self.joints))
+        if self.batch is not None and self.escape is None:
+            self.checks += len(states)
+            return self.batch.valid(states, check_limits)
         if self.batch is not None:
-            escaping = np.array([self._escaping(state) for state in states], dtype=bool)
+            escaping = np.max(np.abs(states - self.escape[0]), axis=1) <= self.escape[1]
             ok = np.zeros(len(states), dtype=bool)
             if (~escaping).any():
                 self.checks += int((~escaping).sum())

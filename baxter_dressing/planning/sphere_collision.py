@@ -352,7 +352,6 @@ class SphereCollision(BatchCollision):
             [fields[frozenset(sets[owner_links[owner]])] for owner in self.sphere_owners])
         self.static_thresholds = (self.sphere_radii + np.float32(margin + ROUNDING))[:, None]
         self._own_pairs()
-        self._person_thresholds()
 
     def _own_pairs(self):
         """Index the dressing arm's pairs with itself: capsule pairs, sphere-capsule pairs."""
@@ -391,16 +390,21 @@ class SphereCollision(BatchCollision):
         self._sphere_reach = ((radii[s] + around[j] + spare) ** 2).astype(np.float32)[:, None]
 
     def _person_thresholds(self):
-        """Set the least distance each sphere keeps from a column axis and the head's centre."""
-        gripper = self.sphere_owners >= 7
-        base = self.sphere_radii + np.float32(self.margin + ROUNDING)
-        self.column_far = base + np.float32(self.clearance)
-        # Near the motion's ends the hand and fingers may touch (an unreachable threshold).
-        self.column_near = np.where(gripper, np.float32(-FAR), base)
+        """
+        Set the least distance each sphere keeps from a column axis and the head's centre.
+
+        (S, 1) arrays, far from the motion's ends and near them; the columns' without their
+        radius (set_person_columns adds it), the head's squared. Near the ends the hand and
+        fingers may touch: their thresholds there cannot be missed.
+        """
+        gripper = (self.sphere_owners >= 7)[:, None]
+        base = (self.sphere_radii + np.float32(self.margin + ROUNDING))[:, None]
+        self._column_base = (base + np.float32(self.clearance),
+                             np.where(gripper, np.float32(-FAR), base))
         head = base + np.float32(PERSON_HEAD_RADIUS)
-        self.head_far = head + np.float32(max(self.clearance, self.head_clearance))
-        self.head_near = np.where(gripper, np.float32(-FAR), head + np.float32(
-            self.head_clearance))
+        self.head_needed = ((head + np.float32(max(self.clearance, self.head_clearance))) ** 2,
+                            np.where(gripper, np.float32(-1.0),
+                                     (head + np.float32(self.head_clearance)) ** 2))
 
     def set_person_columns(self, boxes, voxel_size, head):
         """Replace the person with column boxes [(centre, half)] and a head centre."""
@@ -408,6 +412,9 @@ class SphereCollision(BatchCollision):
         cap = (float(self.sphere_radii.max()) + self.column_radius + self.clearance
                + self.margin + ROUNDING + HALF_DIAGONAL * voxel_size / 2.0 + 0.01)
         self.person = person_grid(boxes, voxel_size, cap)
+        self._person_thresholds()
+        radius = np.float32(self.column_radius)
+        self.column_needed = tuple(threshold + radius for threshold in self._column_base)
 
     def _free(self, states, offsets=None, goals=None):
         """
@@ -438,15 +445,16 @@ class SphereCollision(BatchCollision):
                          <= np.float32(self.approach_radius ** 2))
         offset = (self.offset[:, None] if offsets is None
                   else np.asarray(offsets, float).T).astype(np.float32)
+        anywhere_near = near.any()
         if self.person is not None:
-            needed = np.where(near, self.column_near[:, None], self.column_far[:, None])
-            free &= np.all(self.person.lower_bounds(centres, 0, offset)
-                           - np.float32(self.column_radius) >= needed, axis=0)
+            far, close = self.column_needed
+            needed = np.where(near, close, far) if anywhere_near else far
+            free &= np.all(self.person.lower_bounds(centres, 0, offset) >= needed, axis=0)
         if self._head is not None:
             away = centres - (self._head.astype(np.float32)[:, None] + offset)
-            squared = away[:, 0] * away[:, 0] + away[:, 1] * away[:, 1] + away[:, 2] * away[:, 2]
-            needed = np.where(near, self.head_near[:, None], self.head_far[:, None])
-            free &= np.all((squared >= needed * needed) | (needed < 0.0), axis=0)
+            far, close = self.head_needed
+            needed = np.where(near, close, far) if anywhere_near else far
+            free &= np.all(np.einsum('sdn,sdn->sn', away, away) >= needed, axis=0)
         return free
 
     def valid_at(self, states, offsets, goals):
