@@ -4,13 +4,14 @@ dressing_benchmark_planning: the arm planner's speed on a fixed, seeded set of g
 
 Plans the hat goal from the neutral pose for simulated people of both heights standing and
 one seated, on a grid of positions in front of the robot, with each collision backend
-(pybullet and numpy), and prints: the success rate on goals with an IK solution, median and
-95th-percentile planning time of feasible goals, the median time of each stage (IK, the
-approach's pre-goal, RRT-Connect, shortening, re-checking, pybullet's re-check of a numpy
-path, time-parameterization), the time to declare a goal infeasible, IK on its own, state
-checks per second one at a time and in batches, path length, and the reachability map's
-build time and size. Targets on a two-core machine (issue 16): median <= 5 ms, p95 <= 30
-ms, >= 500,000 state checks per second in batches, the 1.62 m person's map in < 0.5 s.
+(pybullet, numpy and spheres), and prints: the success rate on goals with an IK solution,
+median and 95th-percentile planning time of feasible goals, the median time of each stage
+(IK, the approach's pre-goal, RRT-Connect, shortening, re-checking, pybullet's re-check of a
+batched backend's path, time-parameterization), the time to declare a goal infeasible, IK
+on its own, state checks per second one at a time and in batches, path length, and the
+reachability map's build time and size. Targets on a two-core machine (issue 16): median
+<= 5 ms, p95 <= 30 ms, >= 500,000 state checks per second in batches, the 1.62 m person's
+map in < 0.5 s.
 """
 
 import argparse
