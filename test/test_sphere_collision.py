@@ -256,3 +256,21 @@ def test_bad_settings_are_refused():
     with pytest.raises(ValueError):
         SphereCollision(grid_step=0.0)
     assert MARGIN > 0.0
+
+
+@pytest.mark.parametrize('backend', ['spheres', 'numpy', 'pybullet'])
+def test_a_state_with_a_nan_or_infinite_angle_is_never_valid(backend):
+    """A NaN compares false with every threshold: each backend refuses it, limits or not."""
+    planning_scene = PlanningScene(urdf_path(), collision_backend=backend)
+    try:
+        planning_scene.set_endpoints(None, None)
+        states = np.array([NEUTRAL_POSITIONS] * 3)
+        states[1, 0], states[2, 2] = np.nan, np.inf
+        for check_limits in (True, False):
+            assert planning_scene.valid_batch(states, check_limits).tolist() == [
+                True, False, False]
+            assert [planning_scene.valid(state, check_limits) for state in states] == [
+                True, False, False]
+        assert planning_scene.first_invalid(states) == 1
+    finally:
+        planning_scene.close()

@@ -469,14 +469,16 @@ class BatchCollision:
         Return (N,) True where the dressing arm at ``states`` (N, 7) collides with nothing.
 
         ``check_limits=False`` skips the joint-limit test, for states inside the bounds by
-        construction.
+        construction. A state with a NaN or infinite angle is never valid: every distance
+        computed from it would compare false, and read as clear.
         """
         states = np.asarray(states, dtype=float).reshape(-1, 7)
         self.checks += len(states)
-        ok = self.within_limits(states) if check_limits else np.ones(len(states), bool)
+        ok = (self.within_limits(states) if check_limits
+              else np.all(np.isfinite(states), axis=1))
         if not ok.any():
             return ok
-        if not check_limits or not ok.all():
+        if not ok.all():
             index = np.flatnonzero(ok)
             ok[index] = self._free(states[index])
         else:

@@ -451,8 +451,10 @@ class PlanningScene:
         return -1
 
     def valid_reference(self, positions, check_limits=True):
-        """Return ``valid`` as pybullet sees it, whatever the backend."""
+        """Return ``valid`` as pybullet sees it, whatever the backend (never for NaN)."""
         self.checks += 1
+        if not all(math.isfinite(value) for value in positions):
+            return False  # pybullet takes a NaN angle and reports no contact
         if check_limits and not self.within_limits(positions):
             return False
         if self._escaping(positions):
