@@ -15,7 +15,7 @@ from baxter_dressing.robot_model import (
     arm_frames_batch, LOWER_LIMITS, NEUTRAL_POSITIONS, tip_can_reach, TIP_DISAGREEMENT,
     tip_positions_batch, UPPER_LIMITS)
 from baxter_dressing.sim.collision_pairs import link_names, self_collision_pairs
-from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
+from helpers import compare_with_pybullet, facing_joints, pybullet_gap, set_scene_person
 import numpy as np
 import pybullet
 import pytest
@@ -31,36 +31,6 @@ def scene():
     planning_scene = PlanningScene(urdf_path(), collision_backend='numpy')
     yield planning_scene
     planning_scene.close()
-
-
-def person(x, y=0.0, height=1.62, posture='standing'):
-    """Joints of a person facing the robot."""
-    return skeleton_in_base(local_skeleton(height, posture), (x, y), math.pi)
-
-
-def set_person(scene, joints):
-    """Give the scene (both backends) the person's voxels and head."""
-    head = body_parts_from_skeleton(joints)['head'].position
-    scene.set_person_voxels(occupancy_voxels(joints, 0.04), 0.04, head=head)
-    return np.asarray(head)
-
-
-def pybullet_gap(scene, state):
-    """Return pybullet's smallest distance (m) to breaking a rule of valid(), up to 0.1 m."""
-    scene.set_arm(state)
-    client = scene.client
-    gap = 0.1
-    for a, b in self_collision_pairs(scene.robot, client):
-        if a in scene.arm_links or b in scene.arm_links:
-            for point in pybullet.getClosestPoints(scene.robot, scene.robot, 0.1, a, b,
-                                                   physicsClientId=client):
-                gap = min(gap, point[8])
-    near = scene._near_endpoint()
-    for body in (scene.exact_bodies if near else scene.grown_bodies):
-        for point in pybullet.getClosestPoints(scene.robot, body, 0.1, physicsClientId=client):
-            if point[3] in scene.arm_links and not (near and point[3] in scene.gripper_links):
-                gap = min(gap, point[8])
-    return gap
 
 
 def test_the_link_pairs_are_those_of_collision_pairs(scene):
@@ -123,16 +93,8 @@ def test_never_less_safe_than_pybullet_and_close_to_it(scene, x, near_goal):
     the state is rejected for a self-collision (the cover stands for the hand and fingers
     against the torso, pedestal and the other hand).
     """
-    head = set_person(scene, person(x))
-    scene.set_endpoints(None, head + (0.0, 0.0, 0.1) if near_goal else None)
-    states = np.random.default_rng(int(x * 10) + near_goal).uniform(
-        scene.lower, scene.upper, size=(1500, 7))
-    reference = np.array([scene.valid_reference(state) for state in states])
-    fast = scene.valid_batch(states)
-    assert not np.any(fast & ~reference)
-    assert 200 < reference.sum() < 1400  # both kinds of state are there
-    stricter = states[~fast & reference]
-    assert len(stricter) < 0.03 * len(states)
+    _, stricter = compare_with_pybullet(scene, x, near_goal)
+    assert len(stricter) < 0.03 * 1500
     batch = scene.batch
     starts, ends, hand, fingers, _ = batch._arm_shapes(arm_frames_batch(stricter))
     self_hit = batch._self_collision(starts, ends, hand, fingers)
@@ -143,7 +105,7 @@ def test_never_less_safe_than_pybullet_and_close_to_it(scene, x, near_goal):
 
 def test_states_out_of_the_limits_are_invalid(scene):
     """Joint limits are honoured as pybullet's scene honours them."""
-    set_person(scene, person(1.2))
+    set_scene_person(scene, facing_joints(1.2))
     scene.set_endpoints(None, None)
     inside = np.array([0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0])
     outside = inside.copy()
@@ -155,7 +117,7 @@ def test_states_out_of_the_limits_are_invalid(scene):
 
 def test_the_first_invalid_state_of_a_motion(scene):
     """first_invalid names the first state in collision along a sequence."""
-    set_person(scene, person(0.55))
+    set_scene_person(scene, facing_joints(0.55))
     scene.set_endpoints(None, None)
     free = np.array([0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0])
     blocked = np.array([0.8, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
@@ -170,7 +132,7 @@ def test_the_first_invalid_state_of_a_motion(scene):
 
 def test_moving_the_person_and_clear_of_the_robot(scene):
     """move_person shifts the numpy person; clear-of-robot never differs unsafely."""
-    joints = person(0.9)
+    joints = facing_joints(0.9)
     voxels = occupancy_voxels(joints, 0.04)
     head = body_parts_from_skeleton(joints)['head'].position
     states = np.random.default_rng(4).uniform(scene.lower, scene.upper, size=(300, 7))
@@ -203,20 +165,25 @@ def test_bad_settings_are_refused():
         PlanningScene(urdf_path(), collision_backend='fcl')
 
 
-def test_a_plan_with_the_numpy_backend_is_valid_for_pybullet(scene):
-    """The hat goal planned on numpy checks: every timed state passes pybullet's check too."""
-    joints = person(0.9)
-    set_person(scene, joints)
-    (goal,) = instantiate(load_template(config_path('templates', 'hat.yaml')),
-                          body_parts_from_skeleton(joints))
-    outcome = plan(scene, NEUTRAL_POSITIONS, goal, PlannerConfig(time_budget=2.0),
-                   np.random.default_rng(1))
-    assert outcome.feasible, outcome.reason
-    assert 'reference_recheck' in outcome.stages
-    assert goal.satisfied_by(scene.tip_pose(outcome.positions[-1]))
-    scene.set_endpoints(outcome.positions[0], goal.pose.position)
-    assert all(scene.valid_reference(state) for state in outcome.positions)
-    assert scene.first_invalid(outcome.positions) == -1
+@pytest.mark.parametrize('backend', ['numpy', 'spheres'])
+def test_a_plan_with_a_batched_backend_is_valid_for_pybullet(backend):
+    """The hat goal planned on batched checks: every timed state passes pybullet's too."""
+    scene = PlanningScene(urdf_path(), collision_backend=backend)
+    try:
+        joints = facing_joints(0.9)
+        set_scene_person(scene, joints)
+        (goal,) = instantiate(load_template(config_path('templates', 'hat.yaml')),
+                              body_parts_from_skeleton(joints))
+        outcome = plan(scene, NEUTRAL_POSITIONS, goal, PlannerConfig(time_budget=2.0),
+                       np.random.default_rng(1))
+        assert outcome.feasible, outcome.reason
+        assert 'reference_recheck' in outcome.stages
+        assert goal.satisfied_by(scene.tip_pose(outcome.positions[-1]))
+        scene.set_endpoints(outcome.positions[0], goal.pose.position)
+        assert all(scene.valid_reference(state) for state in outcome.positions)
+        assert scene.first_invalid(outcome.positions) == -1
+    finally:
+        scene.close()
 
 
 @pytest.mark.parametrize('side', ['right', 'left'])

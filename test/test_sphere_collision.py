@@ -3,21 +3,17 @@
 
 import math
 
-from baxter_dressing.core.body import body_parts_from_skeleton
 from baxter_dressing.core.occupancy import occupancy_voxels
-from baxter_dressing.core.templates import instantiate, load_template
 from baxter_dressing.planning.batch_collision import (
     MARGIN, person_columns, segment_distances)
-from baxter_dressing.planning.planner import plan, PlannerConfig
 from baxter_dressing.planning.scene import PlanningScene
 from baxter_dressing.planning.sphere_collision import (
     capsule_spheres, DistanceGrid, person_grid, SphereCollision)
-from baxter_dressing.resources import config_path, urdf_path
+from baxter_dressing.resources import urdf_path
 from baxter_dressing.robot_model import (
     arm_chain_batch, arm_frames_batch, LOWER_LIMITS, NEUTRAL_POSITIONS, tip_positions_batch,
     UPPER_LIMITS)
-from baxter_dressing.sim.collision_pairs import self_collision_pairs
-from baxter_dressing.sim.human_model import local_skeleton, skeleton_in_base
+from helpers import compare_with_pybullet, facing_joints, pybullet_gap, set_scene_person
 import numpy as np
 import pybullet
 import pytest
@@ -36,36 +32,6 @@ def scene():
     planning_scene.close()
 
 
-def person(x, y=0.0, height=1.62, posture='standing'):
-    """Joints of a person facing the robot."""
-    return skeleton_in_base(local_skeleton(height, posture), (x, y), math.pi)
-
-
-def set_person(scene, joints):
-    """Give the scene (both checkers) the person's voxels and head; return the head."""
-    head = body_parts_from_skeleton(joints)['head'].position
-    scene.set_person_voxels(occupancy_voxels(joints, 0.04), 0.04, head=head)
-    return np.asarray(head)
-
-
-def pybullet_gap(scene, state):
-    """Return pybullet's smallest distance (m) to breaking a rule of valid(), up to 0.1 m."""
-    scene.set_arm(state)
-    client = scene.client
-    gap = 0.1
-    for a, b in self_collision_pairs(scene.robot, client):
-        if a in scene.arm_links or b in scene.arm_links:
-            for point in pybullet.getClosestPoints(scene.robot, scene.robot, 0.1, a, b,
-                                                   physicsClientId=client):
-                gap = min(gap, point[8])
-    near = scene._near_endpoint()
-    for body in (scene.exact_bodies if near else scene.grown_bodies):
-        for point in pybullet.getClosestPoints(scene.robot, body, 0.1, physicsClientId=client):
-            if point[3] in scene.arm_links and not (near and point[3] in scene.gripper_links):
-                gap = min(gap, point[8])
-    return gap
-
-
 @pytest.mark.parametrize('x', [0.6, 0.9])
 @pytest.mark.parametrize('near_goal', [False, True])
 def test_never_less_safe_than_pybullet_and_close_to_it(scene, x, near_goal):
@@ -75,16 +41,8 @@ def test_never_less_safe_than_pybullet_and_close_to_it(scene, x, near_goal):
     They reject at most 10 % of the states pybullet passes (5-8 % measured), each within
     SLACK of breaking a rule by pybullet's measure.
     """
-    head = set_person(scene, person(x))
-    scene.set_endpoints(None, head + (0.0, 0.0, 0.1) if near_goal else None)
-    states = np.random.default_rng(int(x * 10) + near_goal).uniform(
-        scene.lower, scene.upper, size=(1500, 7))
-    reference = np.array([scene.valid_reference(state) for state in states])
-    fast = scene.valid_batch(states)
-    assert not np.any(fast & ~reference)
-    assert 200 < reference.sum() < 1400  # both kinds of state are there
-    stricter = states[~fast & reference]
-    assert len(stricter) < 0.1 * reference.sum()
+    passed, stricter = compare_with_pybullet(scene, x, near_goal)
+    assert len(stricter) < 0.1 * passed
     for state in stricter:
         assert pybullet_gap(scene, state) < SLACK
 
@@ -180,7 +138,7 @@ def test_a_grid_lookup_never_exceeds_the_distance():
 
 def test_the_person_grid_is_a_lower_bound_of_the_columns(scene):
     """Distances to the person's column axes: never above the exact ones, within the grid."""
-    joints = person(0.9)
+    joints = facing_joints(0.9)
     boxes, _ = person_columns(occupancy_voxels(joints, 0.04), 0.04)
     grid = person_grid(boxes, 0.04, 0.2)
     bottoms = np.array([[c[0], c[1], c[2] - h[2]] for c, h in boxes])
@@ -197,8 +155,8 @@ def test_the_person_grid_is_a_lower_bound_of_the_columns(scene):
 
 def test_valid_at_equals_moving_the_person_for_each_state(scene):
     """valid_at (the map's check of every cell at once) is valid() with move_person."""
-    joints = person(0.9)
-    head = set_person(scene, joints)
+    joints = facing_joints(0.9)
+    head = set_scene_person(scene, joints)
     rng = np.random.default_rng(5)
     states = rng.uniform(scene.lower, scene.upper, size=(300, 7))
     offsets = np.round(rng.uniform(-0.3, 0.3, size=(300, 3)) / 0.04) * 0.04
@@ -219,21 +177,6 @@ def test_valid_at_equals_moving_the_person_for_each_state(scene):
         assert answer == scene.person_clear_of_robot()
         assert scene.person_clear_of_robot_reference() or not answer
     scene.move_person((0.0, 0.0, 0.0))
-
-
-def test_a_plan_with_the_spheres_backend_is_valid_for_pybullet(scene):
-    """The hat goal planned on spheres: every timed state passes pybullet's check too."""
-    joints = person(0.9)
-    set_person(scene, joints)
-    (goal,) = instantiate(load_template(config_path('templates', 'hat.yaml')),
-                          body_parts_from_skeleton(joints))
-    outcome = plan(scene, NEUTRAL_POSITIONS, goal, PlannerConfig(time_budget=2.0),
-                   np.random.default_rng(1))
-    assert outcome.feasible, outcome.reason
-    assert goal.satisfied_by(scene.tip_pose(outcome.positions[-1]))
-    scene.set_endpoints(outcome.positions[0], goal.pose.position)
-    assert all(scene.valid_reference(state) for state in outcome.positions)
-    assert scene.first_invalid(outcome.positions) == -1
 
 
 @pytest.mark.parametrize('side', ['right', 'left'])
