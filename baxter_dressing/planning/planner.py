@@ -10,9 +10,10 @@ infeasible when no goal solution exists (``no_ik``), when the start itself is in
 are shortened, made dense, and timed within the joints' velocity limits and a gripper
 speed limit near the person (ISO 10218-1's 250 mm/s is the reference).
 
-With a batched collision backend (the scene's ``collision_backend`` 'numpy') OMPL checks
-each motion as one batch of its interpolated states (BatchMotionValidator), and the final
-path is checked by the backend and, with ``reference_recheck``, by pybullet once more.
+With a batched collision backend (the scene's ``collision_backend`` 'numpy' or 'spheres')
+OMPL checks each motion as one batch of its interpolated states (BatchMotionValidator), and
+the final path is checked by the backend and, with ``reference_recheck``, by pybullet once
+more.
 Each outcome carries the seconds spent in each stage (``stages``).
 """
 

@@ -13,8 +13,9 @@ sphere at vision's head position rather than voxels (see set_person_voxels), and
 goal the links behind the hand still keep ``head_clearance`` from it.
 
 With ``collision_backend='numpy'`` the same rules are checked by batch_collision.py, in
-closed form and for many states at once (``valid_batch``, ``first_invalid``); pybullet
-stays loaded as the reference (``valid_reference``) for IK and for re-checking paths.
+closed form and for many states at once (``valid_batch``, ``first_invalid``), and with
+``'spheres'`` by sphere_collision.py, on spheres and distance grids; pybullet stays loaded
+as the reference (``valid_reference``) for IK and for re-checking paths.
 """
 
 import collections
