@@ -217,3 +217,33 @@ def test_a_state_with_a_nan_or_infinite_angle_is_never_valid(backend):
         assert planning_scene.first_invalid(states) == 1
     finally:
         planning_scene.close()
+
+
+def test_a_cloud_wider_than_a_person_gets_a_coarser_grid_or_a_clear_error():
+    """Voxels over 3 m: nodes a voxel apart, still lower bounds; over 10 m: a ValueError."""
+    rng = np.random.default_rng(8)
+    wide = np.round(rng.uniform(-1.5, 1.5, size=(3000, 3)) / 0.04) * 0.04 + 0.02
+    boxes, _ = person_columns(wide, 0.04)
+    grid = person_grid(boxes, 0.04, 0.2)
+    assert grid.step == pytest.approx(0.04)
+    bottoms = np.array([[c[0], c[1], c[2] - h[2]] for c, h in boxes])
+    tops = np.array([[c[0], c[1], c[2] + h[2]] for c, h in boxes])
+    points = rng.uniform(-1.7, 1.7, size=(2000, 3))
+    exact = np.min(segment_distances(points[:, None], points[:, None], bottoms[None],
+                                     tops[None]), axis=1)
+    bound = grid.lower_bounds(points.T[None].astype(np.float32))[0]
+    assert np.all(np.minimum(bound, 0.2) <= exact + 1e-5)
+    spread = np.round(rng.uniform(-5.0, 5.0, size=(3000, 3)) / 0.04) * 0.04 + 0.02
+    with pytest.raises(ValueError, match='span'):
+        person_grid(person_columns(spread, 0.04)[0], 0.04, 0.2)
+
+
+def test_clear_of_robot_in_chunks_gives_the_same_answers(scene, monkeypatch):
+    """persons_clear_of_robot a chunk of offsets at a time answers as all at once."""
+    set_scene_person(scene, facing_joints(0.6))
+    offsets = np.zeros((60, 3))
+    offsets[:, 0] = np.linspace(-0.6, 0.4, 60)
+    together = scene.persons_clear_of_robot(offsets)
+    monkeypatch.setattr('baxter_dressing.planning.batch_collision.OVERLAP_ENTRIES', 1)
+    assert scene.persons_clear_of_robot(offsets).tolist() == together.tolist()
+    assert 0 < together.sum() < len(together)

@@ -39,6 +39,7 @@ MOTION_CHUNK = 64  # states checked at once along an edge, before looking for a 
 CAPSULE_LINKS = tuple(entry[1] for entry in ARM_CHAIN)
 GRIPPER_LINKS = ('hand', 'gripper_base')
 FAR = 1.0e3  # m: where padding columns stand
+OVERLAP_ENTRIES = 250_000  # (offset, person shape, fixed shape) box tests at once, at most
 _ZOOM_FRACTIONS = np.linspace(0.0, 1.0, ZOOM_SAMPLES)
 
 
@@ -679,16 +680,28 @@ class BatchCollision:
         starts = np.vstack([clusters.bottoms[real]] + heads)
         ends = np.vstack([clusters.tops[real]] + heads)
         radii = np.array([self.column_radius] * len(real) + [PERSON_HEAD_RADIUS] * len(heads))
-        if not len(starts):
+        if not len(starts) or not len(offsets):
             return clear
         low = np.minimum(starts, ends) - radii[:, None]
         high = np.maximum(starts, ends) + radii[:, None]
         fixed_low, fixed_high = self.fixed_boxes
-        overlap = np.all((high[None, :, None] + offsets[:, None, None] >= fixed_low)
-                         & (low[None, :, None] + offsets[:, None, None] <= fixed_high), axis=3)
-        moved, person, fixed = np.nonzero(overlap)
-        a, b = starts[person] + offsets[moved], ends[person] + offsets[moved]
-        gap = np.full(len(moved), np.inf)
+        # Offsets a chunk at a time: the overlap table and the pairs measured stay below
+        # OVERLAP_ENTRIES however many columns a (malformed) cloud has.
+        chunk = max(1, OVERLAP_ENTRIES // (len(starts) * len(fixed_low)))
+        for first in range(0, len(offsets), chunk):
+            shifted = offsets[first:first + chunk]
+            overlap = np.all((high[None, :, None] + shifted[:, None, None] >= fixed_low)
+                             & (low[None, :, None] + shifted[:, None, None] <= fixed_high),
+                             axis=3)
+            moved, person, fixed = np.nonzero(overlap)
+            gap = self._fixed_gaps(starts[person] + shifted[moved],
+                                   ends[person] + shifted[moved], fixed)
+            clear[first + moved[gap - radii[person] < 0.0]] = False
+        return clear
+
+    def _fixed_gaps(self, a, b, fixed):
+        """Return the distances of segments a-b (K, 3) to the fixed shapes ``fixed`` (K,)."""
+        gap = np.full(len(fixed), np.inf)
         segments = len(self.static_starts)
         chosen = fixed < segments
         if chosen.any():
@@ -711,8 +724,7 @@ class BatchCollision:
                     points, np.broadcast_to(centre, (count, 3)),
                     np.broadcast_to(axis, (count, 3)), np.full(count, HAND_RADIUS),
                     np.full(count, HAND_LENGTH / 2.0)))
-        clear[moved[gap - radii[person] < 0.0]] = False
-        return clear
+        return gap
 
     def valid_at(self, states, offsets, goals):
         """

@@ -46,6 +46,8 @@ FINGER_SPHERES = (3, 2)  # spheres across the fingers' box: along the hand's y a
 ROUNDING = 1e-4  # m added to every threshold: float32 round-off on coordinates of metres
 FAR = np.float32(1.0e3)  # distance where a grid does not reach (sentinel node)
 HALF_DIAGONAL = math.sqrt(3.0) / 2.0
+# The most nodes of a person's grid (some 3 m x 3 m x 3 m at 2 cm; a person takes 0.3 M).
+PERSON_GRID_NODES = 4_000_000
 
 
 # ---------------------------------------------------------------------- the arm's spheres
@@ -292,20 +294,28 @@ def person_grid(boxes, voxel_size, cap):
 
     ``boxes`` [(centre, half extents)] as person_columns gives them, on the voxel lattice;
     nodes are half a voxel apart with the columns' axes on nodes, so a node's distance to
-    an axis is a table lookup in x and y. Distances are exact up to ``cap``.
+    an axis is a table lookup in x and y. Distances are exact up to ``cap``. Voxels spread
+    wider than a person (a malformed cloud) get nodes a voxel apart, the bound looser;
+    beyond PERSON_GRID_NODES even then, a ValueError says so.
     """
     if not boxes:
         return None
-    step = voxel_size / 2.0
     centres = np.array([centre for centre, _ in boxes], dtype=float)
     halves = np.array([half for _, half in boxes], dtype=float)
     bottoms, tops = centres[:, 2] - halves[:, 2], centres[:, 2] + halves[:, 2]
-    reach = int(math.ceil(cap / step))
-    low = np.array([centres[:, 0].min() - reach * step, centres[:, 1].min() - reach * step,
-                    bottoms.min() - cap])
-    high = np.array([centres[:, 0].max() + reach * step, centres[:, 1].max() + reach * step,
-                     tops.max() + cap])
-    shape = np.rint((high - low) / step).astype(int) + 1
+    for step in (voxel_size / 2.0, voxel_size):
+        reach = int(math.ceil(cap / step))
+        low = np.array([centres[:, 0].min() - reach * step,
+                        centres[:, 1].min() - reach * step, bottoms.min() - cap])
+        high = np.array([centres[:, 0].max() + reach * step,
+                         centres[:, 1].max() + reach * step, tops.max() + cap])
+        shape = np.rint((high - low) / step).astype(int) + 1
+        if np.prod(shape) <= PERSON_GRID_NODES:
+            break
+    else:
+        raise ValueError(f"the person's voxels span {np.round(high - low, 1).tolist()} m: "
+                         f"more than the spheres backend's grid of {PERSON_GRID_NODES} nodes "
+                         'covers')
     squared = np.full(tuple(shape), cap * cap)
     offsets = np.arange(-reach, reach + 1) * step
     across = offsets[:, None] ** 2 + offsets[None, :] ** 2
