@@ -247,3 +247,25 @@ def test_clear_of_robot_in_chunks_gives_the_same_answers(scene, monkeypatch):
     monkeypatch.setattr('baxter_dressing.planning.batch_collision.OVERLAP_ENTRIES', 1)
     assert scene.persons_clear_of_robot(offsets).tolist() == together.tolist()
     assert 0 < together.sum() < len(together)
+
+
+def test_valid_at_with_pybullet_moves_the_person_for_each_cell():
+    """The reference backend's valid_at answers as move_person and valid_reference do."""
+    planning_scene = PlanningScene(urdf_path())
+    try:
+        head = set_scene_person(planning_scene, facing_joints(0.9))
+        rng = np.random.default_rng(9)
+        states = rng.uniform(planning_scene.lower, planning_scene.upper, size=(80, 7))
+        cells = np.array([[-0.2, 0.0, 0.0], [0.0, 0.0, 0.0], [0.2, 0.08, 0.0]])
+        offsets = cells[rng.integers(0, 3, size=80)]
+        goals = head + offsets + (0.0, 0.0, 0.1)
+        together = planning_scene.valid_at(states, offsets, goals)
+        one_by_one = []
+        for state, offset, goal in zip(states, offsets, goals):
+            planning_scene.move_person(offset)
+            planning_scene.set_endpoints(None, goal)
+            one_by_one.append(planning_scene.valid_reference(state))
+        assert together.tolist() == one_by_one
+        assert 0 < together.sum() < len(together)
+    finally:
+        planning_scene.close()

@@ -278,10 +278,12 @@ class PlanningScene:
             self.checks += len(states)
             return self.batch.valid_at(states, offsets, goals)
         ok = np.zeros(len(states), bool)
-        for index, (state, offset, goal) in enumerate(zip(states, offsets, goals)):
-            self.move_person(offset)
-            self.set_endpoints(None, goal)
-            ok[index] = self.valid_reference(state)
+        keys = np.hstack([offsets, goals])
+        for key in np.unique(keys, axis=0):  # the person moved once for each cell
+            self.move_person(key[:3])
+            self.set_endpoints(None, key[3:])
+            for index in np.flatnonzero(np.all(keys == key, axis=1)):
+                ok[index] = self.valid_reference(states[index])
         self.move_person((0.0, 0.0, 0.0))
         return ok
 
