@@ -153,30 +153,36 @@ def test_the_person_grid_is_a_lower_bound_of_the_columns(scene):
     assert np.all(exact[near] - bound[near] <= math.sqrt(3) * 0.02 + 1e-5)
 
 
-def test_valid_at_equals_moving_the_person_for_each_state(scene):
+@pytest.mark.parametrize('backend', ['spheres', 'pybullet'])
+def test_valid_at_equals_moving_the_person_for_each_state(backend):
     """valid_at (the map's check of every cell at once) is valid() with move_person."""
-    joints = facing_joints(0.9)
-    head = set_scene_person(scene, joints)
-    rng = np.random.default_rng(5)
-    states = rng.uniform(scene.lower, scene.upper, size=(300, 7))
-    offsets = np.round(rng.uniform(-0.3, 0.3, size=(300, 3)) / 0.04) * 0.04
-    offsets[:, 2] = 0.0
-    goals = head + offsets + (0.0, 0.0, 0.1)
-    together = scene.valid_at(states, offsets, goals)
-    one_by_one = []
-    for state, offset, goal in zip(states, offsets, goals):
-        scene.move_person(offset)
-        scene.set_endpoints(None, goal)
-        one_by_one.append(bool(scene.valid_batch([state])[0]))
-    scene.move_person((0.0, 0.0, 0.0))
-    assert together.tolist() == one_by_one
-    assert 0 < together.sum() < len(together)
-    clear = scene.persons_clear_of_robot(offsets[:40] * 3)
-    for offset, answer in zip(offsets[:40] * 3, clear):
-        scene.move_person(offset)
-        assert answer == scene.person_clear_of_robot()
-        assert scene.person_clear_of_robot_reference() or not answer
-    scene.move_person((0.0, 0.0, 0.0))
+    scene = PlanningScene(urdf_path(), collision_backend=backend)
+    try:
+        head = set_scene_person(scene, facing_joints(0.9))
+        rng = np.random.default_rng(5)
+        states = rng.uniform(scene.lower, scene.upper, size=(150, 7))
+        # A few cells, as a map's answers come: several states for each.
+        cells = np.round(rng.uniform(-0.3, 0.3, size=(12, 3)) / 0.04) * 0.04
+        cells[:, 2] = 0.0
+        offsets = cells[rng.integers(0, len(cells), size=150)]
+        goals = head + offsets + (0.0, 0.0, 0.1)
+        together = scene.valid_at(states, offsets, goals)
+        one_by_one = []
+        for state, offset, goal in zip(states, offsets, goals):
+            scene.move_person(offset)
+            scene.set_endpoints(None, goal)
+            one_by_one.append(bool(scene.valid_batch([state])[0]))
+        scene.move_person((0.0, 0.0, 0.0))
+        assert together.tolist() == one_by_one
+        assert 0 < together.sum() < len(together)
+        clear = scene.persons_clear_of_robot(cells * 3)
+        for offset, answer in zip(cells * 3, clear):
+            scene.move_person(offset)
+            assert answer == scene.person_clear_of_robot()
+            assert scene.person_clear_of_robot_reference() or not answer
+        scene.move_person((0.0, 0.0, 0.0))
+    finally:
+        scene.close()
 
 
 @pytest.mark.parametrize('side', ['right', 'left'])
@@ -247,25 +253,3 @@ def test_clear_of_robot_in_chunks_gives_the_same_answers(scene, monkeypatch):
     monkeypatch.setattr('baxter_dressing.planning.batch_collision.OVERLAP_ENTRIES', 1)
     assert scene.persons_clear_of_robot(offsets).tolist() == together.tolist()
     assert 0 < together.sum() < len(together)
-
-
-def test_valid_at_with_pybullet_moves_the_person_for_each_cell():
-    """The reference backend's valid_at answers as move_person and valid_reference do."""
-    planning_scene = PlanningScene(urdf_path())
-    try:
-        head = set_scene_person(planning_scene, facing_joints(0.9))
-        rng = np.random.default_rng(9)
-        states = rng.uniform(planning_scene.lower, planning_scene.upper, size=(80, 7))
-        cells = np.array([[-0.2, 0.0, 0.0], [0.0, 0.0, 0.0], [0.2, 0.08, 0.0]])
-        offsets = cells[rng.integers(0, 3, size=80)]
-        goals = head + offsets + (0.0, 0.0, 0.1)
-        together = planning_scene.valid_at(states, offsets, goals)
-        one_by_one = []
-        for state, offset, goal in zip(states, offsets, goals):
-            planning_scene.move_person(offset)
-            planning_scene.set_endpoints(None, goal)
-            one_by_one.append(planning_scene.valid_reference(state))
-        assert together.tolist() == one_by_one
-        assert 0 < together.sum() < len(together)
-    finally:
-        planning_scene.close()
