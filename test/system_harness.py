@@ -1,9 +1,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """Every node of a dressing episode as its own process, and a client on simulated time."""
 
+import json
 import os
 import pathlib
 import signal
+import subprocess
+import sys
 import time
 
 from baxter_dressing.bringup_description import load_description, node_overrides, switched_on
@@ -76,6 +79,23 @@ class System:
         if self.client is not None:
             self.client.close()
         stop_nodes(self.processes, timeout=10.0)
+
+
+def latched_from_a_new_process(topic, timeout=30.0):
+    """
+    Return the latched String on ``topic`` as a process started now receives it, or None.
+
+    For what a restarted node publishes. Fast DDS 2.14's shared-memory transport can leave a
+    process that talked to a node killed with SIGKILL unable to reach the node restarted in
+    its place (the new node takes the same port, and the old process keeps writing into the
+    segment it removed: eProsima/Fast-DDS#5053): seen here as the test's own client never
+    discovering a restarted executive while every node did. A new process has no such state.
+    """
+    reader = pathlib.Path(__file__).with_name('latched_reader.py')
+    result = subprocess.run([sys.executable, str(reader), topic, str(timeout)],
+                            capture_output=True, text=True, timeout=timeout + 30.0)
+    lines = result.stdout.strip().splitlines()
+    return json.loads(lines[-1]) if result.returncode == 0 and lines else None
 
 
 class SystemClient:

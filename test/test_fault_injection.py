@@ -12,10 +12,11 @@ import os
 import signal
 import time
 
+from baxter_dressing.core.records import decode, EpisodeReportRecord
 from baxter_dressing.storage.constraint_store import ConstraintStore
 import numpy as np
 import pytest
-from system_harness import System
+from system_harness import latched_from_a_new_process, System
 
 pytestmark = pytest.mark.ros
 MAX_TRAVEL_AFTER_KILL = 0.050  # m
@@ -66,8 +67,14 @@ def test_kill_while_the_arm_moves(tmp_path, maps, victim):
         travel = client.travel_since(killed_at)
         assert travel <= MAX_TRAVEL_AFTER_KILL, (travel, system.logs())
         system.start(victim)
-        assert client.spin_until(lambda: client.reports, 150), system.logs()
-        report = client.reports[-1]
+        if victim == 'executive':
+            # The report comes from the restarted node: read as a new process sees it.
+            text = latched_from_a_new_process('dressing/episode', 150)
+            assert text is not None, system.logs()
+            report = decode(text, EpisodeReportRecord)
+        else:
+            assert client.spin_until(lambda: client.reports, 150), system.logs()
+            report = client.reports[-1]
         expected = OUTCOMES[victim]
         if expected is None:
             assert report.success, (report.reason, report.transcript)

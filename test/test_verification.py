@@ -65,3 +65,28 @@ def test_being_seen_again_after_lost_is_not_a_response():
     assert watcher.update(1.2, 'stopped', start) is None
     assert watcher.update(2.0, 'moving', person_parts(x=1.2)) is None
     assert watcher.update(3.0, 'stopped', person_parts(x=1.0)).outcome == 'complied'
+
+
+def test_a_motion_under_way_when_asked_is_not_a_response():
+    """Moving when the request arrives, then stopped where they were: no verdict yet."""
+    start = person_parts(x=1.3)
+    record = record_for(MotionRequest('forwards', 'torso', 0.3), start)
+    watcher = ExpectationWatcher(record, 0.0, 'moving')
+    assert watcher.update(0.1, 'moving', start) is None
+    assert watcher.update(0.6, 'stopped', start) is None  # not 'missed': they had not begun
+    assert watcher.update(2.0, 'moving', person_parts(x=1.2)) is None
+    assert watcher.update(3.0, 'stopped', person_parts(x=1.1)).outcome == 'missed'
+    lost = ExpectationWatcher(record, 0.0, 'lost')
+    assert lost.update(0.5, 'moving', start) is None
+    assert lost.update(1.0, 'stopped', person_parts(x=1.0)).outcome == 'complied'
+
+
+def test_frames_captured_before_the_request_are_ignored():
+    """A late frame stamped before the watch began cannot show a response."""
+    start = person_parts(x=1.3)
+    watcher = ExpectationWatcher(record_for(MotionRequest('forwards', 'torso', 0.3), start), 5.0)
+    assert watcher.update(4.9, 'moving', start) is None
+    assert watcher.update(5.2, 'stopped', start) is None
+    assert not watcher.seen_moving
+    assert watcher.update(6.0, 'moving', person_parts(x=1.2)) is None
+    assert watcher.update(7.0, 'stopped', person_parts(x=1.0)).outcome == 'complied'

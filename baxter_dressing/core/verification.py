@@ -7,6 +7,12 @@ person starts moving, vision waits until they stop and then calls verify_expecta
 they are already where they were asked to be and still, that is compliance too. If they do
 not start moving within ``respond_within`` seconds, or do not stop before ``timeout``,
 the verdict is ``timeout`` (no response: nothing is learned from it).
+
+Only motion that begins after the request counts as a response: frames captured before the
+watch began are ignored (a lagging stream delivers them late), and a person who is moving,
+lost or just seen again when it begins is watched from their next stop. Without that, the
+end of an earlier motion read as a response, and a person who had not yet started was
+judged to have stopped short (a false limitation learned).
 """
 
 from baxter_dressing.core.actions import Expectation, verify_expectation
@@ -18,15 +24,20 @@ from baxter_dressing.core.records import VerdictRecord
 class ExpectationWatcher:
     """One pending expectation; feed it motion updates and time, get at most one verdict."""
 
-    def __init__(self, record, now):
-        """Start watching an ExpectationRecord received at ``now`` (seconds)."""
+    def __init__(self, record, now, state=STOPPED):
+        """
+        Start watching an ExpectationRecord received at ``now`` (seconds).
+
+        ``state`` is the person's motion state at that moment: any other than stopped is a
+        motion that began before the request, not an answer to it.
+        """
         self.record = record
         self.started = now
         self.expectations = [Expectation(item['body_part'],
                                          PoseGoal(item['pose'], tuple(item['tolerance'])))
                              for item in record.expected]
         self.seen_moving = False
-        self.reacquiring = False
+        self.until_stopped = state != STOPPED  # motion seen now is not a response
         self.verdict = None
 
     def _decide(self, now, parts):
@@ -39,19 +50,19 @@ class ExpectationWatcher:
 
     def update(self, now, state, parts):
         """Feed the motion state and body parts of one frame; return a verdict or None."""
-        if self.verdict is not None:
+        if self.verdict is not None or now < self.started:
             return None
         if state == LOST:
             # Seen again after being lost, the person is "moving" until gamma of stillness:
             # that is not a response to the request.
-            self.reacquiring = True
+            self.until_stopped = True
             return None
         if state == MOVING:
-            self.seen_moving = self.seen_moving or not self.reacquiring
+            self.seen_moving = self.seen_moving or not self.until_stopped
             return None
         if state != STOPPED:
             return None
-        self.reacquiring = False
+        self.until_stopped = False
         if self.seen_moving:
             return self._decide(now, parts)
         if verify_expectation(self.expectations, parts).complied:

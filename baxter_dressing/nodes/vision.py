@@ -385,7 +385,7 @@ class Vision(GuardedNode):
             del self.watchers[oldest]
             self._complaints.warn('watchers', f'{MAX_WATCHERS} expectations open: dropped the '
                                               f'oldest, {oldest}')
-        self.watchers[record.id] = ExpectationWatcher(record, self.now())
+        self.watchers[record.id] = ExpectationWatcher(record, self.now(), self.monitor.state)
         self.get_logger().info(f'watching expectation {record.id} '
                                f'({len(record.expected)} body parts)')
 
