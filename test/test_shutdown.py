@@ -3,6 +3,7 @@
 
 import os
 import signal
+import subprocess
 import time
 
 import pytest
@@ -28,8 +29,9 @@ def parameters(name, tmp_path):
 @pytest.mark.parametrize('signals', [(signal.SIGINT,), (signal.SIGINT, signal.SIGINT),
                                      (signal.SIGTERM,), (signal.SIGINT,) * 8],
                          ids=['ctrl-c', 'twice', 'sigterm', 'burst'])
-def test_every_node_stops_cleanly(tmp_path, signals):
+def test_every_node_stops_cleanly(tmp_path, signals, monkeypatch):
     """Each node, sent the signals once it runs, exits 0 within 3 s and prints no traceback."""
+    monkeypatch.setenv('PYTHONFAULTHANDLER', '1')
     processes = {name: NodeProcess(name, parameters(name, tmp_path), tmp_path)
                  for name in NODES}
     try:
@@ -41,7 +43,14 @@ def test_every_node_stops_cleanly(tmp_path, signals):
                 os.killpg(process.process.pid, number)
             time.sleep(0.05)
         for name, process in processes.items():
-            code = process.process.wait(timeout=3.0)
+            try:
+                code = process.process.wait(timeout=3.0)
+            except subprocess.TimeoutExpired:
+                # Where it hangs: faulthandler prints every thread's stack on SIGABRT.
+                os.kill(process.process.pid, signal.SIGABRT)
+                time.sleep(1.0)
+                raise AssertionError((name, 'still running 3 s after the signals',
+                                      process.log()[-6000:])) from None
             log = process.log()
             assert code == 0, (name, code, log[-2000:])
             assert 'Traceback' not in log, (name, log[-2000:])
@@ -60,7 +69,7 @@ def test_every_node_stops_cleanly_with_the_standard_executor(tmp_path, monkeypat
     executor is spun in steps that look for the signal between them: nodes/common.py.)
     """
     monkeypatch.setenv('BAXTER_DRESSING_EXECUTOR', 'single')
-    test_every_node_stops_cleanly(tmp_path, signals)
+    test_every_node_stops_cleanly(tmp_path, signals, monkeypatch)
 
 
 def test_an_unknown_executor_ends_the_node_with_the_reason(tmp_path, monkeypatch):
