@@ -133,6 +133,11 @@ def _mount(side):
                       (0.0, 0.0, sign * MOUNT_YAW))
 
 
+def chain_transforms(side='right'):
+    """Return (mount (4, 4), joint origins (7, 4, 4)): the fixed transforms of an arm's chain."""
+    return _mount(side), np.array(_ORIGINS)
+
+
 def _signed_columns(rotation):
     """
     Return [(source column, sign)] for each column of ``rotation``, or None.

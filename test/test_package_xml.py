@@ -43,7 +43,7 @@ def test_resource_marker_and_setup_cfg():
 ROSDEP_KEYS = {
     'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
     'PIL': 'python3-pil', 'psutil': 'python3-psutil', 'pytest': 'python3-pytest',
-    'lxml': 'python3-lxml', 'aiohttp': 'python3-aiohttp'}
+    'lxml': 'python3-lxml', 'aiohttp': 'python3-aiohttp', 'numba': 'python3-numba'}
 PIP_ONLY = {'pybullet', 'ompl', 'yourdfpy', 'setuptools', 'mcap',  # requirements.txt;
             'mcap_ros2'}  # no rosdep keys
 # ros2launch provides the `ros2 launch` command the launch file is for; espeak-ng is the

@@ -59,12 +59,23 @@ async def start(request, response):
 
 """)
 
-# No answer ever comes, but the episode begins: the executive's first words say so.
+# No answer ever comes, but the episode begins: the executive's first words say so. They
+# go out once the transcript has a subscriber, as the executive's do, hundreds of
+# milliseconds after the call (published at once, they could precede the match and be lost).
 BEGINS_WITHOUT_AN_ANSWER = STAND_IN.replace('START', """
+
+def first_words():
+    if calls and not said and transcript.get_subscription_count() > 0:
+        said.append(True)
+        transcript.publish(String(data='Episode u-hat-1: hat for user u (0 known constraints).'))
+
+
+said = []
+node.create_timer(0.02, first_words)
+
 
 async def start(request, response):
     calls.append(request)
-    transcript.publish(String(data='Episode u-hat-1: hat for user u (0 known constraints).'))
     await Future()  # never done: this answer is lost
     return response
 

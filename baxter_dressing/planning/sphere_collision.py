@@ -36,8 +36,9 @@ from baxter_dressing.planning.batch_collision import (
     BatchCollision, box_point_distances, CAPSULE_LINKS, cylinder_point_distances, link_pairs,
     MARGIN)
 from baxter_dressing.robot_model import (
-    arm_chain_batch, CAPSULE_RADIUS, FINGERS_SIZE, HAND_LENGTH, HAND_OFFSET, HAND_RADIUS,
-    HEAD_RADIUS, HEAD_SPHERES, NEUTRAL_POSITIONS, PEDESTAL_BOX, TORSO_BOX)
+    arm_chain_batch, CAPSULE_RADIUS, chain_transforms, FINGERS_SIZE, GRIPPER_TIP_OFFSET,
+    HAND_LENGTH, HAND_OFFSET, HAND_RADIUS, HEAD_RADIUS, HEAD_SPHERES, NEUTRAL_POSITIONS,
+    PEDESTAL_BOX, TORSO_BOX)
 import numpy as np
 
 GRID_STEP = 0.01  # m between the nodes of the robot's fixed parts' distance grid
@@ -334,11 +335,21 @@ def person_grid(boxes, voxel_size, cap):
 # ---------------------------------------------------------------------- the checker
 
 class SphereCollision(BatchCollision):
-    """The planning scene's validity rules for many states at once: spheres and grids."""
+    """
+    The planning scene's validity rules for many states at once: spheres and grids.
+
+    ``valid``, ``first_invalid`` and ``valid_at`` run compiled (compiled_spheres.py, state by
+    state, microseconds each) when numba is there and ``compiled`` is True; the numpy path
+    (one batch, about 0.3 ms a call) stays as the reference the tests compare with.
+    """
 
     def __init__(self, arm='right', clearance=0.05, approach_radius=0.2, head_clearance=0.015,
                  margin=MARGIN, grid_step=GRID_STEP):
         """Set up the arm's spheres and the robot's fixed parts' grid (cached per process)."""
+        # Imported here: numba takes 0.3 s to import, which only this backend needs.
+        from baxter_dressing.planning import compiled_spheres
+        self._compiled_checks = compiled_spheres
+        self.compiled = compiled_spheres.available()
         (weights, radii, self.sphere_owners), capsules = _arm_spheres()
         self.sphere_weights = weights.astype(np.float32)
         self.sphere_radii = radii.astype(np.float32)
@@ -362,6 +373,9 @@ class SphereCollision(BatchCollision):
             [fields[frozenset(sets[owner_links[owner]])] for owner in self.sphere_owners])
         self.static_thresholds = (self.sphere_radii + np.float32(margin + ROUNDING))[:, None]
         self._own_pairs()
+        self._kernel_arguments = None
+        self._rows = None  # the offset and goal rows of a call without its own
+        self._limits = np.ascontiguousarray([self.lower, self.upper], dtype=np.float64)
 
     def _own_pairs(self):
         """Index the dressing arm's pairs with itself: capsule pairs, sphere-capsule pairs."""
@@ -418,6 +432,7 @@ class SphereCollision(BatchCollision):
 
     def set_person_columns(self, boxes, voxel_size, head):
         """Replace the person with column boxes [(centre, half)] and a head centre."""
+        self._kernel_arguments = self._rows = None
         super().set_person_columns(boxes, voxel_size, head)
         cap = (float(self.sphere_radii.max()) + self.column_radius + self.clearance
                + self.margin + ROUNDING + HALF_DIAGONAL * voxel_size / 2.0 + 0.01)
@@ -467,6 +482,92 @@ class SphereCollision(BatchCollision):
             free &= np.all(np.einsum('sdn,sdn->sn', away, away) >= needed, axis=0)
         return free
 
+    def set_endpoints(self, start_tip=None, goal_position=None):
+        """Say where the tip is at the start and the goal, for the relaxed checks near both."""
+        self._kernel_arguments = self._rows = None
+        super().set_endpoints(start_tip, goal_position)
+
+    def _arguments(self):
+        """Return compiled_spheres.check_states' arguments after ``check_limits``."""
+        if self._kernel_arguments is not None:
+            return self._kernel_arguments
+        mount, origins = chain_transforms(self.arm)
+        wide = functools.partial(np.ascontiguousarray, dtype=np.float64)
+        static = self.static
+        person = self.person
+        head = getattr(self, '_head', None)
+        empty = np.zeros(1, dtype=np.float32)
+        none = np.zeros(3)
+        far = np.zeros(len(self.sphere_radii))
+        columns = (self.column_needed if person is not None else (far, far))
+        heads = (self.head_needed if head is not None else (far, far))
+        start = self.start_position
+        self._kernel_arguments = (
+            wide(mount), wide(origins), wide(HAND_OFFSET), float(GRIPPER_TIP_OFFSET),
+            *self._compiled_checks.sparse_terms(self.sphere_weights), static.values,
+            wide(static.low), static.step, np.array(static.shape, dtype=np.int64),
+            np.ascontiguousarray(self.sphere_fields.ravel(), dtype=np.int64),
+            wide(self.static_thresholds.ravel()),
+            *self._compiled_checks.sparse_terms(self.capsule_weights),
+            np.ascontiguousarray(self.own_capsule_pairs, dtype=np.int64),
+            wide(self._capsule_limits), *self._compiled_checks.sparse_terms(self._own_gripper[0]),
+            np.ascontiguousarray(self.own_sphere_pairs, dtype=np.int64),
+            wide(self._sphere_limits), none if start is None else wide(start),
+            start is not None, float(self.approach_radius) ** 2,
+            empty if person is None else person.values,
+            none if person is None else wide(person.low),
+            1.0 if person is None else person.step,
+            np.ones(3, dtype=np.int64) if person is None else np.array(person.shape,
+                                                                       dtype=np.int64),
+            person is not None, wide(columns[0].ravel()), wide(columns[1].ravel()),
+            none if head is None else wide(head), head is not None,
+            wide(heads[0].ravel()), wide(heads[1].ravel()))
+        return self._kernel_arguments
+
+    def move_person(self, offset):
+        """Shift the person last set by ``offset`` (m, in base) from where they were set."""
+        super().move_person(offset)
+        self._rows = None
+
+    def _run_compiled(self, states, offsets, goals, stop_at_first, check_limits):
+        """Check ``states`` compiled; return (validity (N,), how many were checked)."""
+        states = np.ascontiguousarray(states, dtype=np.float64).reshape(-1, 7)
+        if offsets is None or goals is None:
+            if self._rows is None or self._rows[2] is not self.goal_position:
+                goal = self.goal_position
+                self._rows = (np.asarray(getattr(self, 'offset', np.zeros(3)),
+                                         dtype=np.float64).reshape(1, 3),
+                              (np.full((1, 3), np.nan) if goal is None
+                               else np.asarray(goal, dtype=np.float64).reshape(1, 3)), goal)
+            offsets = self._rows[0] if offsets is None else offsets
+            goals = self._rows[1] if goals is None else goals
+        out = np.empty(len(states), dtype=bool)
+        checked = self._compiled_checks.check_states(
+            states, np.ascontiguousarray(offsets, dtype=np.float64),
+            np.ascontiguousarray(goals, dtype=np.float64), stop_at_first, out,
+            self._limits, check_limits, *self._arguments())
+        return out, checked
+
+    def valid(self, states, check_limits=True):
+        """
+        Return (N,) True where the dressing arm at ``states`` (N, 7) collides with nothing.
+
+        As BatchCollision.valid (NaN or infinite angles never valid), compiled when it can.
+        """
+        if not self.compiled:
+            return super().valid(states, check_limits)
+        valid, checked = self._run_compiled(states, None, None, False, bool(check_limits))
+        self.checks += checked
+        return valid
+
+    def first_invalid(self, states):
+        """Return the index of the first invalid state in the sequence, or -1."""
+        if not self.compiled:
+            return super().first_invalid(states)
+        valid, checked = self._run_compiled(states, None, None, True, True)
+        self.checks += checked
+        return -1 if checked == len(valid) and valid.all() else checked - 1
+
     def valid_at(self, states, offsets, goals):
         """
         Return (N,) validity of each state with the person moved by its own offset.
@@ -475,6 +576,12 @@ class SphereCollision(BatchCollision):
         (set_endpoints' goal; the start is set_endpoints' as it is).
         """
         states = np.asarray(states, dtype=float).reshape(-1, 7)
+        if self.compiled:
+            valid, checked = self._run_compiled(states, np.asarray(offsets, float).reshape(-1, 3),
+                                                np.asarray(goals, float).reshape(-1, 3),
+                                                False, True)
+            self.checks += checked
+            return valid
         self.checks += len(states)
         ok = self.within_limits(states)
         if ok.any():

@@ -1,0 +1,94 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The spheres backend compiled (compiled_spheres.py) against its numpy path."""
+
+from baxter_dressing.core.body import body_parts_from_skeleton
+from baxter_dressing.core.occupancy import occupancy_voxels
+from baxter_dressing.planning import compiled_spheres
+from baxter_dressing.planning.sphere_collision import SphereCollision
+from baxter_dressing.robot_model import NEUTRAL_POSITIONS
+from helpers import facing_joints
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.skipif(not compiled_spheres.available(), reason='numba missing')
+
+
+def checker_with_person(x, near_goal):
+    """Return a SphereCollision with a person at x, and the goal above their head if asked."""
+    checker = SphereCollision()
+    joints = facing_joints(x)
+    head = body_parts_from_skeleton(joints)['head'].position
+    checker.set_person_voxels(occupancy_voxels(joints, 0.04), 0.04, head=head)
+    goal = np.asarray(head) + (0.0, 0.0, 0.1) if near_goal else None
+    checker.set_endpoints(None, goal)
+    return checker
+
+
+def both(checker, method, *args):
+    """Return the method's answers compiled and through numpy."""
+    checker.compiled = True
+    compiled = getattr(checker, method)(*args)
+    checker.compiled = False
+    reference = getattr(checker, method)(*args)
+    checker.compiled = True
+    return compiled, reference
+
+
+def agree_but_for_round_off(compiled, reference, most=2):
+    """Assert that the two differ on at most ``most`` states (float64 against float32)."""
+    assert int(np.sum(compiled != reference)) <= most, np.flatnonzero(compiled != reference)
+
+
+@pytest.mark.parametrize('x', [0.6, 0.9, 1.3])
+@pytest.mark.parametrize('near_goal', [False, True])
+def test_the_same_verdicts_on_random_states(x, near_goal):
+    """On 4,000 random states (a tenth out of the limits) compiled and numpy agree."""
+    checker = checker_with_person(x, near_goal)
+    rng = np.random.default_rng(int(x * 10) + near_goal)
+    span = checker.upper - checker.lower
+    states = rng.uniform(checker.lower - 0.05 * span, checker.upper + 0.05 * span,
+                         size=(4000, 7))
+    compiled, reference = both(checker, 'valid', states)
+    assert 300 < reference.sum() < 3700  # both kinds of state are there
+    agree_but_for_round_off(compiled, reference)
+    inside = np.all((states >= checker.lower) & (states <= checker.upper), axis=1)
+    unlimited, _ = both(checker, 'valid', states, False)
+    assert unlimited[~inside].any()  # out of the limits but clear: only the limits refuse
+    agree_but_for_round_off(unlimited[inside], reference[inside])
+
+
+def test_the_person_moved_and_the_start_set():
+    """move_person and a start tip change the compiled verdicts as they change numpy's."""
+    checker = checker_with_person(0.9, True)
+    checker.set_endpoints((0.6, -0.3, 0.4), checker.goal_position)
+    states = np.random.default_rng(5).uniform(checker.lower, checker.upper, size=(3000, 7))
+    before, _ = both(checker, 'valid', states)
+    checker.move_person((-0.25, 0.1, 0.0))
+    compiled, reference = both(checker, 'valid', states)
+    agree_but_for_round_off(compiled, reference)
+    assert (compiled != before).sum() > 20
+
+
+def test_first_invalid_and_valid_at():
+    """first_invalid finds the same state; valid_at moves the person for each state."""
+    checker = checker_with_person(0.8, False)
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        path = np.linspace(NEUTRAL_POSITIONS, rng.uniform(checker.lower, checker.upper), 50)
+        compiled, reference = both(checker, 'first_invalid', path)
+        assert compiled == reference
+    states = rng.uniform(checker.lower, checker.upper, size=(2000, 7))
+    offsets = rng.uniform(-0.3, 0.3, size=(2000, 3))
+    goals = rng.uniform(0.3, 1.0, size=(2000, 3))
+    compiled, reference = both(checker, 'valid_at', states, offsets, goals)
+    agree_but_for_round_off(compiled, reference)
+
+
+def test_no_person_and_non_finite_angles():
+    """With nobody set, neutral is valid; NaN and infinite angles never are."""
+    checker = SphereCollision()
+    bad = [list(NEUTRAL_POSITIONS) for _ in range(3)]
+    bad[1][2], bad[2][4] = float('nan'), float('inf')
+    assert checker.valid(bad).tolist() == [True, False, False]
+    assert checker.valid(bad, False).tolist() == [True, False, False]
+    assert checker.first_invalid(bad) == 1
