@@ -56,8 +56,8 @@ def person(x, height=1.62):
 class ArmSession:
     """arm_sim and arm_planner running; the client plays vision and the executive."""
 
-    def __init__(self, tmp_path, x=0.9, rtf=4.0):
-        """Start both nodes with a person whose hips are at x."""
+    def __init__(self, tmp_path, x=0.9, rtf=4.0, planner=None):
+        """Start both nodes with a person whose hips are at x; ``planner``: its parameters."""
         # This client's streams tick on the wall clock and, unlike a node, it does not tell
         # the world how far its clock has come (/dressing/alive), so the world never waits
         # for it: the supervision window, in simulated seconds, is scaled by the factor to
@@ -65,8 +65,8 @@ class ArmSession:
         self.processes = [
             NodeProcess('arm_sim', {'real_time_factor': rtf,
                                     'supervision_timeout': 0.15 * rtf}, tmp_path),
-            NodeProcess('arm_planner', {'reachability_cache': str(tmp_path / 'maps')},
-                        tmp_path)]
+            NodeProcess('arm_planner', {'reachability_cache': str(tmp_path / 'maps'),
+                                        **(planner or {})}, tmp_path)]
         self.client = Client()
         try:
             node = self.client.node
@@ -194,6 +194,28 @@ def test_hat_goal_planned_followed_and_the_hat_rests_on_the_head(arm):
     assert arm.client.call(release, Trigger.Request()).success
     assert arm.client.spin_until(lambda: arm.hats[-1].state in ('on_head', 'off_head'), 30)
     assert arm.hats[-1].state == 'on_head', arm.hats
+
+
+def test_the_compiled_spheres_backend_plans_a_path_the_arm_follows(tmp_path):
+    """collision_backend spheres in the node: a hat plan, valid for pybullet, followed."""
+    session = ArmSession(tmp_path, planner={'collision_backend': 'spheres'})
+    try:
+        (goal,) = instantiate(HAT, body_parts_from_skeleton(session.joints))
+        result = session.plan(goal, 'spheres')
+        assert result.feasible, (result, session.logs())
+        scene = PlanningScene(urdf_path())
+        try:
+            scene.set_person_joints(session.joints)
+            scene.set_endpoints(result.points[0]['positions'], goal.pose.position)
+            assert all(scene.valid(p['positions']) for p in result.points)
+        finally:
+            scene.close()
+        identifier = session.execute(result, 1)
+        status = session.status_of(identifier, 'succeeded')
+        assert status is not None and status.error < 0.01, session.statuses
+        assert 'spheres collision checks' in session.logs()
+    finally:
+        session.close()
 
 
 def test_out_of_reach_goal_is_infeasible_for_the_right_reason(arm):

@@ -96,7 +96,8 @@ class ArmPlanner(GuardedNode):
             low=0.0, high=0.2)
         backend = declare(self, 'collision_backend', 'pybullet',
                           'Collision checks: pybullet, numpy (the same rules batched, in '
-                          'closed form) or spheres (batched on spheres and distance grids)',
+                          'closed form) or spheres (spheres and distance grids, compiled with '
+                          'numba)',
                           choices=COLLISION_BACKENDS)
         self.config = PlannerConfig(
             time_budget=declare(self, 'time_budget', 1.0, 'Seconds to find a path',
