@@ -62,6 +62,10 @@ class System:
         process.wait(timeout=10)
         log.close()
 
+    def stop(self, name):
+        """Stop one node cleanly (SIGINT, SIGKILL after 10 s) and wait for it."""
+        stop_nodes({name: self.processes[name]}, timeout=10.0)
+
     def alive(self, name):
         """Return True while the node's process runs."""
         return self.processes[name][0].poll() is None

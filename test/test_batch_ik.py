@@ -3,7 +3,7 @@
 
 from baxter_dressing.core.geometry import quaternion_from_matrix
 from baxter_dressing.core.poses import Pose, PoseGoal
-from baxter_dressing.planning import batch_ik
+from baxter_dressing.planning import batch_ik, compiled_ik
 from baxter_dressing.planning.scene import PlanningScene
 from baxter_dressing.resources import urdf_path
 from baxter_dressing.robot_model import arm_chain_batch, LOWER_LIMITS, UPPER_LIMITS
@@ -71,3 +71,47 @@ def test_satisfied_is_the_goals_own_rule():
     near_edge = np.any(np.abs(np.abs(positions - shifted) - 0.02) < 2e-4, axis=1)
     assert np.array_equal(batch[~near_edge], np.array(single)[~near_edge])
     assert 20 < batch.sum() < 180
+
+
+@pytest.mark.skipif(not compiled_ik.available(), reason='numba missing')
+@pytest.mark.parametrize('side', ['right', 'left'])
+def test_the_compiled_solver_solves_what_the_numpy_one_does(side):
+    """compiled_ik.solve: as many poses solved as batch_ik.solve, from the same seeds."""
+    rng = np.random.default_rng(3)
+    truth = rng.uniform(LOWER_LIMITS, UPPER_LIMITS, size=(300, 7))
+    positions, quaternions = batch_ik.tip_poses(truth, side)
+    goals = [PoseGoal(Pose(tuple(p), tuple(q)), TOLERANCE)
+             for p, q in zip(positions, quaternions)]
+    for spread in (0.3, None):
+        seeds = (rng.uniform(LOWER_LIMITS, UPPER_LIMITS, size=truth.shape) if spread is None
+                 else np.clip(truth + rng.uniform(-spread, spread, size=truth.shape),
+                              LOWER_LIMITS, UPPER_LIMITS))
+        compiled = compiled_ik.solve(positions, quaternions, seeds, side)
+        reference = batch_ik.solve(positions, quaternions, seeds, side)
+        solved = batch_ik.satisfied(compiled, goals, side)
+        assert abs(solved.mean() - batch_ik.satisfied(reference, goals, side).mean()) < 0.05
+        assert np.all((compiled >= np.array(LOWER_LIMITS) - 1e-12)
+                      & (compiled <= np.array(UPPER_LIMITS) + 1e-12))
+    assert 0.35 < solved.mean() < 0.9
+
+
+def test_the_compiled_spheres_scene_solves_ik_compiled_and_pybullet_agrees():
+    """With spheres, solve_ik is compiled and its answers satisfy the goal on pybullet's tip."""
+    scene = PlanningScene(urdf_path(), collision_backend='spheres')
+    try:
+        if scene._compiled_ik is None:
+            pytest.skip('numba missing')
+        rng = np.random.default_rng(4)
+        truth = rng.uniform(LOWER_LIMITS, UPPER_LIMITS, size=(30, 7))
+        truth = truth[scene.valid_batch(truth)][:10]
+        positions, quaternions = batch_ik.tip_poses(truth)
+        found = 0
+        for position, quaternion in zip(positions, quaternions):
+            goal = PoseGoal(Pose(tuple(position), tuple(quaternion)), TOLERANCE)
+            solutions = scene.solve_ik(goal, rng, attempts=24, wanted=2)
+            found += bool(solutions)
+            for solution in solutions:
+                assert goal.satisfied_by(scene.tip_pose(solution)) and scene.valid(solution)
+        assert found >= 8
+    finally:
+        scene.close()

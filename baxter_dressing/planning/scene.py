@@ -14,8 +14,9 @@ goal the links behind the hand still keep ``head_clearance`` from it.
 
 With ``collision_backend='numpy'`` the same rules are checked by batch_collision.py, in
 closed form and for many states at once (``valid_batch``, ``first_invalid``), and with
-``'spheres'`` by sphere_collision.py, on spheres and distance grids; pybullet stays loaded
-as the reference (``valid_reference``) for IK and for re-checking paths.
+``'spheres'`` by sphere_collision.py, on spheres and distance grids (compiled with numba,
+and IK with them: compiled_ik.py); pybullet stays loaded as the reference
+(``valid_reference``), for the other backends' IK and for re-checking paths.
 """
 
 import collections
@@ -27,6 +28,7 @@ from baxter_dressing.core.body import JOINT_INDEX
 from baxter_dressing.core.geometry import normalize, quaternion_multiply
 from baxter_dressing.core.occupancy import HEAD_RADIUS, occupancy_voxels
 from baxter_dressing.core.poses import Pose
+from baxter_dressing.planning import batch_ik
 from baxter_dressing.planning.batch_collision import (  # noqa: F401 (merge_columns re-exported)
     BatchCollision, merge_columns, person_columns)
 from baxter_dressing.planning.capsules import fuse_capsules
@@ -41,6 +43,7 @@ COMPOUND_LIMIT = 16  # pybullet's most shapes in one compound collision shape
 ARM_GROUP, STATIC_GROUP, PERSON_GROUP = 1, 2, 4
 REMEMBERED_SOLUTIONS = 64  # recent IK solutions kept as seeds for the next goals
 REMEMBERED_SEEDS = 3  # of them tried first, the nearest to the new goal
+IK_ROUND = 8  # attempts solved in one call of the compiled IK
 COLLISION_BACKENDS = ('numpy', 'pybullet', 'spheres')
 ESCAPE_SLACK = 0.001  # m: leaving a contact, a state may be this much deeper (contact noise)
 # m: the deepest the arm may be in the robot's own body at a start that is still left
@@ -76,6 +79,12 @@ class PlanningScene:
         batched = {'numpy': BatchCollision, 'spheres': SphereCollision}.get(collision_backend)
         self.batch = (None if batched is None
                       else batched(arm, clearance, approach_radius, head_clearance))
+        # The compiled spheres backend solves IK compiled too (compiled_ik.py), many seeds
+        # a call; the other backends keep pybullet's IK, one seed a call.
+        self._compiled_ik = None
+        if getattr(self.batch, 'compiled', False):
+            from baxter_dressing.planning import compiled_ik
+            self._compiled_ik = compiled_ik if compiled_ik.available() else None
         self.client = pybullet.connect(pybullet.DIRECT)
         # This client never renders. pybullet's built-in software renderer would tessellate
         # every capsule made (about 0.15 ms each), most of the cost of setting the person.
@@ -491,6 +500,8 @@ class PlanningScene:
         if not tip_can_reach(goal.pose.position, float(np.linalg.norm(tolerance[:3])),
                              self.arm):
             return []
+        if self._compiled_ik is not None:
+            return self._solve_ik_compiled(goal, rng, attempts, wanted, seeds)
         c = self.client
         n = len(self.movable)
         lower = [pybullet.getJointInfo(self.robot, i, physicsClientId=c)[8]
@@ -526,6 +537,44 @@ class PlanningScene:
             if len(pending) >= missing or (pending and attempt == attempts - 1):
                 self._keep_valid(pending, solutions)
                 pending = []
+                if len(solutions) >= wanted:
+                    break
+        return solutions[:wanted]
+
+    def _solve_ik_compiled(self, goal, rng, attempts, wanted, seeds):
+        """
+        solve_ik with compiled damped least squares, IK_ROUND attempts a call.
+
+        The attempts are solve_ik's (its seeds first, targets sampled inside the tolerances,
+        the orientation wobbled after the first); each answer batch_ik finds within the
+        tolerances is confirmed on pybullet's kinematics, as solve_ik's are, then checked.
+        """
+        tolerance = np.asarray(goal.tolerance)
+        seeds = list(seeds) + self._nearest_remembered(goal.pose)
+        solutions = []
+        for first in range(0, attempts, IK_ROUND):
+            count = min(IK_ROUND, attempts - first)
+            starts, positions, orientations = [], [], []
+            for attempt in range(first, first + count):
+                starts.append(np.asarray(seeds[attempt]) if attempt < len(seeds)
+                              else rng.uniform(self.lower, self.upper))
+                positions.append(np.asarray(goal.pose.position)
+                                 + rng.uniform(-0.5, 0.5, 3) * tolerance[:3])
+                orientation = goal.pose.orientation
+                if attempt:
+                    wobble = rng.normal(0.0, 0.25 * float(np.min(tolerance[3:])), 3)
+                    orientation = tuple(normalize(quaternion_multiply(
+                        (wobble[0], wobble[1], wobble[2], 1.0), orientation)))
+                orientations.append(orientation)
+            answers = self._compiled_ik.solve(positions, orientations, starts, self.arm,
+                                              lower=self.lower, upper=self.upper)
+            pending = []
+            for answer in answers[batch_ik.satisfied(answers, [goal] * count, self.arm)]:
+                tip = self.tip_pose(answer)
+                if goal.satisfied_by(tip):
+                    pending.append((answer, tip))
+            if pending:
+                self._keep_valid(pending, solutions)
                 if len(solutions) >= wanted:
                     break
         return solutions[:wanted]

@@ -1,0 +1,189 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+batch_ik's damped least squares, compiled with numba: tens of microseconds an IK answer.
+
+The same iteration as batch_ik.solve (the tip's position and orientation errors, the
+geometric Jacobian from each joint's axis, a step J^T (J J^T + damping^2 I)^-1 e capped at
+MAX_STEP and clipped to the joint limits), row by row in one compiled loop, with the 6 x 6
+system solved by Cholesky. A row stops as soon as its error is within CONVERGED (batch_ik
+looks every tenth iteration). PlanningScene.solve_ik uses it with the compiled spheres
+backend; ``available()`` says whether numba is there.
+"""
+
+import functools
+import math
+
+from baxter_dressing.planning.batch_ik import (
+    CONVERGED, DAMPING, ITERATIONS, MAX_STEP, ORIENTATION_WEIGHT)
+from baxter_dressing.robot_model import (
+    chain_transforms, GRIPPER_TIP_OFFSET, HAND_OFFSET, LOWER_LIMITS, UPPER_LIMITS)
+import numpy as np
+
+try:
+    import numba
+except ImportError:  # pragma: no cover (numba is in requirements.txt)
+    numba = None
+
+
+def available():
+    """Return True when numba can compile the solver here."""
+    return numba is not None
+
+
+def _jit(function):
+    if numba is None:
+        return function
+    return numba.njit(cache=True, nogil=True)(function)
+
+
+@_jit
+def _solve_rows(positions, quaternions, seeds, lower, upper, iterations, mount, origins,
+                hand_offset, tip_offset, weight, damping, max_step, converged,
+                out):  # pragma: no cover
+    """Write each row's answer into ``out`` (N, 7); return the iterations run in all."""
+    target = np.empty((3, 3))
+    rotation = np.empty((3, 3))
+    fixed = np.empty((3, 3))
+    joints = np.empty((7, 3))
+    axes = np.empty((7, 3))
+    jacobian = np.empty((6, 7))
+    square = np.empty((6, 6))
+    error = np.empty(6)
+    solution = np.empty(6)
+    q = np.empty(7)
+    tip = np.empty(3)
+    steps = np.empty(7)
+    total = 0
+    for n in range(positions.shape[0]):
+        x, y, z, w = quaternions[n, 0], quaternions[n, 1], quaternions[n, 2], quaternions[n, 3]
+        norm = math.sqrt(x * x + y * y + z * z + w * w)
+        x, y, z, w = x / norm, y / norm, z / norm, w / norm
+        target[0, 0], target[0, 1], target[0, 2] = (1 - 2 * (y * y + z * z), 2 * (x * y - z * w),
+                                                    2 * (x * z + y * w))
+        target[1, 0], target[1, 1], target[1, 2] = (2 * (x * y + z * w), 1 - 2 * (x * x + z * z),
+                                                    2 * (y * z - x * w))
+        target[2, 0], target[2, 1], target[2, 2] = (2 * (x * z - y * w), 2 * (y * z + x * w),
+                                                    1 - 2 * (x * x + y * y))
+        for j in range(7):
+            q[j] = min(max(seeds[n, j], lower[j]), upper[j])
+        for iteration in range(iterations):
+            total += 1
+            for i in range(3):
+                for k in range(3):
+                    rotation[i, k] = mount[i, k]
+            tx, ty, tz = mount[0, 3], mount[1, 3], mount[2, 3]
+            for j in range(7):
+                ox, oy, oz = origins[j, 0, 3], origins[j, 1, 3], origins[j, 2, 3]
+                tx += rotation[0, 0] * ox + rotation[0, 1] * oy + rotation[0, 2] * oz
+                ty += rotation[1, 0] * ox + rotation[1, 1] * oy + rotation[1, 2] * oz
+                tz += rotation[2, 0] * ox + rotation[2, 1] * oy + rotation[2, 2] * oz
+                for i in range(3):
+                    for k in range(3):
+                        fixed[i, k] = (rotation[i, 0] * origins[j, 0, k]
+                                       + rotation[i, 1] * origins[j, 1, k]
+                                       + rotation[i, 2] * origins[j, 2, k])
+                cosine, sine = math.cos(q[j]), math.sin(q[j])
+                for i in range(3):
+                    rotation[i, 0] = fixed[i, 0] * cosine + fixed[i, 1] * sine
+                    rotation[i, 1] = fixed[i, 1] * cosine - fixed[i, 0] * sine
+                    rotation[i, 2] = fixed[i, 2]
+                    axes[j, i] = fixed[i, 2]
+                joints[j, 0], joints[j, 1], joints[j, 2] = tx, ty, tz
+            for i in range(3):
+                tip[i] = (joints[6, i] + rotation[i, 0] * hand_offset[0]
+                          + rotation[i, 1] * hand_offset[1] + rotation[i, 2] * hand_offset[2]
+                          + rotation[i, 2] * tip_offset)
+                error[i] = positions[n, i] - tip[i]
+            # Half the sum of each axis crossed with its target: the rotation's axis times
+            # the sine of its angle.
+            ex = ey = ez = 0.0
+            for k in range(3):
+                ax, ay, az = rotation[0, k], rotation[1, k], rotation[2, k]
+                bx, by, bz = target[0, k], target[1, k], target[2, k]
+                ex += ay * bz - az * by
+                ey += az * bx - ax * bz
+                ez += ax * by - ay * bx
+            error[3], error[4], error[5] = 0.5 * weight * ex, 0.5 * weight * ey, 0.5 * weight * ez
+            largest = 0.0
+            for i in range(6):
+                largest = max(largest, abs(error[i]))
+            if largest <= converged:
+                break
+            for j in range(7):
+                rx, ry, rz = tip[0] - joints[j, 0], tip[1] - joints[j, 1], tip[2] - joints[j, 2]
+                ax, ay, az = axes[j, 0], axes[j, 1], axes[j, 2]
+                jacobian[0, j] = ay * rz - az * ry
+                jacobian[1, j] = az * rx - ax * rz
+                jacobian[2, j] = ax * ry - ay * rx
+                jacobian[3, j] = weight * ax
+                jacobian[4, j] = weight * ay
+                jacobian[5, j] = weight * az
+            for a in range(6):
+                for b in range(a + 1):
+                    total_ab = 0.0
+                    for j in range(7):
+                        total_ab += jacobian[a, j] * jacobian[b, j]
+                    if a == b:
+                        total_ab += damping * damping
+                    square[a, b] = total_ab
+            # Cholesky: square = L L^T (L in the lower triangle), then two substitutions.
+            for a in range(6):
+                for b in range(a + 1):
+                    value = square[a, b]
+                    for k in range(b):
+                        value -= square[a, k] * square[b, k]
+                    if a == b:
+                        square[a, a] = math.sqrt(max(value, 1e-300))
+                    else:
+                        square[a, b] = value / square[b, b]
+            for a in range(6):
+                value = error[a]
+                for k in range(a):
+                    value -= square[a, k] * solution[k]
+                solution[a] = value / square[a, a]
+            for a in range(5, -1, -1):
+                value = solution[a]
+                for k in range(a + 1, 6):
+                    value -= square[k, a] * solution[k]
+                solution[a] = value / square[a, a]
+            biggest = 0.0
+            for j in range(7):
+                value = 0.0
+                for a in range(6):
+                    value += jacobian[a, j] * solution[a]
+                steps[j] = value
+                biggest = max(biggest, abs(value))
+            scale = min(1.0, max_step / max(biggest, 1e-12))
+            for j in range(7):
+                q[j] = min(max(q[j] + steps[j] * scale, lower[j]), upper[j])
+        for j in range(7):
+            out[n, j] = q[j]
+    return total
+
+
+def solve(positions, orientations, seeds, side='right', iterations=ITERATIONS,
+          lower=LOWER_LIMITS, upper=UPPER_LIMITS):
+    """
+    Return (N, 7) joint positions moved from ``seeds`` toward each row's tip pose.
+
+    As batch_ik.solve: ``positions`` (N, 3) and ``orientations`` (N, 4, quaternions x, y,
+    z, w) are the gripper tip's targets in ``base``; ``seeds`` (N, 7). Whether an answer is
+    good enough is for batch_ik.satisfied to say.
+    """
+    positions = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 3)
+    orientations = np.ascontiguousarray(orientations, dtype=np.float64).reshape(-1, 4)
+    seeds = np.ascontiguousarray(seeds, dtype=np.float64).reshape(-1, 7)
+    mount, origins = _chain(side)
+    out = np.empty((len(positions), 7))
+    _solve_rows(positions, orientations, seeds, np.asarray(lower, dtype=np.float64),
+                np.asarray(upper, dtype=np.float64), int(iterations), mount, origins,
+                np.asarray(HAND_OFFSET, dtype=np.float64), float(GRIPPER_TIP_OFFSET),
+                float(ORIENTATION_WEIGHT), float(DAMPING), float(MAX_STEP), float(CONVERGED),
+                out)
+    return out
+
+
+@functools.lru_cache(maxsize=2)
+def _chain(side):
+    mount, origins = chain_transforms(side)
+    return np.ascontiguousarray(mount), np.ascontiguousarray(origins)
