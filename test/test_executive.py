@@ -10,8 +10,9 @@ from baxter_dressing.core.body import BODY_PARTS
 from baxter_dressing.core.constraints import Constraint
 from baxter_dressing.core.executive import (
     Abort, AskUser, BodyParts, ExecutePlan, ExecutionAccepted, ExecutionFinished, Executive,
-    ExecutiveConfig, Finished, GripperPose, GripperReleased, HaltArm, MapResult, Motion,
-    OpenGripper, PlanGoal, PlanResult, RequestMap, Say, SendEvidence, Start, Tick, Verdict)
+    ExecutiveConfig, Finished, GripperPose, GripperReleased, HaltArm, JOINT_STATES_GRACE,
+    MapResult, Motion, OpenGripper, PlanGoal, PlanResult, RequestMap, Say, SendEvidence, Start,
+    Tick, Verdict)
 from baxter_dressing.core.poses import PoseGoal
 from baxter_dressing.core.records import VerdictRecord
 from baxter_dressing.core.repositioning import FeasibleSet
@@ -249,7 +250,7 @@ def test_a_plan_refused_for_want_of_joint_states_is_the_driver_not_the_person(re
     executive.handle(Motion(0.0, 'stopped'))
     (plan,) = commands_of(executive.handle(Start(0.0, 'u', HAT, feasible_set(0.58))), PlanGoal)
     now, spoken, ends = 0.0, [], []
-    for attempt in range(3):
+    for attempt in range(20):
         commands = executive.handle(PlanResult(plan.token, False, reason))
         assert not commands_of(commands, AskUser), commands
         spoken += [c.text for c in commands_of(commands, Say)]
@@ -263,10 +264,11 @@ def test_a_plan_refused_for_want_of_joint_states_is_the_driver_not_the_person(re
         executive.handle(BodyParts(now, person_parts(0.85, 0.0)))
         executive.handle(Motion(now, 'stopped'))
         (plan,) = commands_of(executive.handle(Tick(now)), PlanGoal)
-    assert attempt == 2 and ends
+    # Retried for JOINT_STATES_GRACE (5 s) at least, not only plan_attempts (3) times.
+    assert ends and now >= JOINT_STATES_GRACE and attempt == 9
     report = ends[0].report
     assert not report.success and report.interactions == 0
-    assert 'from the arm driver, 3 times in a row' in report.reason
+    assert 'from the arm driver, 10 times in a row' in report.reason
     assert '/robot/joint_states' in report.reason
     assert all('out of reach' not in text for text in spoken), spoken
     assert 'from the arm driver; trying again.' in spoken[0]

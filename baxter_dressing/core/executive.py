@@ -66,6 +66,11 @@ FINAL_STATES = (SUCCEEDED, FAILED)
 # short can teach a limit, and the numbers tell a researcher which it was.
 # Plan answers that are about the arm driver, not the goal: the person is not asked to move.
 ARM_STATE_REASONS = ('no_joint_states', 'joint_states_stale')
+# s: the least time a plan refused for want of joint states keeps being retried before the
+# episode ends. A driver started with the episode can take a few seconds to be discovered
+# (Fast DDS announces participants every 3 s), and retries at retry_delay used to give up
+# after 1 s (seen in CI with a driver written from the contract).
+JOINT_STATES_GRACE = 5.0
 MISSED_WORDS = {'short': 'The person stopped short of where I asked',
                 'past': 'The person went past where I asked',
                 'off': 'The person stopped away from where I asked'}
@@ -478,6 +483,7 @@ class Executive:
         self.plan_failures = 0     # plans the planner did not answer in time, in a row
         self.driver_failures = 0   # trajectories the arm driver did not finish in time
         self.joint_state_failures = 0  # plans refused in a row: no fresh joint states
+        self.joint_state_since = 0.0  # when the first of them was refused
         self.counts = {'interactions': 0, 'failed_requests': 0, 'unanswered_requests': 0,
                        'pauses': 0, 'replans': 0}
         self.planning_time = 0.0
@@ -662,13 +668,17 @@ class Executive:
         Handle a plan refused for want of fresh joint states from the arm driver.
 
         That is the driver, not the goal: the person is not asked to move. Planned again
-        after ``retry_delay`` (0.5 s at least: the planner answers at once), at most
-        ``plan_attempts`` times in a row, then the episode ends.
+        after ``retry_delay`` (0.5 s at least: the planner answers at once); once it has
+        failed ``plan_attempts`` times in a row and for JOINT_STATES_GRACE seconds, the
+        episode ends.
         """
         self.joint_state_failures += 1
+        if self.joint_state_failures == 1:
+            self.joint_state_since = self.clock
         what = ('no joint states' if reason == 'no_joint_states' else
                 'no fresh joint states')
-        if self.joint_state_failures >= self.config.plan_attempts:
+        if (self.joint_state_failures >= self.config.plan_attempts
+                and self.clock - self.joint_state_since >= JOINT_STATES_GRACE):
             self._finish(commands, False, f'the arm planner had {what} from the arm driver, '
                                           f'{self.joint_state_failures} times in a row (is the '
                                           f'driver publishing /robot/joint_states?)')

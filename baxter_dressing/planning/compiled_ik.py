@@ -15,6 +15,7 @@ import math
 
 from baxter_dressing.planning.batch_ik import (
     CONVERGED, DAMPING, ITERATIONS, MAX_STEP, ORIENTATION_WEIGHT)
+from baxter_dressing.planning.compiled_spheres import chain
 from baxter_dressing.robot_model import (
     chain_transforms, GRIPPER_TIP_OFFSET, HAND_OFFSET, LOWER_LIMITS, UPPER_LIMITS)
 import numpy as np
@@ -44,14 +45,13 @@ def _solve_rows(positions, quaternions, seeds, lower, upper, iterations, mount, 
     target = np.empty((3, 3))
     rotation = np.empty((3, 3))
     fixed = np.empty((3, 3))
-    joints = np.empty((7, 3))
+    points = np.empty((12, 3))
     axes = np.empty((7, 3))
     jacobian = np.empty((6, 7))
     square = np.empty((6, 6))
     error = np.empty(6)
     solution = np.empty(6)
     q = np.empty(7)
-    tip = np.empty(3)
     steps = np.empty(7)
     total = 0
     for n in range(positions.shape[0]):
@@ -68,32 +68,9 @@ def _solve_rows(positions, quaternions, seeds, lower, upper, iterations, mount, 
             q[j] = min(max(seeds[n, j], lower[j]), upper[j])
         for iteration in range(iterations):
             total += 1
+            chain(q, mount, origins, hand_offset, tip_offset, points, axes, rotation, fixed)
             for i in range(3):
-                for k in range(3):
-                    rotation[i, k] = mount[i, k]
-            tx, ty, tz = mount[0, 3], mount[1, 3], mount[2, 3]
-            for j in range(7):
-                ox, oy, oz = origins[j, 0, 3], origins[j, 1, 3], origins[j, 2, 3]
-                tx += rotation[0, 0] * ox + rotation[0, 1] * oy + rotation[0, 2] * oz
-                ty += rotation[1, 0] * ox + rotation[1, 1] * oy + rotation[1, 2] * oz
-                tz += rotation[2, 0] * ox + rotation[2, 1] * oy + rotation[2, 2] * oz
-                for i in range(3):
-                    for k in range(3):
-                        fixed[i, k] = (rotation[i, 0] * origins[j, 0, k]
-                                       + rotation[i, 1] * origins[j, 1, k]
-                                       + rotation[i, 2] * origins[j, 2, k])
-                cosine, sine = math.cos(q[j]), math.sin(q[j])
-                for i in range(3):
-                    rotation[i, 0] = fixed[i, 0] * cosine + fixed[i, 1] * sine
-                    rotation[i, 1] = fixed[i, 1] * cosine - fixed[i, 0] * sine
-                    rotation[i, 2] = fixed[i, 2]
-                    axes[j, i] = fixed[i, 2]
-                joints[j, 0], joints[j, 1], joints[j, 2] = tx, ty, tz
-            for i in range(3):
-                tip[i] = (joints[6, i] + rotation[i, 0] * hand_offset[0]
-                          + rotation[i, 1] * hand_offset[1] + rotation[i, 2] * hand_offset[2]
-                          + rotation[i, 2] * tip_offset)
-                error[i] = positions[n, i] - tip[i]
+                error[i] = positions[n, i] - points[8, i]
             # Half the sum of each axis crossed with its target: the rotation's axis times
             # the sine of its angle.
             ex = ey = ez = 0.0
@@ -110,7 +87,8 @@ def _solve_rows(positions, quaternions, seeds, lower, upper, iterations, mount, 
             if largest <= converged:
                 break
             for j in range(7):
-                rx, ry, rz = tip[0] - joints[j, 0], tip[1] - joints[j, 1], tip[2] - joints[j, 2]
+                rx, ry, rz = (points[8, 0] - points[j, 0], points[8, 1] - points[j, 1],
+                              points[8, 2] - points[j, 2])
                 ax, ay, az = axes[j, 0], axes[j, 1], axes[j, 2]
                 jacobian[0, j] = ay * rz - az * ry
                 jacobian[1, j] = az * rx - ax * rz

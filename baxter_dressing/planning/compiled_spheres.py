@@ -76,6 +76,46 @@ def _grid_bound(values, low, step, shape, base, x, y, z, exact):  # pragma: no c
     return value - math.sqrt(dx * dx + dy * dy + dz * dz) * step
 
 
+@_inlined
+def chain(q, mount, origins, hand_offset, tip_offset, points, axes, rotation,
+          fixed):  # pragma: no cover
+    """
+    Write the arm's chain at joint positions ``q`` (7,), as robot_model.arm_chain_batch.
+
+    ``points`` (12, 3): each joint's link origin (0-6), the hand (7), the gripper tip (8),
+    and the hand plus each of its axes (9-11); ``axes`` (7, 3) each joint's axis;
+    ``rotation`` ends as the hand's (its columns the hand's axes); ``fixed`` is scratch.
+    """
+    for i in range(3):
+        for k in range(3):
+            rotation[i, k] = mount[i, k]
+    tx, ty, tz = mount[0, 3], mount[1, 3], mount[2, 3]
+    for j in range(7):
+        ox, oy, oz = origins[j, 0, 3], origins[j, 1, 3], origins[j, 2, 3]
+        tx += rotation[0, 0] * ox + rotation[0, 1] * oy + rotation[0, 2] * oz
+        ty += rotation[1, 0] * ox + rotation[1, 1] * oy + rotation[1, 2] * oz
+        tz += rotation[2, 0] * ox + rotation[2, 1] * oy + rotation[2, 2] * oz
+        for i in range(3):
+            for k in range(3):
+                fixed[i, k] = (rotation[i, 0] * origins[j, 0, k]
+                               + rotation[i, 1] * origins[j, 1, k]
+                               + rotation[i, 2] * origins[j, 2, k])
+        cosine, sine = math.cos(q[j]), math.sin(q[j])
+        # The joint turns about its own z: columns x and y mix, z (its axis) stays.
+        for i in range(3):
+            rotation[i, 0] = fixed[i, 0] * cosine + fixed[i, 1] * sine
+            rotation[i, 1] = fixed[i, 1] * cosine - fixed[i, 0] * sine
+            rotation[i, 2] = fixed[i, 2]
+            axes[j, i] = fixed[i, 2]
+        points[j, 0], points[j, 1], points[j, 2] = tx, ty, tz
+    for i in range(3):
+        points[7, i] = (points[6, i] + rotation[i, 0] * hand_offset[0]
+                        + rotation[i, 1] * hand_offset[1] + rotation[i, 2] * hand_offset[2])
+        points[8, i] = points[7, i] + rotation[i, 2] * tip_offset
+        for k in range(3):
+            points[9 + k, i] = points[7, i] + rotation[i, k]
+
+
 def sparse_terms(weights, most=4):
     """
     Return (indices, weights) (R, most) of the non-zero weights of each row of ``weights``.
@@ -171,6 +211,7 @@ def check_states(states, offsets, goals, stop_at_first, out, limits, check_limit
     gripper = np.empty((gripper_indices.shape[0], 3))
     rotation = np.empty((3, 3))
     fixed = np.empty((3, 3))
+    axes = np.empty((7, 3))
     centre = np.empty(3)
     bounds = np.empty(spheres)
     checked = 0
@@ -188,33 +229,8 @@ def check_states(states, offsets, goals, stop_at_first, out, limits, check_limit
             if stop_at_first:
                 return checked
             continue
-        # The chain: each joint's link frame, then the hand, the tip and the hand's axes.
-        for i in range(3):
-            for k in range(3):
-                rotation[i, k] = mount[i, k]
-        tx, ty, tz = mount[0, 3], mount[1, 3], mount[2, 3]
-        for j in range(7):
-            ox, oy, oz = origins[j, 0, 3], origins[j, 1, 3], origins[j, 2, 3]
-            tx += rotation[0, 0] * ox + rotation[0, 1] * oy + rotation[0, 2] * oz
-            ty += rotation[1, 0] * ox + rotation[1, 1] * oy + rotation[1, 2] * oz
-            tz += rotation[2, 0] * ox + rotation[2, 1] * oy + rotation[2, 2] * oz
-            for i in range(3):
-                for k in range(3):
-                    fixed[i, k] = (rotation[i, 0] * origins[j, 0, k]
-                                   + rotation[i, 1] * origins[j, 1, k]
-                                   + rotation[i, 2] * origins[j, 2, k])
-            cosine, sine = math.cos(states[n, j]), math.sin(states[n, j])
-            for i in range(3):
-                rotation[i, 0] = fixed[i, 0] * cosine + fixed[i, 1] * sine
-                rotation[i, 1] = fixed[i, 1] * cosine - fixed[i, 0] * sine
-                rotation[i, 2] = fixed[i, 2]
-            points[j, 0], points[j, 1], points[j, 2] = tx, ty, tz
-        for i in range(3):
-            points[7, i] = (points[6, i] + rotation[i, 0] * hand_offset[0]
-                            + rotation[i, 1] * hand_offset[1] + rotation[i, 2] * hand_offset[2])
-            points[8, i] = points[7, i] + rotation[i, 2] * tip_offset
-            for k in range(3):
-                points[9 + k, i] = points[7, i] + rotation[i, k]
+        chain(states[n], mount, origins, hand_offset, tip_offset, points, axes, rotation,
+              fixed)
         # The robot's fixed parts. Its grid is tens of megabytes: every sphere's lookup is
         # made before any is compared, so that the memory reads overlap.
         for s in range(spheres):

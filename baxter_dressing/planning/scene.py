@@ -84,7 +84,11 @@ class PlanningScene:
         self._compiled_ik = None
         if getattr(self.batch, 'compiled', False):
             from baxter_dressing.planning import compiled_ik
-            self._compiled_ik = compiled_ik if compiled_ik.available() else None
+            if compiled_ik.available():
+                self._compiled_ik = compiled_ik
+                # Compiled now, as the checks are (SphereCollision), not in a plan's budget.
+                compiled_ik.solve([(0.6, -0.3, 0.3)], [(0.0, 1.0, 0.0, 0.0)],
+                                  [NEUTRAL_POSITIONS], arm)
         self.client = pybullet.connect(pybullet.DIRECT)
         # This client never renders. pybullet's built-in software renderer would tessellate
         # every capsule made (about 0.15 ms each), most of the cost of setting the person.

@@ -376,6 +376,11 @@ class SphereCollision(BatchCollision):
         self._kernel_arguments = None
         self._rows = None  # the offset and goal rows of a call without its own
         self._limits = np.ascontiguousarray([self.lower, self.upper], dtype=np.float64)
+        if self.compiled:
+            # Compiled (or loaded from numba's cache) now, not inside the first plan's time
+            # budget: the first compile on a machine takes seconds.
+            self._run_compiled([NEUTRAL_POSITIONS], None, None, False, True)
+            self._kernel_arguments = None
 
     def _own_pairs(self):
         """Index the dressing arm's pairs with itself: capsule pairs, sphere-capsule pairs."""
