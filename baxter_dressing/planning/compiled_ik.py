@@ -15,29 +15,14 @@ import math
 
 from baxter_dressing.planning.batch_ik import (
     CONVERGED, DAMPING, ITERATIONS, MAX_STEP, ORIENTATION_WEIGHT)
-from baxter_dressing.planning.compiled_spheres import chain
+from baxter_dressing.planning.compiled_spheres import (  # noqa: F401 (available re-exported)
+    available, chain, compiled)
 from baxter_dressing.robot_model import (
     chain_transforms, GRIPPER_TIP_OFFSET, HAND_OFFSET, LOWER_LIMITS, UPPER_LIMITS)
 import numpy as np
 
-try:
-    import numba
-except ImportError:  # pragma: no cover (numba is in requirements.txt)
-    numba = None
 
-
-def available():
-    """Return True when numba can compile the solver here."""
-    return numba is not None
-
-
-def _jit(function):
-    if numba is None:
-        return function
-    return numba.njit(cache=True, nogil=True)(function)
-
-
-@_jit
+@compiled
 def _solve_rows(positions, quaternions, seeds, lower, upper, iterations, mount, origins,
                 hand_offset, tip_offset, weight, damping, max_step, converged,
                 out):  # pragma: no cover

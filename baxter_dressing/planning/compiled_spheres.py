@@ -40,7 +40,8 @@ def available():
     return numba is not None
 
 
-def _jit(function):
+def compiled(function):
+    """Return ``function`` compiled by numba (cached on disk, without the GIL), if numba is."""
     if numba is None:
         return function
     return numba.njit(cache=True, nogil=True)(function)
@@ -136,17 +137,18 @@ def sparse_terms(weights, most=4):
 
 
 @_inlined
-def _combine(points, indices, weights, row, out):  # pragma: no cover
-    """Write the combination ``row`` of the chain points into out (3,)."""
-    x = y = z = 0.0
-    for k in range(indices.shape[1]):
-        w = weights[row, k]
-        if w != 0.0:
-            i = indices[row, k]
-            x += w * points[i, 0]
-            y += w * points[i, 1]
-            z += w * points[i, 2]
-    out[0], out[1], out[2] = x, y, z
+def _place(points, indices, weights, out):  # pragma: no cover
+    """Write each row's combination of the chain points into out (R, 3)."""
+    for row in range(indices.shape[0]):
+        x = y = z = 0.0
+        for k in range(indices.shape[1]):
+            w = weights[row, k]
+            if w != 0.0:
+                i = indices[row, k]
+                x += w * points[i, 0]
+                y += w * points[i, 1]
+                z += w * points[i, 2]
+        out[row, 0], out[row, 1], out[row, 2] = x, y, z
 
 
 @_inlined
@@ -186,7 +188,7 @@ def _segment_segment(ends, i0, i1, j0, j1):  # pragma: no cover
     return math.sqrt(gx * gx + gy * gy + gz * gz)
 
 
-@_jit
+@compiled
 def check_states(states, offsets, goals, stop_at_first, out, limits, check_limits,
                  mount, origins, hand_offset, tip_offset, sphere_indices, sphere_weights,
                  static_values, static_low, static_step, static_shape, static_bases,
@@ -212,7 +214,6 @@ def check_states(states, offsets, goals, stop_at_first, out, limits, check_limit
     rotation = np.empty((3, 3))
     fixed = np.empty((3, 3))
     axes = np.empty((7, 3))
-    centre = np.empty(3)
     bounds = np.empty(spheres)
     checked = 0
     for n in range(count):
@@ -233,9 +234,7 @@ def check_states(states, offsets, goals, stop_at_first, out, limits, check_limit
               fixed)
         # The robot's fixed parts. Its grid is tens of megabytes: every sphere's lookup is
         # made before any is compared, so that the memory reads overlap.
-        for s in range(spheres):
-            _combine(points, sphere_indices, sphere_weights, s, centre)
-            centres[s, 0], centres[s, 1], centres[s, 2] = centre[0], centre[1], centre[2]
+        _place(points, sphere_indices, sphere_weights, centres)
         for s in range(spheres):
             bounds[s] = _grid_bound(static_values, static_low, static_step, static_shape,
                                     static_bases[s], centres[s, 0], centres[s, 1],
@@ -246,9 +245,7 @@ def check_states(states, offsets, goals, stop_at_first, out, limits, check_limit
                 break
         # The arm against itself.
         if ok:
-            for e in range(end_indices.shape[0]):
-                _combine(points, end_indices, end_weights, e, centre)
-                ends[e, 0], ends[e, 1], ends[e, 2] = centre[0], centre[1], centre[2]
+            _place(points, end_indices, end_weights, ends)
             half = end_indices.shape[0] // 2
             for p in range(capsule_pairs.shape[0]):
                 i, j = capsule_pairs[p, 0], capsule_pairs[p, 1]
@@ -256,9 +253,7 @@ def check_states(states, offsets, goals, stop_at_first, out, limits, check_limit
                     ok = False
                     break
         if ok:
-            for g in range(gripper_indices.shape[0]):
-                _combine(points, gripper_indices, gripper_weights, g, centre)
-                gripper[g, 0], gripper[g, 1], gripper[g, 2] = centre[0], centre[1], centre[2]
+            _place(points, gripper_indices, gripper_weights, gripper)
             half = end_indices.shape[0] // 2
             for p in range(sphere_pairs.shape[0]):
                 g, j = sphere_pairs[p, 0], sphere_pairs[p, 1]
