@@ -115,3 +115,21 @@ def test_the_compiled_spheres_scene_solves_ik_compiled_and_pybullet_agrees():
         assert found >= 8
     finally:
         scene.close()
+
+
+def test_the_compiled_solver_gives_the_tip_poses_of_its_answers():
+    """compiled_ik.solve_with_tips: its tips are batch_ik.tip_poses of its answers."""
+    if not compiled_ik.available():
+        pytest.skip('numba missing')
+    rng = np.random.default_rng(8)
+    truth = rng.uniform(LOWER_LIMITS, UPPER_LIMITS, size=(50, 7))
+    positions, quaternions = batch_ik.tip_poses(truth)
+    seeds = rng.uniform(LOWER_LIMITS, UPPER_LIMITS, size=truth.shape)
+    answers, tips, tip_quaternions = compiled_ik.solve_with_tips(positions, quaternions, seeds)
+    expected_positions, expected_quaternions = batch_ik.tip_poses(answers)
+    assert np.allclose(tips, expected_positions, atol=1e-9)
+    assert np.allclose(tip_quaternions, expected_quaternions, atol=1e-9)
+    assert np.array_equal(answers, compiled_ik.solve(positions, quaternions, seeds))
+    goal = PoseGoal(Pose(tuple(positions[0]), tuple(quaternions[0])), TOLERANCE)
+    assert np.array_equal(batch_ik.satisfied(answers, [goal], poses=(tips, tip_quaternions)),
+                          batch_ik.satisfied(answers, [goal] * len(answers)))

@@ -4,7 +4,9 @@
 from baxter_dressing.core.body import body_parts_from_skeleton
 from baxter_dressing.core.occupancy import occupancy_voxels
 from baxter_dressing.planning import compiled_spheres
+from baxter_dressing.planning.scene import PlanningScene, RECHECK_BAND
 from baxter_dressing.planning.sphere_collision import SphereCollision
+from baxter_dressing.resources import urdf_path
 from baxter_dressing.robot_model import NEUTRAL_POSITIONS
 from helpers import facing_joints
 import numpy as np
@@ -92,3 +94,51 @@ def test_no_person_and_non_finite_angles():
     assert checker.valid(bad).tolist() == [True, False, False]
     assert checker.valid(bad, False).tolist() == [True, False, False]
     assert checker.first_invalid(bad) == 1
+
+
+def test_clear_by_a_band_is_valid_with_room_to_spare():
+    """
+    clear_by(0) is valid; a wider band clears fewer states, each of them valid.
+
+    The grids measure 1 cm beyond what a sphere must keep: a band past that clears nothing,
+    which is the safe side (pybullet is asked about every state).
+    """
+    checker = checker_with_person(0.8, True)
+    states = np.random.default_rng(6).uniform(checker.lower, checker.upper, size=(4000, 7))
+    valid = checker.valid(states)
+    agree_but_for_round_off(checker.clear_by(states, 0.0), valid)
+    previous = valid
+    for band in (0.002, 0.005, 0.01):
+        clear = checker.clear_by(states, band)
+        assert not np.any(clear & ~previous)  # a wider band never clears more
+        previous = clear
+    assert valid.sum() - 200 < checker.clear_by(states, 0.005).sum() < valid.sum() - 10
+    assert not checker.clear_by(states, 0.02).any()
+
+
+def test_clear_by_with_the_band_is_clear_in_pybullet():
+    """Every state the spheres clear by RECHECK_BAND is valid in pybullet: no re-check lost."""
+    scene = PlanningScene(urdf_path(), collision_backend='spheres')
+    try:
+        joints = facing_joints(0.75)
+        scene.set_person_joints(joints)
+        head = body_parts_from_skeleton(joints)['head'].position
+        scene.set_endpoints(NEUTRAL_POSITIONS, np.asarray(head) + (0.0, 0.0, 0.12))
+        rng = np.random.default_rng(7)
+        states = rng.uniform(scene.lower, scene.upper, size=(3000, 7))
+        clear = scene.batch.clear_by(states, RECHECK_BAND)
+        assert clear.sum() > 300
+        assert all(scene.valid_reference(state) for state in states[clear])
+        # A path: the states near something are the ones pybullet is asked about.
+        path = np.linspace(NEUTRAL_POSITIONS, states[np.flatnonzero(clear)[0]], 60)
+        if scene.first_invalid(path) < 0:
+            before = scene.reference_checked
+            assert scene.valid_reference_path(path)
+            asked = scene.reference_checked - before
+            assert asked == int((~scene.batch.clear_by(path, RECHECK_BAND)).sum())
+        # A state in collision is never spared.
+        bad = states[~scene.valid_batch(states)][:20]
+        assert not scene.valid_reference_path(bad[:1])
+        assert not np.any(scene.batch.clear_by(bad, RECHECK_BAND))
+    finally:
+        scene.close()

@@ -5,6 +5,7 @@ import math
 
 from baxter_dressing.core.body import arm_points, body_parts_from_skeleton
 from baxter_dressing.core.occupancy import occupancy_voxels
+from baxter_dressing.core.poses import PoseGoal
 from baxter_dressing.core.repositioning import FeasibleSet
 from baxter_dressing.core.templates import instantiate, load_template
 from baxter_dressing.planning.planner import plan, PlannerConfig, seed_ompl
@@ -328,7 +329,6 @@ def test_of_several_valid_paths_the_one_blocking_the_camera_least_is_taken(scene
 
 def test_a_start_touching_the_person_only_is_left_and_nothing_else_is_relaxed(scene):
     """The person stepped into the arm at the goal: plan out of the contact, not start_invalid."""
-    from baxter_dressing.core.poses import PoseGoal
     joints = person(0.9)
     scene.set_person_joints(joints)
     (goal,) = instantiate(HAT, body_parts_from_skeleton(joints))
@@ -367,7 +367,6 @@ def test_an_arm_pushed_against_the_pedestal_is_planned_out_not_refused(scene):
     arm, to move again and again. It is left as a contact with the person is, never deeper;
     a start deep in the robot's own body (wrong joint states) is still refused.
     """
-    from baxter_dressing.core.poses import PoseGoal
     scene.set_person_voxels(np.empty((0, 3)), 0.04)
     pushed = np.array([0.729, 0.823, -0.14, -0.048, 0.105, -1.235, 0.061])
     back = PoseGoal(scene.tip_pose(NEUTRAL_POSITIONS), (0.03,) * 3 + (0.3,) * 4)
@@ -410,3 +409,26 @@ def test_the_shape_of_a_map_holds_the_points_its_goals_are_at():
         seen_without_hands, voxels, 'head')) == 0.0
     shape = person_signature(parts, voxels, 'torso', goal_points(backpack))
     assert sorted(shape['points']) == goal_points(backpack)
+
+
+def test_a_free_straight_line_is_the_path_and_no_tree_is_grown():
+    """With the spheres, a goal the straight line reaches is planned without RRT-Connect."""
+    spheres = PlanningScene(urdf_path(), collision_backend='spheres')
+    try:
+        if not getattr(spheres.batch, 'compiled', False):
+            pytest.skip('numba missing')
+        spheres.set_person_joints(person(1.45))  # out of the way
+        rng = np.random.default_rng(9)
+        target = np.array(NEUTRAL_POSITIONS) + (0.3, -0.2, 0.2, 0.3, 0.0, 0.2, 0.0)
+        goal = PoseGoal(spheres.tip_pose(target), (0.01, 0.01, 0.01, 0.05, 0.05, 0.05, 0.05))
+        outcome = plan(spheres, NEUTRAL_POSITIONS, goal, PlannerConfig(approach_distance=0.0),
+                       rng)
+        assert outcome.feasible, outcome.reason
+        assert 'rrt' not in outcome.stages and 'shorten' in outcome.stages
+        path = np.array(outcome.positions)
+        direction = (path[-1] - path[0]) / np.linalg.norm(path[-1] - path[0])
+        offsets = path - path[0]
+        assert np.allclose(offsets - np.outer(offsets @ direction, direction), 0.0, atol=1e-9)
+        assert goal.satisfied_by(spheres.tip_pose(path[-1]))
+    finally:
+        spheres.close()

@@ -102,11 +102,19 @@ def tip_poses(states, side='right'):
     return origins[8].T, quaternions_from_matrices(hand.transpose(2, 1, 0))
 
 
-def satisfied(states, goals, side='right'):
-    """Return (N,) True where the tip at ``states`` (N, 7) meets ``goals`` (N PoseGoals)."""
-    positions, quaternions = tip_poses(states, side)
+def satisfied(states, goals, side='right', poses=None):
+    """
+    Return (N,) True where the tip at ``states`` (N, 7) meets ``goals`` (N PoseGoals).
+
+    ``poses`` are the tip's (positions, quaternions) at ``states`` when the caller has them
+    (compiled_ik.solve_with_tips); else they are computed. One goal may stand for all rows.
+    """
+    positions, quaternions = tip_poses(states, side) if poses is None else poses
+    count = len(positions)
     wanted = np.array([goal.pose.as_vector() for goal in goals]).reshape(-1, 7)
     tolerance = np.array([goal.tolerance for goal in goals]).reshape(-1, 7)
+    if len(wanted) == 1 and count > 1:
+        wanted, tolerance = np.repeat(wanted, count, axis=0), np.repeat(tolerance, count, axis=0)
     flip = np.sum(quaternions * wanted[:, 3:], axis=1) < 0.0
     quaternions = np.where(flip[:, None], -quaternions, quaternions)
     spare = np.array([SPARE_POSITION] * 3 + [SPARE_QUATERNION] * 4)

@@ -14,7 +14,7 @@ import functools
 import math
 
 from baxter_dressing.planning.batch_ik import (
-    CONVERGED, DAMPING, ITERATIONS, MAX_STEP, ORIENTATION_WEIGHT)
+    CONVERGED, DAMPING, ITERATIONS, MAX_STEP, ORIENTATION_WEIGHT, quaternions_from_matrices)
 from baxter_dressing.planning.compiled_spheres import (  # noqa: F401 (available re-exported)
     available, chain, compiled)
 from baxter_dressing.robot_model import (
@@ -25,8 +25,12 @@ import numpy as np
 @compiled
 def _solve_rows(positions, quaternions, seeds, lower, upper, iterations, mount, origins,
                 hand_offset, tip_offset, weight, damping, max_step, converged,
-                out):  # pragma: no cover
-    """Write each row's answer into ``out`` (N, 7); return the iterations run in all."""
+                out, tips, rotations):  # pragma: no cover
+    """
+    Write each row's answer into ``out`` (N, 7); return the iterations run in all.
+
+    ``tips`` (N, 3) and ``rotations`` (N, 3, 3) receive the tip's pose at each answer.
+    """
     target = np.empty((3, 3))
     rotation = np.empty((3, 3))
     fixed = np.empty((3, 3))
@@ -121,6 +125,12 @@ def _solve_rows(positions, quaternions, seeds, lower, upper, iterations, mount, 
                 q[j] = min(max(q[j] + steps[j] * scale, lower[j]), upper[j])
         for j in range(7):
             out[n, j] = q[j]
+        # Where the answer puts the tip, for the caller's tolerance test.
+        chain(q, mount, origins, hand_offset, tip_offset, points, axes, rotation, fixed)
+        for i in range(3):
+            tips[n, i] = points[8, i]
+            for k in range(3):
+                rotations[n, i, k] = rotation[i, k]
     return total
 
 
@@ -133,17 +143,29 @@ def solve(positions, orientations, seeds, side='right', iterations=ITERATIONS,
     z, w) are the gripper tip's targets in ``base``; ``seeds`` (N, 7). Whether an answer is
     good enough is for batch_ik.satisfied to say.
     """
+    return solve_with_tips(positions, orientations, seeds, side, iterations, lower, upper)[0]
+
+
+def solve_with_tips(positions, orientations, seeds, side='right', iterations=ITERATIONS,
+                    lower=LOWER_LIMITS, upper=UPPER_LIMITS):
+    """
+    Return solve's answers (N, 7) and the tip's pose at each: positions (N, 3), quaternions.
+
+    The quaternions (N, 4: x, y, z, w, w >= 0) and positions are on robot_model's
+    kinematics, as batch_ik.tip_poses gives them, for batch_ik.satisfied's ``poses``.
+    """
     positions = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 3)
     orientations = np.ascontiguousarray(orientations, dtype=np.float64).reshape(-1, 4)
     seeds = np.ascontiguousarray(seeds, dtype=np.float64).reshape(-1, 7)
     mount, origins = _chain(side)
-    out = np.empty((len(positions), 7))
+    count = len(positions)
+    out, tips, rotations = np.empty((count, 7)), np.empty((count, 3)), np.empty((count, 3, 3))
     _solve_rows(positions, orientations, seeds, np.asarray(lower, dtype=np.float64),
                 np.asarray(upper, dtype=np.float64), int(iterations), mount, origins,
                 np.asarray(HAND_OFFSET, dtype=np.float64), float(GRIPPER_TIP_OFFSET),
                 float(ORIENTATION_WEIGHT), float(DAMPING), float(MAX_STEP), float(CONVERGED),
-                out)
-    return out
+                out, tips, rotations)
+    return out, tips, quaternions_from_matrices(rotations)
 
 
 @functools.lru_cache(maxsize=2)

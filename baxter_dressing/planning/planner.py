@@ -11,9 +11,10 @@ are shortened, made dense, and timed within the joints' velocity limits and a gr
 speed limit near the person (ISO 10218-1's 250 mm/s is the reference).
 
 With a batched collision backend (the scene's ``collision_backend`` 'numpy' or 'spheres')
-OMPL checks each motion as one batch of its interpolated states (BatchMotionValidator), and
-the final path is checked by the backend and, with ``reference_recheck``, by pybullet once
-more.
+OMPL checks each motion as one batch of its interpolated states (BatchMotionValidator), the
+straight line to the pre-goal is tried before RRT-Connect, and the final path is checked by
+the backend and, with ``reference_recheck``, by pybullet once more (with the compiled
+spheres, only its states that come near something: scene.RECHECK_BAND).
 Each outcome carries the seconds spent in each stage (``stages``).
 """
 
@@ -119,14 +120,22 @@ class BatchMotionValidator(ob.MotionValidator):
         self.scene = scene
         self.dimension = dimension
         self.step = information.getStateSpace().getLongestValidSegmentLength()
+        self._fractions = {}  # count: (count + 1, 1) fractions 0 to 1 along a motion
 
     def checkMotion(self, start, end, *unused):  # noqa: N802 (OMPL's name)
         """Return True when every state from ``start`` to ``end`` is valid."""
-        a = np.array([start[i] for i in range(self.dimension)])
-        b = np.array([end[i] for i in range(self.dimension)])
-        count = max(1, int(math.ceil(float(np.linalg.norm(b - a)) / self.step)))
-        fractions = np.linspace(0.0, 1.0, count + 1)[:, None]
-        return self.scene.first_invalid(a + (b - a) * fractions) < 0
+        return self.valid_between(np.array([start[i] for i in range(self.dimension)]),
+                                  np.array([end[i] for i in range(self.dimension)]))
+
+    def valid_between(self, a, b):
+        """Return True when every state from joint positions ``a`` to ``b`` is valid."""
+        a = np.asarray(a, dtype=float)
+        change = np.asarray(b, dtype=float) - a
+        count = max(1, int(math.ceil(math.sqrt(float(change @ change)) / self.step)))
+        fractions = self._fractions.get(count)
+        if fractions is None:  # OMPL asks for a few hundred lengths at most
+            fractions = self._fractions[count] = (np.arange(count + 1.0) / count)[:, None]
+        return self.scene.first_invalid(a + change * fractions) < 0
 
 
 def approach_pairs(scene, goal, solutions, config, rng):
@@ -250,9 +259,12 @@ def _plan(scene, start, goal, config, rng, sight=None):
     space.setBounds(bounds)
     setup = og.SimpleSetup(space)
     # OMPL asks about single states only before a motion check that covers them too (the
-    # batch validator checks a motion's start as well), so with a batched backend pybullet,
-    # quicker for one state, answers those: every state of a path passes both.
-    single = scene.valid_reference if scene.batch is not None else scene.valid
+    # batch validator checks a motion's start as well), so with a numpy backend pybullet,
+    # quicker for one state, answers those: every state of a path passes both. A compiled
+    # backend is quicker still for one state (microseconds), and answers them itself.
+    compiled = bool(getattr(scene.batch, 'compiled', False))
+    single = (scene.valid_reference if scene.batch is not None and not compiled
+              else scene.valid)
     setup.setStateValidityChecker(
         lambda state: single([state[i] for i in range(dimension)], check_limits=False))
     information = setup.getSpaceInformation()
@@ -275,6 +287,13 @@ def _plan(scene, start, goal, config, rng, sight=None):
     planner = og.RRTConnect(information)
     planner.setRange(config.extension)
     setup.setPlanner(planner)
+    # With a batched backend the straight line to each target is checked first, as one
+    # motion (a fraction of a millisecond): where it is free it is the shortest path there
+    # is, and neither RRT-Connect nor shortening is needed.
+    straight = None
+    if scene.batch is not None:
+        straight = next((np.asarray(target, dtype=float) for target in targets
+                         if validator.valid_between(start, target)), None)
     lap('setup')
     best = None  # (occluded fraction, length, dense path) of the clearest valid path so far
     tried = 0
@@ -289,17 +308,20 @@ def _plan(scene, start, goal, config, rng, sight=None):
             if best is not None:
                 break
             return outcome(False, 'no_path')
-        setup.clear()
-        solved = setup.solve(max(0.02, remaining))
-        lap('rrt')
-        if not solved or not setup.haveExactSolutionPath():
-            if best is not None:
-                break
-            return outcome(False, 'no_path')
-        path = setup.getSolutionPath()
-        shorten(information, path)
-        waypoints = [np.array([path.getState(i)[j] for j in range(dimension)])
-                     for i in range(path.getStateCount())]
+        if straight is not None:
+            waypoints, straight = [np.asarray(start, dtype=float), straight], None
+        else:
+            setup.clear()
+            solved = setup.solve(max(0.02, remaining))
+            lap('rrt')
+            if not solved or not setup.haveExactSolutionPath():
+                if best is not None:
+                    break
+                return outcome(False, 'no_path')
+            path = setup.getSolutionPath()
+            shorten(information, path)
+            waypoints = [np.array([path.getState(i)[j] for j in range(dimension)])
+                         for i in range(path.getStateCount())]
         for pre, final in approaches:
             if np.allclose(waypoints[-1], pre, atol=1e-6):
                 waypoints.append(np.asarray(final))
@@ -311,7 +333,7 @@ def _plan(scene, start, goal, config, rng, sight=None):
         valid = scene.first_invalid(dense) < 0
         lap('recheck')
         if valid and scene.batch is not None and config.reference_recheck:
-            valid = all(scene.valid_reference(state) for state in dense)
+            valid = scene.valid_reference_path(dense)
             lap('reference_recheck')
         if not valid:
             continue

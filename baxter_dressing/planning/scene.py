@@ -50,6 +50,11 @@ ESCAPE_SLACK = 0.001  # m: leaving a contact, a state may be this much deeper (c
 # (set_escape). A compliant arm pushed by the person, or capsules fused a little wider than
 # the links, reads a few centimetres; deeper, the joint states are wrong, not the arm.
 ESCAPE_ROBOT_DEPTH = 0.05
+# m: a path's state that the compiled spheres clear by this much on every rule is not
+# re-checked by pybullet (valid_reference_path). It is over twice MARGIN, which covers the
+# two kinematics' disagreement (30 um) and float32 round-off already, and within the 1 cm
+# the spheres' grids measure beyond their thresholds.
+RECHECK_BAND = 0.005
 
 
 def _same(a, b):
@@ -151,6 +156,7 @@ class PlanningScene:
         self._placed = {}  # body: its base position as made
         self.remembered = collections.deque(maxlen=REMEMBERED_SOLUTIONS)
         self.checks = 0
+        self.reference_checked = 0  # states valid_reference_path gave pybullet
         self.goal_position = None
         self.start_position = None
         # (start, radius, depths at the start): near it, no deeper into the person (set_escape)
@@ -479,6 +485,25 @@ class PlanningScene:
                        for depth, limit in zip(self._contact_depths(positions), allowed))
         return self._contact_depths(positions) == (0.0, 0.0, 0.0)
 
+    def valid_reference_path(self, states):
+        """
+        Return True when pybullet finds every state of ``states`` valid, as valid_reference.
+
+        With the compiled spheres backend, states it clears by RECHECK_BAND on every rule
+        are not asked again: the spheres cover the same shapes pybullet checks, so such a
+        state is clear in pybullet by construction. The rest are; the count of states
+        pybullet checked is ``reference_checked``.
+        """
+        states = np.asarray(states, dtype=float).reshape(-1, len(self.joints))
+        clear_by = getattr(self.batch, 'clear_by', None)
+        spared = (clear_by(states, RECHECK_BAND) if clear_by is not None
+                  else np.zeros(len(states), dtype=bool))
+        for state in states[~spared]:
+            self.reference_checked += 1
+            if not self.valid_reference(state):
+                return False
+        return True
+
     def clearance_to_person(self, positions, limit=1.0):
         """Return the smallest distance from the arm to the exact person (m), up to limit."""
         self.set_arm(positions)
@@ -550,30 +575,33 @@ class PlanningScene:
         solve_ik with compiled damped least squares, IK_ROUND attempts a call.
 
         The attempts are solve_ik's (its seeds first, targets sampled inside the tolerances,
-        the orientation wobbled after the first); each answer batch_ik finds within the
-        tolerances is confirmed on pybullet's kinematics, as solve_ik's are, then checked.
+        the orientation wobbled after the first), drawn a round at a time; each answer
+        within the tolerances on robot_model's kinematics is confirmed on pybullet's, as
+        solve_ik's are, then checked.
         """
-        tolerance = np.asarray(goal.tolerance)
+        tolerance = np.asarray(goal.tolerance, dtype=float)
+        position = np.asarray(goal.pose.position, dtype=float)
+        orientation = tuple(goal.pose.orientation)
+        wobble_sigma = 0.25 * float(np.min(tolerance[3:]))
         seeds = list(seeds) + self._nearest_remembered(goal.pose)
         solutions = []
         for first in range(0, attempts, IK_ROUND):
             count = min(IK_ROUND, attempts - first)
-            starts, positions, orientations = [], [], []
-            for attempt in range(first, first + count):
-                starts.append(np.asarray(seeds[attempt]) if attempt < len(seeds)
-                              else rng.uniform(self.lower, self.upper))
-                positions.append(np.asarray(goal.pose.position)
-                                 + rng.uniform(-0.5, 0.5, 3) * tolerance[:3])
-                orientation = goal.pose.orientation
-                if attempt:
-                    wobble = rng.normal(0.0, 0.25 * float(np.min(tolerance[3:])), 3)
-                    orientation = tuple(normalize(quaternion_multiply(
-                        (wobble[0], wobble[1], wobble[2], 1.0), orientation)))
-                orientations.append(orientation)
-            answers = self._compiled_ik.solve(positions, orientations, starts, self.arm,
-                                              lower=self.lower, upper=self.upper)
+            starts = rng.uniform(self.lower, self.upper, size=(count, len(self.joints)))
+            for row in range(min(count, len(seeds) - first)):
+                starts[row] = seeds[first + row]
+            positions = position + rng.uniform(-0.5, 0.5, (count, 3)) * tolerance[:3]
+            wobble = rng.normal(0.0, wobble_sigma, (count, 3))
+            turned = np.vstack([wobble.T, np.ones(count)])
+            orientations = quaternion_multiply(turned, orientation).T
+            orientations /= np.linalg.norm(orientations, axis=1, keepdims=True)
+            if first == 0:
+                orientations[0] = orientation  # the first attempt aims at the goal itself
+            answers, tips, quaternions = self._compiled_ik.solve_with_tips(
+                positions, orientations, starts, self.arm, lower=self.lower, upper=self.upper)
             pending = []
-            for answer in answers[batch_ik.satisfied(answers, [goal] * count, self.arm)]:
+            within = batch_ik.satisfied(answers, [goal], self.arm, poses=(tips, quaternions))
+            for answer in answers[within]:
                 tip = self.tip_pose(answer)
                 if goal.satisfied_by(tip):
                     pending.append((answer, tip))
@@ -594,12 +622,14 @@ class PlanningScene:
 
     def _nearest_remembered(self, pose):
         """Return the remembered solutions whose tip poses are nearest ``pose``."""
-        def distance(entry):
-            other = entry[0]
-            turn = 1.0 - abs(float(np.dot(other.orientation, pose.orientation)))
-            return float(np.linalg.norm(np.subtract(other.position, pose.position))) + turn
-        nearest = sorted(self.remembered, key=distance)[:REMEMBERED_SEEDS]
-        return [solution for _, solution in nearest]
+        if not self.remembered:
+            return []
+        positions = np.array([tip.position for tip, _ in self.remembered])
+        orientations = np.array([tip.orientation for tip, _ in self.remembered])
+        distance = (np.linalg.norm(positions - np.asarray(pose.position), axis=1)
+                    + 1.0 - np.abs(orientations @ np.asarray(pose.orientation)))
+        nearest = np.argsort(distance, kind='stable')[:REMEMBERED_SEEDS]
+        return [self.remembered[index][1] for index in nearest]
 
 
 def interpolate(path, max_step):

@@ -376,6 +376,10 @@ class SphereCollision(BatchCollision):
         self._kernel_arguments = None
         self._rows = None  # the offset and goal rows of a call without its own
         self._limits = np.ascontiguousarray([self.lower, self.upper], dtype=np.float64)
+        # The chain-point terms of the spheres, the capsules' ends and the gripper's spheres
+        # never change; the kernel's other arguments change with the person and endpoints.
+        self._sparse = tuple(compiled_spheres.sparse_terms(weights) for weights in (
+            self.sphere_weights, self.capsule_weights, self._own_gripper[0]))
         if self.compiled:
             # Compiled (or loaded from numba's cache) now, not inside the first plan's time
             # budget: the first compile on a machine takes seconds.
@@ -492,10 +496,16 @@ class SphereCollision(BatchCollision):
         self._kernel_arguments = self._rows = None
         super().set_endpoints(start_tip, goal_position)
 
-    def _arguments(self):
-        """Return compiled_spheres.check_states' arguments after ``check_limits``."""
-        if self._kernel_arguments is not None:
-            return self._kernel_arguments
+    def _arguments(self, band=0.0):
+        """
+        Return compiled_spheres.check_states' arguments after ``check_limits``.
+
+        ``band`` (m) is added to every distance a sphere or capsule must keep (clear_by).
+        """
+        if self._kernel_arguments is None:
+            self._kernel_arguments = {}
+        if band in self._kernel_arguments:
+            return self._kernel_arguments[band]
         mount, origins = chain_transforms(self.arm)
         wide = functools.partial(np.ascontiguousarray, dtype=np.float64)
         static = self.static
@@ -507,34 +517,43 @@ class SphereCollision(BatchCollision):
         columns = (self.column_needed if person is not None else (far, far))
         heads = (self.head_needed if head is not None else (far, far))
         start = self.start_position
-        self._kernel_arguments = (
+
+        def more(distances):
+            return wide(distances).ravel() + band
+
+        def more_squared(squares):  # a negative square (touching allowed) stays as it is
+            squares = wide(squares).ravel()
+            return np.where(squares < 0.0, squares,
+                            (np.sqrt(np.maximum(squares, 0.0)) + band) ** 2)
+
+        self._kernel_arguments[band] = (
             wide(mount), wide(origins), wide(HAND_OFFSET), float(GRIPPER_TIP_OFFSET),
-            *self._compiled_checks.sparse_terms(self.sphere_weights), static.values,
+            *self._sparse[0], static.values,
             wide(static.low), static.step, np.array(static.shape, dtype=np.int64),
             np.ascontiguousarray(self.sphere_fields.ravel(), dtype=np.int64),
-            wide(self.static_thresholds.ravel()),
-            *self._compiled_checks.sparse_terms(self.capsule_weights),
+            more(self.static_thresholds),
+            *self._sparse[1],
             np.ascontiguousarray(self.own_capsule_pairs, dtype=np.int64),
-            wide(self._capsule_limits), *self._compiled_checks.sparse_terms(self._own_gripper[0]),
+            more(self._capsule_limits), *self._sparse[2],
             np.ascontiguousarray(self.own_sphere_pairs, dtype=np.int64),
-            wide(self._sphere_limits), none if start is None else wide(start),
+            more(self._sphere_limits), none if start is None else wide(start),
             start is not None, float(self.approach_radius) ** 2,
             empty if person is None else person.values,
             none if person is None else wide(person.low),
             1.0 if person is None else person.step,
             np.ones(3, dtype=np.int64) if person is None else np.array(person.shape,
                                                                        dtype=np.int64),
-            person is not None, wide(columns[0].ravel()), wide(columns[1].ravel()),
+            person is not None, more(columns[0]), more(columns[1]),
             none if head is None else wide(head), head is not None,
-            wide(heads[0].ravel()), wide(heads[1].ravel()))
-        return self._kernel_arguments
+            more_squared(heads[0]), more_squared(heads[1]))
+        return self._kernel_arguments[band]
 
     def move_person(self, offset):
         """Shift the person last set by ``offset`` (m, in base) from where they were set."""
         super().move_person(offset)
         self._rows = None
 
-    def _run_compiled(self, states, offsets, goals, stop_at_first, check_limits):
+    def _run_compiled(self, states, offsets, goals, stop_at_first, check_limits, band=0.0):
         """Check ``states`` compiled; return (validity (N,), how many were checked)."""
         states = np.ascontiguousarray(states, dtype=np.float64).reshape(-1, 7)
         if offsets is None or goals is None:
@@ -550,7 +569,7 @@ class SphereCollision(BatchCollision):
         checked = self._compiled_checks.check_states(
             states, np.ascontiguousarray(offsets, dtype=np.float64),
             np.ascontiguousarray(goals, dtype=np.float64), stop_at_first, out,
-            self._limits, check_limits, *self._arguments())
+            self._limits, check_limits, *self._arguments(band))
         return out, checked
 
     def valid(self, states, check_limits=True):
@@ -563,6 +582,23 @@ class SphereCollision(BatchCollision):
             return super().valid(states, check_limits)
         valid, checked = self._run_compiled(states, None, None, False, bool(check_limits))
         self.checks += checked
+        return valid
+
+    def clear_by(self, states, band):
+        """
+        Return (N,) True where ``states`` are valid with ``band`` (m) to spare on every rule.
+
+        Each sphere and capsule keeps ``band`` more from the robot's fixed parts, the arm's
+        own links, the person's columns and head than ``valid`` asks (where the gripper may
+        touch, it still may). A state clear by more than the sphere model can err (the
+        kinematics' TIP_DISAGREEMENT, float32 round-off) is valid by any exact check of the
+        same shapes, which is how the planner spares pybullet's re-check of such states.
+        Without numba no state is said to be clear.
+        """
+        states = np.asarray(states, dtype=float).reshape(-1, 7)
+        if not self.compiled:
+            return np.zeros(len(states), dtype=bool)  # none spared: every state re-checked
+        valid, _ = self._run_compiled(states, None, None, False, True, float(band))
         return valid
 
     def first_invalid(self, states):
