@@ -7,7 +7,7 @@ arm_planner:
     approach_radius: 0.2     # m around the goal (and start) where the margin is off
     head_clearance: 0.015    # m the links behind the hand keep from the head, even there
     collision_backend: pybullet  # numpy or spheres (compiled): the same rules, batched
-    reference_recheck: true  # numpy or spheres: pybullet checks the final path once more
+    reference_recheck: true  # numpy or spheres: pybullet checks the final path once more (spheres: where near)
     time_budget: 1.0         # s to find a path
     ik_attempts: 60
     tip_speed: 0.25          # m/s, ISO 10218-1 reduced speed

@@ -156,3 +156,28 @@ def test_no_flicker_back_to_stopped_at_the_onset_of_a_motion():
     states = [monitor.update((12 + i) / 30.0, body_parts_from_skeleton(person(x=1.4 - dx))).state
               for i, dx in enumerate((0.031, 0.02, 0.025, 0.04, 0.05, 0.06, 0.07, 0.08))]
     assert states == [MOVING] * 8
+
+
+def test_a_gap_in_the_frames_is_no_proof_of_stillness():
+    """A person walking through a gap of gamma is not stopped on the frames after it."""
+    monitor = MotionMonitor(gamma=0.5, epsilon=0.04, lost_after_frames=3, lost_timeout=0.15)
+
+    def frame(t, x):
+        joints = person(x=x)
+        return monitor.update(t, body_parts_from_skeleton(joints), joints).state
+
+    for k in range(30):
+        frame(k / 30.0, 1.45)
+    assert monitor.state == STOPPED
+    walking = [frame(k / 30.0, 1.45 - 0.3 * (k / 30.0 - 1.0)) for k in range(30, 60)]
+    assert walking[-1] == MOVING
+    assert monitor.gap(2.2) == pytest.approx(2.2 - 59 / 30.0)
+    # Nothing for 0.55 s (a stalled tracker or node), and they walk on at 0.3 m/s: the
+    # few frames after the gap are within epsilon of each other, yet they are not still.
+    after = [2.55 + k / 30.0 for k in range(12)]
+    states = [frame(t, 1.45 - 0.3 * (t - 1.0)) for t in after]
+    assert states == [MOVING] * len(states)
+    # Standing still again, stopped once gamma has passed.
+    final = 1.45 - 0.3 * (after[-1] - 1.0)
+    states = [frame(after[-1] + k / 30.0, final) for k in range(1, 20)]
+    assert states[-1] == STOPPED and states.index(STOPPED) >= 10  # gamma, less 4 cm of walk

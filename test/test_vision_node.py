@@ -15,6 +15,7 @@ from geometry_msgs.msg import Pose, PoseArray
 from helpers import person_parts
 import numpy as np
 import pytest
+import rclpy.duration
 from ros_harness import Client, NodeProcess
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
@@ -266,6 +267,36 @@ def test_lost_when_nobody_is_tracked_or_frames_stop(vision):
     vision.hold(1.2, 0.5)
     assert vision.client.spin_until(lambda: vision.motion[-1] == 'stopped', 2)
     assert vision.client.spin_until(lambda: vision.motion[-1] == 'lost', 2)
+
+
+def test_frames_after_a_gap_in_their_stamps_do_not_prove_the_person_still(vision):
+    """
+    Frames arriving on time but with a gap in their stamps: lost, then moving, not stopped.
+
+    A tracker (or this node) that stalls and then delivers frames has no frames of the gap:
+    a person who walked through it must not be judged still on the few frames after it.
+    """
+    def stamped(seconds_ago):
+        return (vision.client.node.get_clock().now()
+                - rclpy.duration.Duration(seconds=seconds_ago)).to_msg()
+
+    x = 1.2
+    for _ in range(int(0.6 / FRAME)):  # 0.7 s behind the clock, within max_age
+        vision.send(kinect_joints(x), stamp=stamped(0.7))
+    assert vision.client.spin_until(lambda: vision.motion[-1] == 'stopped', 2)
+    for _ in range(int(0.6 / FRAME)):  # walking at 0.3 m/s, 0.5 s behind
+        x -= 0.3 * FRAME
+        vision.send(kinect_joints(x), stamp=stamped(0.5))
+    assert vision.motion[-1] == 'moving'
+    states_before = len(vision.motion)
+    for _ in range(4):  # a 0.5 s jump in the stamps: 1 cm a frame, within epsilon
+        x -= 0.3 * FRAME
+        vision.send(kinect_joints(x))
+    assert 'stopped' not in vision.motion[states_before:], vision.motion
+    assert 'lost' in vision.motion[states_before:], vision.motion
+    assert 'no skeleton frame for' in vision.process.log()
+    vision.hold(x, 0.6)
+    assert vision.client.spin_until(lambda: vision.motion[-1] == 'stopped', 2)
 
 
 def test_extrinsic_helper_matches_the_node():

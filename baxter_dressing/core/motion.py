@@ -219,6 +219,12 @@ class MotionMonitor:
         self.state = state
         return MotionUpdate(state, changed)
 
+    def gap(self, stamp):
+        """Return the seconds of stamps from the last valid frame to ``stamp`` (0 if none)."""
+        if self._last_valid_stamp is None:
+            return 0.0
+        return max(0.0, float(stamp) - self._last_valid_stamp)
+
     def update(self, stamp, parts, joints=None, unjudged=(), epsilons=None):
         """
         Feed one valid frame of {body part: Pose}; return the resulting state.
@@ -227,10 +233,15 @@ class MotionMonitor:
         joints, each within its own threshold when ``epsilons`` (15,) are given
         (joint_epsilons); without, on the parts' poses (positions and orientations). Parts
         in ``unjudged`` (hidden from the camera, core/occlusion.py) count as not still.
+        A frame more than ``lost_timeout`` after the last one starts the history again, as
+        after a loss: the few frames after a gap as long as gamma would otherwise prove a
+        person still who walked on through it.
         """
         if self._last_valid_stamp is not None and stamp < self._last_valid_stamp:
             raise ValueError(f'timestamp {stamp:.3f} is before the last one '
                              f'{self._last_valid_stamp:.3f}')
+        if self.gap(stamp) > self.lost_timeout:
+            self._lose()
         self._missing_frames = 0
         self._last_valid_stamp = stamp
         if joints is None:

@@ -111,7 +111,8 @@ class ArmPlanner(GuardedNode):
                                    low=0.01, high=1.0),
             reference_recheck=declare(self, 'reference_recheck', True,
                                       'With a batched backend (numpy, spheres), pybullet '
-                                      'checks the final path once more'),
+                                      'checks the final path once more (with the compiled '
+                                      'spheres, its states within 5 mm of a rule)'),
             sight_paths=declare(self, 'sight_paths', 3,
                                 'Valid paths planned at most to take the one that blocks '
                                 "the camera's view of head and torso least (1: the first)",

@@ -11,7 +11,8 @@ is rejected with a rate-limited log line and counts as a frame without a person.
 on every change, so an arm driver that stops hearing it knows vision is gone. Stamps are
 checked against the ROS clock (none negative, none from the future or too old, each after
 the last); when the clock or the stamps jump back (a restarted simulator), the history is
-cleared and the person must be seen still for gamma again.
+cleared and the person must be seen still for gamma again, as after a frame stamped more
+than ``lost_timeout`` after the last valid one (the person counts as lost in between).
 
 A joint the tracker does not see (all three coordinates NaN) is held where it was last seen
 (core/occlusion.py); knees and feet never seen are placed from the hips, on the floor; a
@@ -326,6 +327,14 @@ class Vision(GuardedNode):
             self._reject('stale', f'stamp {stamp:.3f} is {now - stamp:.3f} s behind the ROS '
                                   f'clock (limit {self.max_age:g} s)')
             return
+        gap = self.monitor.gap(stamp)
+        if gap > self.lost_timeout and self.monitor.state != LOST:
+            # Unseen for longer than lost_timeout (the tracker or this node stalled): the
+            # person was lost, whatever the watchdog saw, and must be still for gamma again.
+            self._complaints.warn('gap', f'no skeleton frame for {gap:.2f} s of stamps '
+                                         f'(limit {self.lost_timeout:g} s): tracking counts '
+                                         f'as lost until the person is still again')
+            self._apply(self.monitor.lose())
         joints = [(p.position.x, p.position.y, p.position.z) for p in message.poses]
         try:
             joints, tracked = split_tracked(joints)
