@@ -83,3 +83,19 @@ def test_an_arm_held_up_and_away_does_not_block_but_one_across_the_view_does():
     assert occluding_states([NEUTRAL_POSITIONS], CAMERA, [behind])[0]
     assert occluded_fraction([NEUTRAL_POSITIONS] * 3, CAMERA, [behind]) == 1.0
     assert occluded_fraction(np.zeros((0, 7)), CAMERA, [head]) == 0.0
+
+
+def test_the_compiled_chain_points_give_the_same_capsules_and_verdicts():
+    """compiled_ik.chain_points are arm_capsules_batch's points; the verdicts are the same."""
+    from baxter_dressing.planning import compiled_ik
+    if not compiled_ik.available():
+        pytest.skip('numba missing')
+    states = random_states(400, seed=5)
+    points, _ = arm_capsules_batch(states)
+    compiled = compiled_ik.chain_points(states)
+    assert np.allclose(compiled, points, atol=1e-9)
+    targets = np.array([[0.9, 0.0, 0.55], [0.9, 0.0, 0.15]])
+    blocked = occluding_states(states, CAMERA, targets)
+    assert 10 < blocked.sum() < 390
+    assert np.array_equal(occluding_states(states, CAMERA, targets, points=compiled), blocked)
+    assert occluded_fraction(states, CAMERA, targets, points=compiled) == blocked.mean()

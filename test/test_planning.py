@@ -432,3 +432,20 @@ def test_a_free_straight_line_is_the_path_and_no_tree_is_grown():
         assert goal.satisfied_by(spheres.tip_pose(path[-1]))
     finally:
         spheres.close()
+
+
+def test_interpolate_inserts_states_no_joint_step_beyond_the_limit():
+    """Dense paths: the waypoints kept, every joint step at most max_step, evenly spaced."""
+    from baxter_dressing.planning.scene import interpolate
+    rng = np.random.default_rng(10)
+    path = [np.zeros(7), rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 7)]
+    path[2] = path[1].copy()  # a repeated waypoint adds one state
+    dense = np.array(interpolate(path, 0.05))
+    steps = np.abs(np.diff(dense, axis=0)).max(axis=1)
+    assert steps.max() <= 0.05 + 1e-12
+    for waypoint in path:
+        assert np.min(np.abs(dense - waypoint).max(axis=1)) < 1e-12
+    expected = 1 + sum(max(1, int(math.ceil(np.max(np.abs(b - a)) / 0.05)))
+                       for a, b in zip(path[:-1], path[1:]))
+    assert len(dense) == expected
+    assert len(interpolate([path[1]], 0.05)) == 1

@@ -168,6 +168,35 @@ def solve_with_tips(positions, orientations, seeds, side='right', iterations=ITE
     return out, tips, quaternions_from_matrices(rotations)
 
 
+@compiled
+def _chain_points(states, mount, origins, hand_offset, tip_offset, out):  # pragma: no cover
+    """Write each state's nine chain points (the links' origins, the hand, the tip)."""
+    rotation = np.empty((3, 3))
+    fixed = np.empty((3, 3))
+    points = np.empty((12, 3))
+    axes = np.empty((7, 3))
+    for n in range(states.shape[0]):
+        chain(states[n], mount, origins, hand_offset, tip_offset, points, axes, rotation,
+              fixed)
+        for p in range(9):
+            for i in range(3):
+                out[n, p, i] = points[p, i]
+
+
+def chain_points(states, side='right'):
+    """
+    Return (N, 9, 3): the seven links' origins, the hand and the gripper tip of each state.
+
+    As line_of_sight.arm_capsules_batch's points (robot_model's kinematics), compiled.
+    """
+    states = np.ascontiguousarray(states, dtype=np.float64).reshape(-1, 7)
+    mount, origins = _chain(side)
+    out = np.empty((len(states), 9, 3))
+    _chain_points(states, mount, origins, np.asarray(HAND_OFFSET, dtype=np.float64),
+                  float(GRIPPER_TIP_OFFSET), out)
+    return out
+
+
 @functools.lru_cache(maxsize=2)
 def _chain(side):
     mount, origins = chain_transforms(side)

@@ -18,6 +18,10 @@ from baxter_dressing.robot_model import (
 import numpy as np
 
 _EPSILON = 1e-12
+# The radius of each capsule from point i to point i + 1: the seven links, then the gripper.
+CAPSULE_RADII = np.array([CAPSULE_RADIUS[entry[1]] for entry in ARM_CHAIN] + [GRIPPER_RADIUS],
+                         dtype=float)
+CAPSULE_RADII.setflags(write=False)
 
 
 def arm_capsules_batch(positions, side='right'):
@@ -31,9 +35,7 @@ def arm_capsules_batch(positions, side='right'):
     origins = frames[:, :, :3, 3]
     tips = frames[:, 7, :3, 3] + frames[:, 7, :3, 2] * GRIPPER_TIP_OFFSET
     points = np.concatenate([origins, tips[:, None, :]], axis=1)
-    radii = np.array([CAPSULE_RADIUS[entry[1]] for entry in ARM_CHAIN]
-                     + [GRIPPER_RADIUS], dtype=float)
-    return points, radii
+    return points, CAPSULE_RADII
 
 
 def closest_between_segments(p0, p1, q0, q1):
@@ -68,18 +70,23 @@ def closest_between_segments(p0, p1, q0, q1):
     return np.linalg.norm(gap, axis=-1), s
 
 
-def occluding_states(positions, camera, targets, side='right'):
+def occluding_states(positions, camera, targets, side='right', points=None):
     """
     Return an (N,) bool array: True where the arm blocks the camera's view of a target.
 
-    ``positions`` (N, 7) joint vectors, ``camera`` (3,) and ``targets`` (T, 3) in ``base``.
+    ``positions`` (N, 7) joint vectors, ``camera`` (3,) and ``targets`` (T, 3) in ``base``;
+    ``points`` the capsules' (N, 9, 3) points when the caller has them (arm_capsules_batch's,
+    or compiled_ik.chain_points').
     """
     positions = np.asarray(positions, dtype=float).reshape(-1, 7)
     targets = np.asarray(targets, dtype=float).reshape(-1, 3)
     camera = np.asarray(camera, dtype=float)
     if not len(positions) or not len(targets):
         return np.zeros(len(positions), dtype=bool)
-    points, radii = arm_capsules_batch(positions, side)
+    if points is None:
+        points, radii = arm_capsules_batch(positions, side)
+    else:
+        points, radii = np.asarray(points, dtype=float), CAPSULE_RADII
     starts = points[:, None, :-1, :]        # (N, 1, K, 3)
     ends = points[:, None, 1:, :]
     sight_ends = targets[None, :, None, :]  # (1, T, 1, 3)
@@ -89,7 +96,7 @@ def occluding_states(positions, camera, targets, side='right'):
     return blocked.any(axis=(1, 2))
 
 
-def occluded_fraction(positions, camera, targets, side='right'):
+def occluded_fraction(positions, camera, targets, side='right', points=None):
     """Return the share (0 to 1) of the states that block the view of any target."""
-    blocked = occluding_states(positions, camera, targets, side)
+    blocked = occluding_states(positions, camera, targets, side, points)
     return float(blocked.mean()) if len(blocked) else 0.0

@@ -84,12 +84,17 @@ def seed_ompl(seed):
     ou.RNG.setSeed(int(seed))
 
 
-def time_path(scene, positions, config):
-    """Return the time (s) of each waypoint under the joint and gripper speed limits."""
+def time_path(scene, positions, config, tips=None):
+    """
+    Return the time (s) of each waypoint under the joint and gripper speed limits.
+
+    ``tips`` (N, 3) are the gripper tips at ``positions`` when the caller has them.
+    """
     positions = np.asarray(positions, dtype=float)
     # The tips by robot_model's kinematics, all at once; each step is lengthened by what the
     # two ends may differ from the URDF's tips, so the speed holds for pybullet's too.
-    tips = tip_positions_batch(positions, scene.arm)
+    if tips is None:
+        tips = tip_positions_batch(positions, scene.arm)
     velocity = scene.velocity * config.velocity_scale
     joint_times = np.max(np.abs(np.diff(positions, axis=0)) / velocity, axis=1)
     tip_times = (np.linalg.norm(np.diff(tips, axis=0), axis=1)
@@ -341,16 +346,17 @@ def _plan(scene, start, goal, config, rng, sight=None):
         length = float(sum(np.linalg.norm(b - a)
                            for a, b in zip(waypoints[:-1], waypoints[1:])))
         occluded = -1.0
+        points = scene.chain_points(dense)
         if sight is not None:
-            occluded = occluded_fraction(dense, sight[0], sight[1], scene.arm)
+            occluded = occluded_fraction(dense, sight[0], sight[1], scene.arm, points)
             fractions.append(occluded)
             lap('line_of_sight')
         if best is None or (occluded, length) < best[:2]:
-            best = (occluded, length, dense)
+            best = (occluded, length, dense, points)
         if sight is None:
             break
-    occluded, length, dense = best
-    times = time_path(scene, dense, config)
+    occluded, length, dense, points = best
+    times = time_path(scene, dense, config, None if points is None else points[:, 8])
     lap('timing')
     return outcome(True, positions=[list(map(float, p)) for p in dense], times=times,
                    length=length, occluded_fraction=occluded, paths_tried=tried,

@@ -504,6 +504,16 @@ class PlanningScene:
                 return False
         return True
 
+    def chain_points(self, states):
+        """
+        Return (N, 9, 3) chain points of ``states`` (compiled_ik.chain_points), or None.
+
+        Only with the compiled backend; otherwise None, and callers compute what they need.
+        """
+        if self._compiled_ik is None:
+            return None
+        return self._compiled_ik.chain_points(states, self.arm)
+
     def clearance_to_person(self, positions, limit=1.0):
         """Return the smallest distance from the arm to the exact person (m), up to limit."""
         self.set_arm(positions)
@@ -634,10 +644,9 @@ class PlanningScene:
 
 def interpolate(path, max_step):
     """Return the path with states inserted so no joint moves more than max_step (rad)."""
-    dense = [np.asarray(path[0], dtype=float)]
+    path = np.asarray(path, dtype=float)
+    pieces = [path[:1]]
     for a, b in zip(path[:-1], path[1:]):
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
         steps = max(1, int(math.ceil(np.max(np.abs(b - a)) / max_step)))
-        for k in range(1, steps + 1):
-            dense.append(a + (b - a) * k / steps)
-    return dense
+        pieces.append(a + (b - a) * (np.arange(1, steps + 1)[:, None] / steps))
+    return list(np.concatenate(pieces))
