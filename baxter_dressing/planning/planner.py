@@ -300,7 +300,8 @@ def _plan(scene, start, goal, config, rng, sight=None):
         straight = next((np.asarray(target, dtype=float) for target in targets
                          if validator.valid_between(start, target)), None)
     lap('setup')
-    best = None  # (occluded fraction, length, dense path) of the clearest valid path so far
+    # (occluded fraction, length, dense path, its chain points or None) of the clearest path
+    best = None
     tried = 0
     fractions = []
     while True:
