@@ -78,11 +78,16 @@ class FakeChecker:
         return predicate()
 
 
-def frames(nan_joints=(), bad=None):
-    """Return 40 frames at 30 Hz; ``nan_joints`` untracked (all NaN); ``bad`` one NaN x."""
+def frames(nan_joints=(), bad=None, gap_after=None, gap=0.0):
+    """
+    Return 40 frames at 30 Hz; ``nan_joints`` untracked (all NaN); ``bad`` one NaN x.
+
+    After frame ``gap_after`` the stamps (and arrivals) jump by ``gap`` more seconds.
+    """
     result = []
     for index in range(40):
-        stamp = 10.0 + index / 30.0
+        stamp = 10.0 + index / 30.0 + (gap if gap_after is not None and index > gap_after
+                                       else 0.0)
         message = PoseArray()
         message.header.frame_id = 'kinect'
         message.header.stamp.sec = int(stamp)
@@ -107,6 +112,27 @@ def test_an_untracked_joint_keeps_the_contract_and_a_lone_nan_does_not():
     assert not ok and 'non-finite' in detail
     ok, detail = check_skeleton(FakeChecker(frames(nan_joints=range(15))))
     assert not ok and 'untracked' in detail
+
+
+def test_a_gap_longer_than_vision_s_lost_timeout_fails_the_skeleton_check():
+    """A source whose stamps leave a 0.2 s gap fails: vision would count the person lost."""
+    ok, detail = check_skeleton(FakeChecker(frames()))
+    assert ok and 'longest gap 33 ms' in detail, detail
+    ok, detail = check_skeleton(FakeChecker(frames(gap_after=20, gap=0.17)))
+    assert not ok and 'a gap of 0.20 s between stamps' in detail, detail
+
+
+def test_a_skeleton_source_alone_is_checked_with_no_arm(tmp_path):
+    """--no-arm: the simulated person alone passes the skeleton check; nothing else runs."""
+    source = NodeProcess('skeleton_publisher', {}, tmp_path)
+    try:
+        code, output = check_driver('--no-arm', timeout=60)
+        assert_all_passed(code, output, expected_checks=1)
+        assert '1 of 1 checks passed' in output, output
+    finally:
+        source.stop()
+    code, output = check_driver('--no-arm', '--no-skeleton', timeout=60)
+    assert code == 2 and 'leave nothing to check' in output
 
 
 def test_hardware_needs_the_real_person_s_user_id(tmp_path):

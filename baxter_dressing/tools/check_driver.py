@@ -6,7 +6,8 @@ Start the driver (and the skeleton source) alone, without this package's vision 
 executive: the checker plays both. It exercises each point of docs/driver_contract.md,
 prints one PASS or FAIL line per point with what it measured, and exits 0 only when every
 point passes (1 when one fails, 2 when it could not run). It moves the right arm by small
-amounts around where it is (s0 by up to 0.4 rad); keep the workspace clear.
+amounts around where it is (s0 by up to 0.4 rad); keep the workspace clear. ``--no-arm``
+checks a skeleton source alone (no driver running), ``--no-skeleton`` an arm driver alone.
 """
 
 import argparse
@@ -21,6 +22,7 @@ from baxter_dressing.robot_model import (
 
 EXIT_PASS, EXIT_FAIL, EXIT_ERROR = 0, 1, 2
 SKELETON_JOINTS = 15
+LOST_TIMEOUT = 0.15  # s: vision's default lost_timeout (config/vision.yaml)
 
 
 class Checker:
@@ -246,9 +248,16 @@ def check_skeleton(checker):
     rate = (len(arrivals) - 1) / max(1e-9, arrivals[-1] - arrivals[0])
     if rate < 20.0:
         problems.append(f'{rate:.0f} Hz')
+    # Vision counts a frame stamped more than lost_timeout (0.15 s) after the one before as
+    # a loss, and the arm halts: what matters for a tracker is its longest gap.
+    gap = max(b - a for a, b in zip(stamps, stamps[1:]))
+    if gap > LOST_TIMEOUT:
+        problems.append(f'a gap of {gap:.2f} s between stamps (vision: lost after '
+                        f'{LOST_TIMEOUT:g} s)')
     return not problems, ('; '.join(problems) or
                           f'15 joints in {checker.args.kinect_frame!r}, increasing stamps '
-                          f'{skew * 1000:.0f} ms behind the clock, {rate:.0f} Hz')
+                          f'{skew * 1000:.0f} ms behind the clock, {rate:.0f} Hz, longest gap '
+                          f'{gap * 1000:.0f} ms')
 
 
 def check_follows(checker):
@@ -449,6 +458,8 @@ def build_parser():
                                      description=__doc__.strip().splitlines()[0])
     parser.add_argument('--no-skeleton', action='store_true',
                         help='check the arm driver only')
+    parser.add_argument('--no-arm', action='store_true',
+                        help='check the skeleton source only (no arm driver running)')
     parser.add_argument('--skeleton-topic', default='skeleton')
     parser.add_argument('--kinect-frame', default='kinect')
     return parser
@@ -456,17 +467,23 @@ def build_parser():
 
 def main(argv=None):
     """Run every check; print one line each; exit 0 only when all pass."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.no_arm and args.no_skeleton:
+        parser.error('--no-arm and --no-skeleton leave nothing to check')
+    checks = [(name, check) for name, check in CHECKS
+              if not args.no_arm or check is check_skeleton]
     checker = Checker(args)
     failed = 0
     try:
-        checker.spin_until(lambda: checker.positions() is not None, 10.0)
-        if checker.positions() is None:
+        if not args.no_arm:
+            checker.spin_until(lambda: checker.positions() is not None, 10.0)
+        if not args.no_arm and checker.positions() is None:
             print('dressing_check_driver: no /robot/joint_states with the joints of the right arm '
                   'within 10 s: is the driver running (on this ROS_DOMAIN_ID)?',
                   file=sys.stderr)
             return EXIT_ERROR
-        for name, check in CHECKS:
+        for name, check in checks:
             try:
                 passed, measured = check(checker)
             except Exception as error:  # noqa: B902 (a check that breaks is a failure)
@@ -478,7 +495,7 @@ def main(argv=None):
             print(f'{"PASS" if passed else "FAIL"}  {name}: {measured}', flush=True)
     finally:
         checker.close()
-    print(f'{len(CHECKS) - failed} of {len(CHECKS)} checks passed'
+    print(f'{len(checks) - failed} of {len(checks)} checks passed'
           + (' (simulated time)' if checker.sim_time else ''))
     return EXIT_FAIL if failed else EXIT_PASS
 
