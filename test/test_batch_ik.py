@@ -133,3 +133,46 @@ def test_the_compiled_solver_gives_the_tip_poses_of_its_answers():
     goal = PoseGoal(Pose(tuple(positions[0]), tuple(quaternions[0])), TOLERANCE)
     assert np.array_equal(batch_ik.satisfied(answers, [goal], poses=(tips, tip_quaternions)),
                           batch_ik.satisfied(answers, [goal] * len(answers)))
+
+
+def test_the_compiled_goal_test_is_batch_ik_satisfied():
+    """compiled_ik.solve_for_goal's ``within`` is batch_ik.satisfied of its answers."""
+    if not compiled_ik.available():
+        pytest.skip('numba missing')
+    rng = np.random.default_rng(9)
+    truth = rng.uniform(LOWER_LIMITS, UPPER_LIMITS, size=(1, 7))
+    positions, quaternions = batch_ik.tip_poses(truth)
+    goal = PoseGoal(Pose(tuple(positions[0]), tuple(quaternions[0])), TOLERANCE)
+    seeds = rng.uniform(LOWER_LIMITS, UPPER_LIMITS, size=(400, 7))
+    positions = np.repeat(positions, 400, axis=0)
+    quaternions = np.repeat(quaternions, 400, axis=0)
+    answers, _, _, within = compiled_ik.solve_for_goal(positions, quaternions, seeds, goal)
+    expected = batch_ik.satisfied(answers, [goal])
+    assert np.array_equal(within, expected)
+    assert 10 < expected.sum() < 390  # both kinds of answer are there
+    _, _, _, none = compiled_ik.solve_for_goal(positions, quaternions, seeds, None)
+    assert not none.any()
+
+
+@pytest.mark.parametrize('backend', ['pybullet', 'spheres'])
+def test_ik_near_each_seed_stays_near_it(backend):
+    """solve_ik_near: an answer for each seed that has one, valid, near it, on the goal."""
+    scene = PlanningScene(urdf_path(), collision_backend=backend)
+    try:
+        rng = np.random.default_rng(5)
+        truth = rng.uniform(LOWER_LIMITS, UPPER_LIMITS, size=(60, 7))
+        truth = truth[scene.valid_batch(truth)][:6]
+        positions, quaternions = batch_ik.tip_poses(truth)
+        for position, quaternion, seed in zip(positions, quaternions, truth):
+            goal = PoseGoal(Pose(tuple(np.asarray(position) + (0.0, 0.0, 0.03)),
+                                 tuple(quaternion)), TOLERANCE)
+            far = scene.lower + 0.01
+            found = scene.solve_ik_near(goal, rng, [seed, far])
+            assert len(found) == 2
+            assert found[0] is not None
+            assert np.linalg.norm(found[0] - seed) < 1.2
+            assert goal.satisfied_by(scene.tip_pose(found[0])) and scene.valid(found[0])
+        unreachable = PoseGoal(Pose((5.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)), TOLERANCE)
+        assert scene.solve_ik_near(unreachable, rng, [truth[0]]) == [None]
+    finally:
+        scene.close()

@@ -86,6 +86,36 @@ def test_first_invalid_and_valid_at():
     agree_but_for_round_off(compiled, reference)
 
 
+def test_a_motion_checks_the_states_the_planner_would_and_stops_at_the_first_invalid():
+    """motion_valid: first_invalid's verdict on the same states, every one checked if valid."""
+    checker = checker_with_person(0.8, True)
+    rng = np.random.default_rng(12)
+    step = 0.0746
+    verdicts = []
+    saved = 0  # states the bisection order spared, against checking in order
+    for _ in range(60):
+        a = rng.uniform(checker.lower, checker.upper)
+        b = a + rng.uniform(-0.8, 0.8, 7)
+        change = b - a
+        count = max(1, int(np.ceil(np.linalg.norm(change) / step)))
+        states = a + change * (np.arange(count + 1.0)[:, None] / count)
+        checker.compiled = False
+        expected = checker.first_invalid(states)
+        checker.compiled = True
+        before = checker.checks
+        valid = checker.motion_valid(a, b, step)
+        assert valid == (expected < 0)
+        checked = checker.checks - before
+        assert checked == count + 1 if valid else 1 <= checked <= count + 1
+        saved += (expected + 1) - checked if not valid else 0
+        verdicts.append(valid)
+    assert 5 < sum(verdicts) < 55  # both kinds of motion are there
+    assert saved > 0
+    nan = np.array(NEUTRAL_POSITIONS, dtype=float)
+    nan[3] = np.nan
+    assert not checker.motion_valid(NEUTRAL_POSITIONS, nan, step)
+
+
 def test_no_person_and_non_finite_angles():
     """With nobody set, neutral is valid; NaN and infinite angles never are."""
     checker = SphereCollision()

@@ -14,22 +14,53 @@ import functools
 import math
 
 from baxter_dressing.planning.batch_ik import (
-    CONVERGED, DAMPING, ITERATIONS, MAX_STEP, ORIENTATION_WEIGHT, quaternions_from_matrices)
+    CONVERGED, DAMPING, ITERATIONS, MAX_STEP, ORIENTATION_WEIGHT, SPARE_POSITION,
+    SPARE_QUATERNION)
 from baxter_dressing.planning.compiled_spheres import (  # noqa: F401 (available re-exported)
-    available, chain, compiled)
+    available, chain, compiled, inlined)
 from baxter_dressing.robot_model import (
     chain_transforms, GRIPPER_TIP_OFFSET, HAND_OFFSET, LOWER_LIMITS, UPPER_LIMITS)
 import numpy as np
 
 
+@inlined
+def _quaternion(m, out, n):  # pragma: no cover
+    """Write rotation ``m``'s unit quaternion (x, y, z, w; w >= 0) into out[n]."""
+    # batch_ik.quaternions_from_matrices' formulas: the one with the largest divisor.
+    m00, m11, m22 = m[0, 0], m[1, 1], m[2, 2]
+    choices = (m00 - m11 - m22, m11 - m00 - m22, m22 - m00 - m11, m00 + m11 + m22)
+    pick = 0
+    for k in range(1, 4):
+        if choices[k] > choices[pick]:
+            pick = k
+    if pick == 0:
+        x, y, z, w = (1 + m00 - m11 - m22, m[0, 1] + m[1, 0], m[0, 2] + m[2, 0],
+                      m[2, 1] - m[1, 2])
+    elif pick == 1:
+        x, y, z, w = (m[0, 1] + m[1, 0], 1 - m00 + m11 - m22, m[1, 2] + m[2, 1],
+                      m[0, 2] - m[2, 0])
+    elif pick == 2:
+        x, y, z, w = (m[0, 2] + m[2, 0], m[1, 2] + m[2, 1], 1 - m00 - m11 + m22,
+                      m[1, 0] - m[0, 1])
+    else:
+        x, y, z, w = (m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1],
+                      1 + m00 + m11 + m22)
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if w < 0.0:
+        norm = -norm
+    out[n, 0], out[n, 1], out[n, 2], out[n, 3] = x / norm, y / norm, z / norm, w / norm
+
+
 @compiled
 def _solve_rows(positions, quaternions, seeds, lower, upper, iterations, mount, origins,
                 hand_offset, tip_offset, weight, damping, max_step, converged,
-                out, tips, rotations):  # pragma: no cover
+                out, tips, tip_quaternions, goal, margins, within):  # pragma: no cover
     """
     Write each row's answer into ``out`` (N, 7); return the iterations run in all.
 
-    ``tips`` (N, 3) and ``rotations`` (N, 3, 3) receive the tip's pose at each answer.
+    ``tips`` (N, 3) and ``tip_quaternions`` (N, 4) receive the tip's pose at each answer;
+    ``within`` (N,) whether it lies within ``margins`` (7,) of the pose ``goal`` (7,: x, y,
+    z, qx, qy, qz, qw), as batch_ik.satisfied tests it (all False when goal[0] is NaN).
     """
     target = np.empty((3, 3))
     rotation = np.empty((3, 3))
@@ -129,8 +160,21 @@ def _solve_rows(positions, quaternions, seeds, lower, upper, iterations, mount, 
         chain(q, mount, origins, hand_offset, tip_offset, points, axes, rotation, fixed)
         for i in range(3):
             tips[n, i] = points[8, i]
-            for k in range(3):
-                rotations[n, i, k] = rotation[i, k]
+        _quaternion(rotation, tip_quaternions, n)
+        within[n] = False
+        if math.isfinite(goal[0]):
+            sign = 1.0
+            if (tip_quaternions[n, 0] * goal[3] + tip_quaternions[n, 1] * goal[4]
+                    + tip_quaternions[n, 2] * goal[5] + tip_quaternions[n, 3] * goal[6]) < 0.0:
+                sign = -1.0
+            ok = True
+            for i in range(3):
+                if not abs(tips[n, i] - goal[i]) <= margins[i]:  # NaN fails
+                    ok = False
+            for i in range(4):
+                if not abs(sign * tip_quaternions[n, i] - goal[3 + i]) <= margins[3 + i]:
+                    ok = False
+            within[n] = ok
     return total
 
 
@@ -154,18 +198,37 @@ def solve_with_tips(positions, orientations, seeds, side='right', iterations=ITE
     The quaternions (N, 4: x, y, z, w, w >= 0) and positions are on robot_model's
     kinematics, as batch_ik.tip_poses gives them, for batch_ik.satisfied's ``poses``.
     """
+    answers, tips, quaternions, _ = solve_for_goal(positions, orientations, seeds, None, side,
+                                                   iterations, lower, upper)
+    return answers, tips, quaternions
+
+
+def solve_for_goal(positions, orientations, seeds, goal, side='right', iterations=ITERATIONS,
+                   lower=LOWER_LIMITS, upper=UPPER_LIMITS):
+    """
+    Return solve_with_tips' answers, positions and quaternions, and which meet ``goal``.
+
+    ``goal`` is a PoseGoal (or None: then no answer is said to meet it); an answer meets it
+    as batch_ik.satisfied says, on robot_model's kinematics, in one compiled pass.
+    """
     positions = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 3)
     orientations = np.ascontiguousarray(orientations, dtype=np.float64).reshape(-1, 4)
     seeds = np.ascontiguousarray(seeds, dtype=np.float64).reshape(-1, 7)
     mount, origins = _chain(side)
     count = len(positions)
-    out, tips, rotations = np.empty((count, 7)), np.empty((count, 3)), np.empty((count, 3, 3))
+    out, tips, quaternions = np.empty((count, 7)), np.empty((count, 3)), np.empty((count, 4))
+    within = np.empty(count, dtype=bool)
+    if goal is None:
+        wanted, margins = np.full(7, np.nan), np.zeros(7)
+    else:
+        wanted = np.asarray(goal.pose.position + goal.pose.orientation, dtype=np.float64)
+        margins = np.asarray(goal.tolerance, dtype=np.float64) - _SPARE
     _solve_rows(positions, orientations, seeds, np.asarray(lower, dtype=np.float64),
                 np.asarray(upper, dtype=np.float64), int(iterations), mount, origins,
-                np.asarray(HAND_OFFSET, dtype=np.float64), float(GRIPPER_TIP_OFFSET),
+                _HAND_OFFSET, float(GRIPPER_TIP_OFFSET),
                 float(ORIENTATION_WEIGHT), float(DAMPING), float(MAX_STEP), float(CONVERGED),
-                out, tips, rotations)
-    return out, tips, quaternions_from_matrices(rotations)
+                out, tips, quaternions, wanted, margins, within)
+    return out, tips, quaternions, within
 
 
 @compiled
@@ -195,6 +258,10 @@ def chain_points(states, side='right'):
     _chain_points(states, mount, origins, np.asarray(HAND_OFFSET, dtype=np.float64),
                   float(GRIPPER_TIP_OFFSET), out)
     return out
+
+
+_HAND_OFFSET = np.asarray(HAND_OFFSET, dtype=np.float64)
+_SPARE = np.array([SPARE_POSITION] * 3 + [SPARE_QUATERNION] * 4)
 
 
 @functools.lru_cache(maxsize=2)

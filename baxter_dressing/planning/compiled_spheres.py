@@ -47,7 +47,8 @@ def compiled(function):
     return numba.njit(cache=True, nogil=True)(function)
 
 
-def _inlined(function):
+def inlined(function):
+    """Return ``function`` compiled to be inlined into the compiled functions calling it."""
     # Inlined into the loop: a call that passes arrays costs reference counting each time,
     # which made placing the 44 spheres ten times dearer than the arithmetic.
     if numba is None:
@@ -55,7 +56,7 @@ def _inlined(function):
     return numba.njit(inline='always')(function)
 
 
-@_inlined
+@inlined
 def _grid_bound(values, low, step, shape, base, x, y, z, exact):  # pragma: no cover
     """Return a lower bound of a grid's distance at (x, y, z); ``base`` is a field offset."""
     inverse = 1.0 / step  # hoisted out of the loop once inlined
@@ -77,7 +78,7 @@ def _grid_bound(values, low, step, shape, base, x, y, z, exact):  # pragma: no c
     return value - math.sqrt(dx * dx + dy * dy + dz * dz) * step
 
 
-@_inlined
+@inlined
 def chain(q, mount, origins, hand_offset, tip_offset, points, axes, rotation,
           fixed):  # pragma: no cover
     """
@@ -136,7 +137,7 @@ def sparse_terms(weights, most=4):
     return indices, values
 
 
-@_inlined
+@inlined
 def _place(points, indices, weights, out):  # pragma: no cover
     """Write each row's combination of the chain points into out (R, 3)."""
     for row in range(indices.shape[0]):
@@ -151,7 +152,7 @@ def _place(points, indices, weights, out):  # pragma: no cover
         out[row, 0], out[row, 1], out[row, 2] = x, y, z
 
 
-@_inlined
+@inlined
 def _point_segment(px, py, pz, ends, a, b):  # pragma: no cover
     """Return the distance from (px, py, pz) to the segment ends[a]-ends[b]."""
     ax, ay, az = ends[a, 0], ends[a, 1], ends[a, 2]
@@ -163,7 +164,7 @@ def _point_segment(px, py, pz, ends, a, b):  # pragma: no cover
     return math.sqrt(gx * gx + gy * gy + gz * gz)
 
 
-@_inlined
+@inlined
 def _segment_segment(ends, i0, i1, j0, j1):  # pragma: no cover
     """Return the distance between segments ends[i0]-ends[i1] and ends[j0]-ends[j1]."""
     d1x, d1y, d1z = ends[i1, 0] - ends[i0, 0], ends[i1, 1] - ends[i0, 1], ends[i1, 2] - ends[i0, 2]
@@ -294,3 +295,49 @@ def check_states(states, offsets, goals, stop_at_first, out, limits, check_limit
         if stop_at_first and not ok:
             return checked
     return checked
+
+
+@compiled
+def check_motion(a, b, step, offsets, goals, limits, *constants):  # pragma: no cover
+    """
+    Check the states from ``a`` to ``b`` (7,); return (how many checked, all valid).
+
+    The states are a, b and those between, at most ``step`` apart (rad, joint space): the
+    same count and fractions as planner.BatchMotionValidator's, checked as check_states
+    does with ``stop_at_first`` and the joint limits (``constants`` are its arguments
+    after ``check_limits``). They are taken end first, then by bisection (the middle, the
+    quarters, ...), the start last: a motion that is blocked is mostly blocked over a
+    stretch of it, found in a few states rather than after every state before it.
+    """
+    squared = 0.0
+    for j in range(7):
+        squared += (b[j] - a[j]) * (b[j] - a[j])
+    count = max(1, int(math.ceil(math.sqrt(squared) / step)))
+    order = np.empty(count + 1, dtype=np.int64)
+    order[0] = count
+    taken = 1
+    # Intervals (low, high) whose states strictly between are not taken yet, oldest first.
+    lows = np.empty(2 * count + 1, dtype=np.int64)
+    highs = np.empty(2 * count + 1, dtype=np.int64)
+    lows[0], highs[0] = 0, count
+    first, last = 0, 1
+    while first < last:
+        low, high = lows[first], highs[first]
+        first += 1
+        if high - low < 2:
+            continue
+        middle = (low + high) // 2
+        order[taken] = middle
+        taken += 1
+        lows[last], highs[last] = low, middle
+        lows[last + 1], highs[last + 1] = middle, high
+        last += 2
+    order[taken] = 0
+    states = np.empty((count + 1, 7))
+    for k in range(count + 1):
+        fraction = np.float64(order[k]) / count
+        for j in range(7):
+            states[k, j] = a[j] + (b[j] - a[j]) * fraction
+    out = np.empty(count + 1, dtype=np.bool_)
+    checked = check_states(states, offsets, goals, True, out, limits, True, *constants)
+    return checked, checked == count + 1 and out[count]

@@ -105,7 +105,10 @@ def time_path(scene, positions, config, tips=None):
 
 def segment_valid(scene, a, b, step=0.02):
     """Return True when every state on the joint-space segment a-b is valid."""
-    return scene.first_invalid(interpolate([a, b], step)) < 0
+    a = np.asarray(a, dtype=float)
+    change = np.asarray(b, dtype=float) - a
+    steps = max(1, int(math.ceil(float(np.max(np.abs(change))) / step)))
+    return scene.first_invalid(a + change * (np.arange(steps + 1.0)[:, None] / steps)) < 0
 
 
 class BatchMotionValidator(ob.MotionValidator):
@@ -125,22 +128,16 @@ class BatchMotionValidator(ob.MotionValidator):
         self.scene = scene
         self.dimension = dimension
         self.step = information.getStateSpace().getLongestValidSegmentLength()
-        self._fractions = {}  # count: (count + 1, 1) fractions 0 to 1 along a motion
 
     def checkMotion(self, start, end, *unused):  # noqa: N802 (OMPL's name)
         """Return True when every state from ``start`` to ``end`` is valid."""
-        return self.valid_between(np.array([start[i] for i in range(self.dimension)]),
-                                  np.array([end[i] for i in range(self.dimension)]))
+        return self.scene.motion_valid(np.array([start[i] for i in range(self.dimension)]),
+                                       np.array([end[i] for i in range(self.dimension)]),
+                                       self.step)
 
     def valid_between(self, a, b):
         """Return True when every state from joint positions ``a`` to ``b`` is valid."""
-        a = np.asarray(a, dtype=float)
-        change = np.asarray(b, dtype=float) - a
-        count = max(1, int(math.ceil(math.sqrt(float(change @ change)) / self.step)))
-        fractions = self._fractions.get(count)
-        if fractions is None:  # OMPL asks for a few hundred lengths at most
-            fractions = self._fractions[count] = (np.arange(count + 1.0) / count)[:, None]
-        return self.scene.first_invalid(a + change * fractions) < 0
+        return self.scene.motion_valid(a, b, self.step)
 
 
 def approach_pairs(scene, goal, solutions, config, rng):
@@ -157,12 +154,9 @@ def approach_pairs(scene, goal, solutions, config, rng):
     pointing = matrix_from_quaternion(goal.pose.orientation)[:, 2]
     pre_pose = goal.pose.translated(-config.approach_distance * pointing)
     pre_goal = PoseGoal(pre_pose, goal.tolerance)
-    pairs = []
-    for solution in solutions:
-        found = scene.solve_ik(pre_goal, rng, attempts=3, wanted=1, seeds=[solution])
-        if found and segment_valid(scene, found[0], solution):
-            pairs.append((found[0], solution))
-    return pairs
+    found = scene.solve_ik_near(pre_goal, rng, list(solutions), attempts=3)
+    return [(pre, solution) for pre, solution in zip(found, solutions)
+            if pre is not None and segment_valid(scene, pre, solution)]
 
 
 def shorten(information, path):

@@ -28,7 +28,6 @@ from baxter_dressing.core.body import JOINT_INDEX
 from baxter_dressing.core.geometry import normalize, quaternion_multiply
 from baxter_dressing.core.occupancy import HEAD_RADIUS, occupancy_voxels
 from baxter_dressing.core.poses import Pose
-from baxter_dressing.planning import batch_ik
 from baxter_dressing.planning.batch_collision import (  # noqa: F401 (merge_columns re-exported)
     BatchCollision, merge_columns, person_columns)
 from baxter_dressing.planning.capsules import fuse_capsules
@@ -472,6 +471,24 @@ class PlanningScene:
                 return index
         return -1
 
+    def motion_valid(self, a, b, step):
+        """
+        Return True when every state from joint positions ``a`` to ``b`` is valid.
+
+        The states are a, b and those between, evenly spaced at most ``step`` (rad, joint
+        space) apart, checked in order until one is invalid; with the compiled spheres they
+        are made and checked in one compiled call.
+        """
+        if self.escape is None and getattr(self.batch, 'compiled', False):
+            before = self.batch.checks
+            valid = self.batch.motion_valid(a, b, step)
+            self.checks += self.batch.checks - before
+            return valid
+        a = np.asarray(a, dtype=float)
+        change = np.asarray(b, dtype=float) - a
+        count = max(1, int(math.ceil(math.sqrt(float(change @ change)) / step)))
+        return self.first_invalid(a + change * (np.arange(count + 1.0)[:, None] / count)) < 0
+
     def valid_reference(self, positions, check_limits=True):
         """Return ``valid`` as pybullet sees it, whatever the backend (never for NaN)."""
         self.checks += 1
@@ -585,14 +602,10 @@ class PlanningScene:
         solve_ik with compiled damped least squares, IK_ROUND attempts a call.
 
         The attempts are solve_ik's (its seeds first, targets sampled inside the tolerances,
-        the orientation wobbled after the first), drawn a round at a time; each answer
-        within the tolerances on robot_model's kinematics is confirmed on pybullet's, as
-        solve_ik's are, then checked.
+        the orientation wobbled after the first), drawn a round at a time; the answers
+        within the tolerances on robot_model's kinematics are checked, and the valid ones
+        confirmed on pybullet's, as solve_ik's are.
         """
-        tolerance = np.asarray(goal.tolerance, dtype=float)
-        position = np.asarray(goal.pose.position, dtype=float)
-        orientation = tuple(goal.pose.orientation)
-        wobble_sigma = 0.25 * float(np.min(tolerance[3:]))
         seeds = list(seeds) + self._nearest_remembered(goal.pose)
         solutions = []
         for first in range(0, attempts, IK_ROUND):
@@ -600,26 +613,82 @@ class PlanningScene:
             starts = rng.uniform(self.lower, self.upper, size=(count, len(self.joints)))
             for row in range(min(count, len(seeds) - first)):
                 starts[row] = seeds[first + row]
-            positions = position + rng.uniform(-0.5, 0.5, (count, 3)) * tolerance[:3]
-            wobble = rng.normal(0.0, wobble_sigma, (count, 3))
-            turned = np.vstack([wobble.T, np.ones(count)])
-            orientations = quaternion_multiply(turned, orientation).T
-            orientations /= np.linalg.norm(orientations, axis=1, keepdims=True)
-            if first == 0:
-                orientations[0] = orientation  # the first attempt aims at the goal itself
-            answers, tips, quaternions = self._compiled_ik.solve_with_tips(
-                positions, orientations, starts, self.arm, lower=self.lower, upper=self.upper)
-            pending = []
-            within = batch_ik.satisfied(answers, [goal], self.arm, poses=(tips, quaternions))
-            for answer in answers[within]:
-                tip = self.tip_pose(answer)
-                if goal.satisfied_by(tip):
-                    pending.append((answer, tip))
-            if pending:
-                self._keep_valid(pending, solutions)
+            positions, orientations = self._ik_targets(goal, rng, count, aim_first=first == 0)
+            answers, _, _, within = self._compiled_ik.solve_for_goal(
+                positions, orientations, starts, goal, self.arm, lower=self.lower,
+                upper=self.upper)
+            if within.any():
+                self._keep_confirmed(goal, answers[within], solutions, wanted)
                 if len(solutions) >= wanted:
                     break
         return solutions[:wanted]
+
+    def _ik_targets(self, goal, rng, count, aim_first=True):
+        """
+        Return ``count`` tip targets (positions (N, 3), quaternions (N, 4)) for ``goal``.
+
+        Each is drawn inside the goal's position tolerance, its orientation wobbled by a
+        quarter of the tightest angular one; with ``aim_first`` the first is the goal itself.
+        """
+        tolerance = np.asarray(goal.tolerance, dtype=float)
+        positions = (np.asarray(goal.pose.position, dtype=float)
+                     + rng.uniform(-0.5, 0.5, (count, 3)) * tolerance[:3])
+        wobble = rng.normal(0.0, 0.25 * float(np.min(tolerance[3:])), (count, 3))
+        turned = np.vstack([wobble.T, np.ones(count)])
+        orientations = quaternion_multiply(turned, tuple(goal.pose.orientation)).T
+        orientations /= np.linalg.norm(orientations, axis=1, keepdims=True)
+        if aim_first:
+            orientations[0] = goal.pose.orientation
+        return positions, orientations
+
+    def _keep_confirmed(self, goal, candidates, solutions, wanted):
+        """
+        Append valid ``candidates`` (N, 7) to ``solutions`` until there are ``wanted``.
+
+        Each is valid, at least 0.1 rad from the others, and meets ``goal`` on pybullet's
+        kinematics too; it is remembered as a seed for later goals.
+        """
+        valid = self.valid_batch(candidates)
+        for candidate in candidates[valid]:
+            if len(solutions) >= wanted:
+                break
+            if any(np.linalg.norm(candidate - other) < 0.1 for other in solutions):
+                continue
+            tip = self.tip_pose(candidate)
+            if goal.satisfied_by(tip):
+                solutions.append(candidate)
+                self.remembered.append((tip, candidate))
+
+    def solve_ik_near(self, goal, rng, seeds, attempts=3):
+        """
+        Return, for each of ``seeds``, a valid joint solution of ``goal`` found from it, or None.
+
+        As solve_ik(goal, rng, attempts, 1, seeds=[seed]) for each seed; with the compiled
+        backend every seed's attempts are one compiled call, each started from the seed
+        (the first aimed at the goal itself, the rest inside its tolerances), so an answer
+        stays near its seed.
+        """
+        if self._compiled_ik is None:
+            return [next(iter(self.solve_ik(goal, rng, attempts, 1, seeds=[seed])), None)
+                    for seed in seeds]
+        tolerance = np.asarray(goal.tolerance)
+        if not seeds or not tip_can_reach(goal.pose.position,
+                                          float(np.linalg.norm(tolerance[:3])), self.arm):
+            return [None] * len(seeds)
+        attempts = max(1, int(attempts))
+        positions, orientations = self._ik_targets(goal, rng, attempts)
+        starts = np.repeat(np.asarray(seeds, dtype=float), attempts, axis=0)
+        answers, _, _, within = self._compiled_ik.solve_for_goal(
+            np.tile(positions, (len(seeds), 1)), np.tile(orientations, (len(seeds), 1)),
+            starts, goal, self.arm, lower=self.lower, upper=self.upper)
+        found = []
+        for index in range(len(seeds)):
+            rows = slice(index * attempts, (index + 1) * attempts)
+            solutions = []
+            if within[rows].any():
+                self._keep_confirmed(goal, answers[rows][within[rows]], solutions, 1)
+            found.append(solutions[0] if solutions else None)
+        return found
 
     def _keep_valid(self, candidates, solutions):
         """Append the valid candidates [(joints, tip pose)] distinct from ``solutions``."""

@@ -384,7 +384,9 @@ class SphereCollision(BatchCollision):
             # Compiled (or loaded from numba's cache) now, not inside the first plan's time
             # budget: the first compile on a machine takes seconds.
             self._run_compiled([NEUTRAL_POSITIONS], None, None, False, True)
+            self.motion_valid(NEUTRAL_POSITIONS, NEUTRAL_POSITIONS, 1.0)
             self._kernel_arguments = None
+            self.checks = 0
 
     def _own_pairs(self):
         """Index the dressing arm's pairs with itself: capsule pairs, sphere-capsule pairs."""
@@ -553,18 +555,23 @@ class SphereCollision(BatchCollision):
         super().move_person(offset)
         self._rows = None
 
+    def _kernel_rows(self):
+        """Return the compiled checks' (1, 3) person offset and goal (NaN: none) rows."""
+        if self._rows is None or self._rows[2] is not self.goal_position:
+            goal = self.goal_position
+            self._rows = (np.asarray(getattr(self, 'offset', np.zeros(3)),
+                                     dtype=np.float64).reshape(1, 3),
+                          (np.full((1, 3), np.nan) if goal is None
+                           else np.asarray(goal, dtype=np.float64).reshape(1, 3)), goal)
+        return self._rows[:2]
+
     def _run_compiled(self, states, offsets, goals, stop_at_first, check_limits, band=0.0):
         """Check ``states`` compiled; return (validity (N,), how many were checked)."""
         states = np.ascontiguousarray(states, dtype=np.float64).reshape(-1, 7)
         if offsets is None or goals is None:
-            if self._rows is None or self._rows[2] is not self.goal_position:
-                goal = self.goal_position
-                self._rows = (np.asarray(getattr(self, 'offset', np.zeros(3)),
-                                         dtype=np.float64).reshape(1, 3),
-                              (np.full((1, 3), np.nan) if goal is None
-                               else np.asarray(goal, dtype=np.float64).reshape(1, 3)), goal)
-            offsets = self._rows[0] if offsets is None else offsets
-            goals = self._rows[1] if goals is None else goals
+            rows = self._kernel_rows()
+            offsets = rows[0] if offsets is None else offsets
+            goals = rows[1] if goals is None else goals
         out = np.empty(len(states), dtype=bool)
         checked = self._compiled_checks.check_states(
             states, np.ascontiguousarray(offsets, dtype=np.float64),
@@ -600,6 +607,25 @@ class SphereCollision(BatchCollision):
             return np.zeros(len(states), dtype=bool)  # none spared: every state re-checked
         valid, _ = self._run_compiled(states, None, None, False, True, float(band))
         return valid
+
+    def motion_valid(self, a, b, step):
+        """
+        Return True when every state from ``a`` to ``b`` (joint positions) is valid.
+
+        The states are a, b and states between at most ``step`` (rad) apart, checked in
+        order until one is invalid: one compiled call (first_invalid's verdicts).
+        """
+        if not self.compiled:
+            a = np.asarray(a, dtype=float)
+            change = np.asarray(b, dtype=float) - a
+            count = max(1, int(math.ceil(math.sqrt(float(change @ change)) / step)))
+            return self.first_invalid(a + change * (np.arange(count + 1.0)[:, None] / count)) < 0
+        offsets, goals = self._kernel_rows()
+        checked, valid = self._compiled_checks.check_motion(
+            np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64), float(step),
+            offsets, goals, self._limits, *self._arguments())
+        self.checks += checked
+        return bool(valid)
 
     def first_invalid(self, states):
         """Return the index of the first invalid state in the sequence, or -1."""
