@@ -116,6 +116,20 @@ def test_a_motion_checks_the_states_the_planner_would_and_stops_at_the_first_inv
     assert not checker.motion_valid(NEUTRAL_POSITIONS, nan, step)
 
 
+def test_one_state_alone_gets_the_verdict_it_gets_in_a_batch():
+    """state_valid: valid's verdict for each of 2,000 random states, with and without limits."""
+    checker = checker_with_person(0.9, True)
+    rng = np.random.default_rng(13)
+    span = checker.upper - checker.lower
+    states = rng.uniform(checker.lower - 0.05 * span, checker.upper + 0.05 * span,
+                         size=(2000, 7))
+    for limits in (True, False):
+        batch = checker.valid(states, limits)
+        alone = np.array([checker.state_valid(state, limits) for state in states])
+        assert np.array_equal(alone, batch)
+        assert 100 < batch.sum() < 1900
+
+
 def test_no_person_and_non_finite_angles():
     """With nobody set, neutral is valid; NaN and infinite angles never are."""
     checker = SphereCollision()

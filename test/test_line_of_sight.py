@@ -99,3 +99,22 @@ def test_the_compiled_chain_points_give_the_same_capsules_and_verdicts():
     assert 10 < blocked.sum() < 390
     assert np.array_equal(occluding_states(states, CAMERA, targets, points=compiled), blocked)
     assert occluded_fraction(states, CAMERA, targets, points=compiled) == blocked.mean()
+
+
+def test_the_compiled_line_of_sight_gives_the_same_verdicts():
+    """compiled_ik.occluding is occluding_states, on thousands of states and degenerate ones."""
+    from baxter_dressing.planning import compiled_ik
+    if not compiled_ik.available():
+        pytest.skip('numba missing')
+    states = random_states(3000, seed=11)
+    targets = np.array([[0.9, 0.0, 0.55], [0.9, 0.0, 0.15], [0.7, -0.3, 0.3]])
+    blocked = occluding_states(states, CAMERA, targets)
+    assert 100 < blocked.sum() < 2900
+    points = compiled_ik.chain_points(states)
+    assert np.array_equal(compiled_ik.occluding(points, CAMERA, targets), blocked)
+    # A capsule of no length (two chain points at one place), a target at the camera.
+    points[:, 8] = points[:, 7]
+    degenerate = np.vstack([targets, CAMERA])
+    assert np.array_equal(compiled_ik.occluding(points, CAMERA, degenerate),
+                          occluding_states(states, CAMERA, degenerate, points=points))
+    assert compiled_ik.occluding(points, CAMERA, np.zeros((0, 3))).sum() == 0

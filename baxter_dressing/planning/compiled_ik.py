@@ -18,6 +18,7 @@ from baxter_dressing.planning.batch_ik import (
     SPARE_QUATERNION)
 from baxter_dressing.planning.compiled_spheres import (  # noqa: F401 (available re-exported)
     available, chain, compiled, inlined)
+from baxter_dressing.planning.line_of_sight import CAPSULE_RADII, EPSILON
 from baxter_dressing.robot_model import (
     chain_transforms, GRIPPER_TIP_OFFSET, HAND_OFFSET, LOWER_LIMITS, UPPER_LIMITS)
 import numpy as np
@@ -257,6 +258,74 @@ def chain_points(states, side='right'):
     out = np.empty((len(states), 9, 3))
     _chain_points(states, mount, origins, np.asarray(HAND_OFFSET, dtype=np.float64),
                   float(GRIPPER_TIP_OFFSET), out)
+    return out
+
+
+@compiled
+def _occluding(points, camera, targets, lengths, radii, epsilon, out):  # pragma: no cover
+    """Write occluding's verdicts into ``out`` (N,), closest_between_segments' steps."""
+    for n in range(points.shape[0]):
+        out[n] = False
+        for target in range(targets.shape[0]):
+            d1x = targets[target, 0] - camera[0]
+            d1y = targets[target, 1] - camera[1]
+            d1z = targets[target, 2] - camera[2]
+            length = lengths[target]
+            for k in range(points.shape[1] - 1):
+                d2x = points[n, k + 1, 0] - points[n, k, 0]
+                d2y = points[n, k + 1, 1] - points[n, k, 1]
+                d2z = points[n, k + 1, 2] - points[n, k, 2]
+                rx = camera[0] - points[n, k, 0]
+                ry = camera[1] - points[n, k, 1]
+                rz = camera[2] - points[n, k, 2]
+                a = d1x * d1x + d1y * d1y + d1z * d1z
+                e = d2x * d2x + d2y * d2y + d2z * d2z
+                f = d2x * rx + d2y * ry + d2z * rz
+                c = d1x * rx + d1y * ry + d1z * rz
+                b = d1x * d2x + d1y * d2y + d1z * d2z
+                a_safe, e_safe = max(a, epsilon), max(e, epsilon)
+                denominator = a * e - b * b
+                s = 0.0
+                if denominator > epsilon:
+                    s = min(max((b * f - c * e) / max(denominator, epsilon), 0.0), 1.0)
+                t = (b * s + f) / e_safe
+                if t < 0.0:
+                    s = min(max(-c / a_safe, 0.0), 1.0)
+                elif t > 1.0:
+                    s = min(max((b - c) / a_safe, 0.0), 1.0)
+                t = min(max(t, 0.0), 1.0)
+                if a <= epsilon:
+                    s = 0.0
+                    t = min(max(f / e_safe, 0.0), 1.0)
+                if e <= epsilon:
+                    t = 0.0
+                    s = min(max(-c / a_safe, 0.0), 1.0) if a > epsilon else 0.0
+                gx = rx + s * d1x - t * d2x
+                gy = ry + s * d1y - t * d2y
+                gz = rz + s * d1z - t * d2z
+                radius = radii[k]
+                if (math.sqrt(gx * gx + gy * gy + gz * gz) < radius
+                        and s * length < length - radius):
+                    out[n] = True
+                    break
+            if out[n]:
+                break
+
+
+def occluding(points, camera, targets):
+    """
+    Return line_of_sight.occluding_states' (N,) verdicts from chain points (N, 9, 3), compiled.
+
+    The same closest approach of each sight line (camera to target) and capsule
+    (line_of_sight.closest_between_segments, step by step) and the same test, a state at a
+    time, stopping at its first blocking capsule.
+    """
+    points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 9, 3)
+    camera = np.ascontiguousarray(camera, dtype=np.float64).reshape(3)
+    targets = np.ascontiguousarray(targets, dtype=np.float64).reshape(-1, 3)
+    out = np.empty(len(points), dtype=bool)
+    _occluding(points, camera, targets, np.linalg.norm(targets - camera, axis=1),
+               CAPSULE_RADII, EPSILON, out)
     return out
 
 

@@ -341,3 +341,14 @@ def check_motion(a, b, step, offsets, goals, limits, *constants):  # pragma: no 
     out = np.empty(count + 1, dtype=np.bool_)
     checked = check_states(states, offsets, goals, True, out, limits, True, *constants)
     return checked, checked == count + 1 and out[count]
+
+
+@compiled
+def check_state(q, offsets, goals, limits, check_limits, *constants):  # pragma: no cover
+    """Return whether the one state ``q`` (7,) is valid, as check_states would say."""
+    states = np.empty((1, 7))
+    for j in range(7):
+        states[0, j] = q[j]
+    out = np.empty(1, dtype=np.bool_)
+    check_states(states, offsets, goals, True, out, limits, check_limits, *constants)
+    return out[0]

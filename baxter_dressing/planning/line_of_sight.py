@@ -17,7 +17,7 @@ from baxter_dressing.robot_model import (
     ARM_CHAIN, arm_frames_batch, CAPSULE_RADIUS, GRIPPER_RADIUS, GRIPPER_TIP_OFFSET)
 import numpy as np
 
-_EPSILON = 1e-12
+EPSILON = 1e-12
 # The radius of each capsule from point i to point i + 1: the seven links, then the gripper.
 CAPSULE_RADII = np.array([CAPSULE_RADIUS[entry[1]] for entry in ARM_CHAIN] + [GRIPPER_RADIUS],
                          dtype=float)
@@ -51,20 +51,20 @@ def closest_between_segments(p0, p1, q0, q1):
     f = np.einsum('...i,...i->...', d2, r)
     c = np.einsum('...i,...i->...', d1, r)
     b = np.einsum('...i,...i->...', d1, d2)
-    a_safe, e_safe = np.maximum(a, _EPSILON), np.maximum(e, _EPSILON)
+    a_safe, e_safe = np.maximum(a, EPSILON), np.maximum(e, EPSILON)
     denominator = a * e - b * b
-    s = np.where(denominator > _EPSILON,
-                 np.clip((b * f - c * e) / np.maximum(denominator, _EPSILON), 0.0, 1.0), 0.0)
+    s = np.where(denominator > EPSILON,
+                 np.clip((b * f - c * e) / np.maximum(denominator, EPSILON), 0.0, 1.0), 0.0)
     t = (b * s + f) / e_safe
     # t outside [0, 1]: clamp it and take s again for the clamped end.
     below, above = t < 0.0, t > 1.0
     s = np.where(below, np.clip(-c / a_safe, 0.0, 1.0), s)
     s = np.where(above, np.clip((b - c) / a_safe, 0.0, 1.0), s)
     t = np.clip(t, 0.0, 1.0)
-    s = np.where(a <= _EPSILON, 0.0, s)
-    t = np.where(a <= _EPSILON, np.clip(f / e_safe, 0.0, 1.0), t)
-    t = np.where(e <= _EPSILON, 0.0, t)
-    s = np.where(e <= _EPSILON, np.where(a > _EPSILON, np.clip(-c / a_safe, 0.0, 1.0), 0.0),
+    s = np.where(a <= EPSILON, 0.0, s)
+    t = np.where(a <= EPSILON, np.clip(f / e_safe, 0.0, 1.0), t)
+    t = np.where(e <= EPSILON, 0.0, t)
+    s = np.where(e <= EPSILON, np.where(a > EPSILON, np.clip(-c / a_safe, 0.0, 1.0), 0.0),
                  s)
     gap = (p0 + s[..., None] * d1) - (q0 + t[..., None] * d2)
     return np.linalg.norm(gap, axis=-1), s

@@ -24,7 +24,6 @@ import time
 
 from baxter_dressing.core.geometry import matrix_from_quaternion
 from baxter_dressing.core.poses import PoseGoal
-from baxter_dressing.planning.line_of_sight import occluded_fraction
 from baxter_dressing.planning.scene import interpolate
 from baxter_dressing.robot_model import TIP_DISAGREEMENT, tip_positions_batch
 import numpy as np
@@ -161,15 +160,15 @@ def approach_pairs(scene, goal, solutions, config, rng):
 
 def shorten(information, path):
     """
-    Shorten an OMPL path in place: drop needless vertices, then rope-shortcut it.
+    Shorten an OMPL path in place by rope shortcutting.
 
-    Two passes rather than OMPL's full simplify(): on the planning benchmark they give the
-    same median path length (5.0 rad) for a fifth of the validity checks (206 rather than
-    1,100 a plan).
+    Valid straight connections between vertices that are not neighbours replace the vertices
+    between them. That alone, rather than OMPL's full simplify() or its vertex reduction
+    first: on the planning benchmark (spheres) the median path is as short (4.8-5.0 rad
+    against 4.7-4.9 with reduceVertices first) for half the shortening time (0.85 ms
+    against 1.2-1.6).
     """
-    simplifier = og.PathSimplifier(information)
-    simplifier.reduceVertices(path)
-    simplifier.ropeShortcutPath(path)
+    og.PathSimplifier(information).ropeShortcutPath(path)
 
 
 # Radians a measured start may lie beyond a joint limit and still be planned from (clamped
@@ -343,7 +342,7 @@ def _plan(scene, start, goal, config, rng, sight=None):
         occluded = -1.0
         points = scene.chain_points(dense)
         if sight is not None:
-            occluded = occluded_fraction(dense, sight[0], sight[1], scene.arm, points)
+            occluded = scene.occluded_fraction(dense, sight[0], sight[1], points)
             fractions.append(occluded)
             lap('line_of_sight')
         if best is None or (occluded, length) < best[:2]:

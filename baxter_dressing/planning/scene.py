@@ -31,6 +31,7 @@ from baxter_dressing.core.poses import Pose
 from baxter_dressing.planning.batch_collision import (  # noqa: F401 (merge_columns re-exported)
     BatchCollision, merge_columns, person_columns)
 from baxter_dressing.planning.capsules import fuse_capsules
+from baxter_dressing.planning.line_of_sight import occluded_fraction
 from baxter_dressing.planning.sphere_collision import SphereCollision
 from baxter_dressing.robot_model import ARM_JOINTS, NEUTRAL_POSITIONS, tip_can_reach
 from baxter_dressing.sim.collision_pairs import link_names, self_collision_pairs
@@ -93,6 +94,8 @@ class PlanningScene:
                 # Compiled now, as the checks are (SphereCollision), not in a plan's budget.
                 compiled_ik.solve([(0.6, -0.3, 0.3)], [(0.0, 1.0, 0.0, 0.0)],
                                   [NEUTRAL_POSITIONS], arm)
+                compiled_ik.occluding(compiled_ik.chain_points([NEUTRAL_POSITIONS], arm),
+                                      (2.0, 0.0, 1.0), [(1.0, 0.0, 0.5)])
         self.client = pybullet.connect(pybullet.DIRECT)
         # This client never renders. pybullet's built-in software renderer would tessellate
         # every capsule made (about 0.15 ms each), most of the cost of setting the person.
@@ -434,6 +437,8 @@ class PlanningScene:
         """
         if self.batch is not None and not self._escaping(positions):
             self.checks += 1
+            if self._compiled_ik is not None:  # the compiled spheres: one state, one call
+                return self.batch.state_valid(positions, check_limits)
             return bool(self.batch.valid(positions, check_limits)[0])
         return self.valid_reference(positions, check_limits)
 
@@ -530,6 +535,19 @@ class PlanningScene:
         if self._compiled_ik is None:
             return None
         return self._compiled_ik.chain_points(states, self.arm)
+
+    def occluded_fraction(self, states, camera, targets, points=None):
+        """
+        Return line_of_sight.occluded_fraction of ``states`` (0 to 1), compiled when it can.
+
+        ``points`` are the states' chain points (chain_points) when the caller has them.
+        """
+        if self._compiled_ik is None:
+            return occluded_fraction(states, camera, targets, self.arm, points)
+        if points is None:
+            points = self.chain_points(states)
+        blocked = self._compiled_ik.occluding(points, camera, targets)
+        return float(blocked.mean()) if len(blocked) else 0.0
 
     def clearance_to_person(self, positions, limit=1.0):
         """Return the smallest distance from the arm to the exact person (m), up to limit."""

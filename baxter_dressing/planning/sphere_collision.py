@@ -332,6 +332,11 @@ def person_grid(boxes, voxel_size, cap):
     return DistanceGrid(low, step, np.sqrt(squared)[None].astype(np.float32))
 
 
+def _same_point(a, b):
+    """Return True when a and b are both None or the same point."""
+    return (a is None) == (b is None) and (a is None or np.array_equal(np.asarray(a, float), b))
+
+
 # ---------------------------------------------------------------------- the checker
 
 class SphereCollision(BatchCollision):
@@ -385,6 +390,7 @@ class SphereCollision(BatchCollision):
             # budget: the first compile on a machine takes seconds.
             self._run_compiled([NEUTRAL_POSITIONS], None, None, False, True)
             self.motion_valid(NEUTRAL_POSITIONS, NEUTRAL_POSITIONS, 1.0)
+            self.state_valid(NEUTRAL_POSITIONS)
             self._kernel_arguments = None
             self.checks = 0
 
@@ -495,6 +501,9 @@ class SphereCollision(BatchCollision):
 
     def set_endpoints(self, start_tip=None, goal_position=None):
         """Say where the tip is at the start and the goal, for the relaxed checks near both."""
+        if (_same_point(start_tip, self.start_position)
+                and _same_point(goal_position, self.goal_position)):
+            return  # as they are: the compiled checks' arguments stand
         self._kernel_arguments = self._rows = None
         super().set_endpoints(start_tip, goal_position)
 
@@ -607,6 +616,16 @@ class SphereCollision(BatchCollision):
             return np.zeros(len(states), dtype=bool)  # none spared: every state re-checked
         valid, _ = self._run_compiled(states, None, None, False, True, float(band))
         return valid
+
+    def state_valid(self, state, check_limits=True):
+        """Return True when the one state ``state`` (7 joint positions) is valid, as ``valid``."""
+        if not self.compiled:
+            return bool(self.valid([state], check_limits)[0])
+        offsets, goals = self._kernel_rows()
+        self.checks += 1
+        return bool(self._compiled_checks.check_state(
+            np.asarray(state, dtype=np.float64), offsets, goals, self._limits,
+            bool(check_limits), *self._arguments()))
 
     def motion_valid(self, a, b, step):
         """
