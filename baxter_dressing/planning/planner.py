@@ -329,10 +329,13 @@ def _plan(scene, start, goal, config, rng, sight=None):
         lap('shorten')
         # OMPL checks motions at ``resolution``; the timed path is checked once more, and a
         # path that fails it is planned again within the budget.
-        valid = scene.first_invalid(dense) < 0
+        # States the compiled spheres clear with room to spare are valid in both checks;
+        # the rest are checked (all of them with the other backends).
+        spared = scene.spared(dense)
+        valid = scene.first_invalid(np.asarray(dense)[~spared]) < 0
         lap('recheck')
         if valid and scene.batch is not None and config.reference_recheck:
-            valid = scene.valid_reference_path(dense)
+            valid = scene.valid_reference_path(dense, spared)
             lap('reference_recheck')
         if not valid:
             continue

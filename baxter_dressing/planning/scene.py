@@ -507,20 +507,33 @@ class PlanningScene:
                        for depth, limit in zip(self._contact_depths(positions), allowed))
         return self._contact_depths(positions) == (0.0, 0.0, 0.0)
 
-    def valid_reference_path(self, states):
+    def spared(self, states):
+        """
+        Return (N,) True where the compiled spheres clear ``states`` by RECHECK_BAND.
+
+        Such a state is valid, and valid in pybullet by construction: the spheres cover the
+        shapes pybullet checks, closer than the band (and valid while a start in contact is
+        being left, which allows more). Without the compiled spheres no state is spared.
+        """
+        states = np.asarray(states, dtype=float).reshape(-1, len(self.joints))
+        clear_by = getattr(self.batch, 'clear_by', None)
+        if clear_by is None:
+            return np.zeros(len(states), dtype=bool)
+        return clear_by(states, RECHECK_BAND)
+
+    def valid_reference_path(self, states, spared=None):
         """
         Return True when pybullet finds every state of ``states`` valid, as valid_reference.
 
         With the compiled spheres backend, states it clears by RECHECK_BAND on every rule
-        are not asked again: the spheres cover the same shapes pybullet checks, so such a
-        state is clear in pybullet by construction. The rest are; the count of states
-        pybullet checked is ``reference_checked``.
+        (``spared``, computed when not given) are not asked again: the spheres cover the
+        same shapes pybullet checks, so such a state is clear in pybullet by construction.
+        The rest are; the count of states pybullet checked is ``reference_checked``.
         """
         states = np.asarray(states, dtype=float).reshape(-1, len(self.joints))
-        clear_by = getattr(self.batch, 'clear_by', None)
-        spared = (clear_by(states, RECHECK_BAND) if clear_by is not None
-                  else np.zeros(len(states), dtype=bool))
-        for state in states[~spared]:
+        if spared is None:
+            spared = self.spared(states)
+        for state in states[~np.asarray(spared, dtype=bool)]:
             self.reference_checked += 1
             if not self.valid_reference(state):
                 return False
