@@ -186,3 +186,34 @@ def test_clear_by_with_the_band_is_clear_in_pybullet():
         assert not np.any(scene.batch.clear_by(bad, RECHECK_BAND))
     finally:
         scene.close()
+
+
+def test_a_group_of_spheres_far_from_the_person_is_passed_only_when_every_sphere_is():
+    """
+    Judging a link's spheres by its centre (far from the person's box and head) never
+    passes a state that pybullet finds in contact, and gives the sphere-by-sphere verdicts
+    but for states within the grids' round-off.
+    """
+    from baxter_dressing.planning import sphere_collision
+    first, _, offsets = sphere_collision._sphere_groups(
+        *(lambda spheres: (spheres[0][0], spheres[0][2]))(sphere_collision._arm_spheres()),
+        'right')
+    assert np.all(np.isfinite(offsets)) and len(first) == 10  # seven links, hand, fingers
+    scene = PlanningScene(urdf_path(), collision_backend='spheres')
+    try:
+        joints = facing_joints(0.8)
+        scene.set_person_joints(joints)
+        head = body_parts_from_skeleton(joints)['head'].position
+        scene.set_endpoints(NEUTRAL_POSITIONS, np.asarray(head) + (0.0, 0.0, 0.12))
+        states = np.random.default_rng(14).uniform(scene.lower, scene.upper, size=(20000, 7))
+        grouped = scene.valid_batch(states)
+        checker = scene.batch
+        checker._groups = (checker._groups[0], checker._groups[1],
+                           np.full(len(offsets), np.inf))  # no group is ever far enough
+        checker._kernel_arguments = None
+        alone = scene.valid_batch(states)
+        assert 2000 < alone.sum() < 18000
+        assert np.sum(grouped != alone) <= 4
+        assert all(scene.valid_reference(state) for state in states[grouped & ~alone])
+    finally:
+        scene.close()

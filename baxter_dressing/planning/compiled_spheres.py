@@ -197,7 +197,9 @@ def check_states(states, offsets, goals, stop_at_first, out, limits, check_limit
                  gripper_indices, gripper_weights, sphere_pairs, sphere_limits, start,
                  has_start, approach, person_values, person_low, person_step, person_shape,
                  has_person, column_far, column_close, head, has_head, head_far,
-                 head_close):  # pragma: no cover
+                 head_close, group_first, group_indices, group_weights, group_far,
+                 group_close, group_head_far, group_head_close, box_low,
+                 box_high):  # pragma: no cover
     """
     Write each state's validity into ``out`` (N,) and return how many were checked.
 
@@ -205,6 +207,15 @@ def check_states(states, offsets, goals, stop_at_first, out, limits, check_limit
     NaN is no goal. With ``stop_at_first`` the loop ends at the first invalid state. The
     rules are taken cheapest and likeliest to fail first, and a state stops at the first
     it breaks.
+
+    The person's rules are taken a group of spheres at a time (one link's: ``group_first``
+    (G + 1,) indexes the spheres, ``group_indices`` and ``group_weights`` place each
+    group's centre). A group whose centre is far enough from the box around the columns'
+    axes (``box_low``, ``box_high``) and from the head keeps every one of its spheres clear
+    of both, whatever the grid reads: ``group_far`` and ``group_close`` are the largest of
+    its spheres' thresholds plus their distance from the centre (fixed in the link), and
+    ``group_head_far`` and ``group_head_close`` the same for the head, as distances (-inf:
+    no sphere of it must keep away). Its spheres are not looked up one by one.
     """
     count = states.shape[0]
     spheres = sphere_indices.shape[0]
@@ -216,6 +227,7 @@ def check_states(states, offsets, goals, stop_at_first, out, limits, check_limit
     fixed = np.empty((3, 3))
     axes = np.empty((7, 3))
     bounds = np.empty(spheres)
+    group_centres = np.empty((group_indices.shape[0], 3))
     checked = 0
     for n in range(count):
         checked += 1
@@ -277,20 +289,41 @@ def check_states(states, offsets, goals, stop_at_first, out, limits, check_limit
                 dx, dy, dz = points[8, 0] - start[0], points[8, 1] - start[1], (
                     points[8, 2] - start[2])
                 near = dx * dx + dy * dy + dz * dz <= approach
-            for s in range(spheres):
-                x, y, z = centres[s, 0] - ox, centres[s, 1] - oy, centres[s, 2] - oz
+            _place(points, group_indices, group_weights, group_centres)
+            for g in range(group_indices.shape[0]):
+                x = group_centres[g, 0] - ox
+                y = group_centres[g, 1] - oy
+                z = group_centres[g, 2] - oz
+                far_enough = True
                 if has_person:
-                    needed = column_close[s] if near else column_far[s]
-                    if _grid_bound(person_values, person_low, person_step, person_shape, 0,
-                                   x, y, z, True) < needed:
-                        ok = False
-                        break
-                if has_head:
-                    dx, dy, dz = x - head[0], y - head[1], z - head[2]
-                    needed = head_close[s] if near else head_far[s]
-                    if dx * dx + dy * dy + dz * dz < needed:
-                        ok = False
-                        break
+                    dx = max(box_low[0] - x, 0.0, x - box_high[0])
+                    dy = max(box_low[1] - y, 0.0, y - box_high[1])
+                    dz = max(box_low[2] - z, 0.0, z - box_high[2])
+                    needed = group_close[g] if near else group_far[g]
+                    far_enough = dx * dx + dy * dy + dz * dz >= needed * needed or needed < 0.0
+                if far_enough and has_head:
+                    needed = group_head_close[g] if near else group_head_far[g]
+                    if needed > 0.0:
+                        dx, dy, dz = x - head[0], y - head[1], z - head[2]
+                        far_enough = dx * dx + dy * dy + dz * dz >= needed * needed
+                if far_enough:
+                    continue
+                for s in range(group_first[g], group_first[g + 1]):
+                    x, y, z = centres[s, 0] - ox, centres[s, 1] - oy, centres[s, 2] - oz
+                    if has_person:
+                        needed = column_close[s] if near else column_far[s]
+                        if _grid_bound(person_values, person_low, person_step, person_shape,
+                                       0, x, y, z, True) < needed:
+                            ok = False
+                            break
+                    if has_head:
+                        dx, dy, dz = x - head[0], y - head[1], z - head[2]
+                        needed = head_close[s] if near else head_far[s]
+                        if dx * dx + dy * dy + dz * dz < needed:
+                            ok = False
+                            break
+                if not ok:
+                    break
         out[n] = ok
         if stop_at_first and not ok:
             return checked

@@ -37,8 +37,8 @@ from baxter_dressing.planning.batch_collision import (
     MARGIN)
 from baxter_dressing.robot_model import (
     arm_chain_batch, CAPSULE_RADIUS, chain_transforms, FINGERS_SIZE, GRIPPER_TIP_OFFSET,
-    HAND_LENGTH, HAND_OFFSET, HAND_RADIUS, HEAD_RADIUS, HEAD_SPHERES, NEUTRAL_POSITIONS,
-    PEDESTAL_BOX, TORSO_BOX)
+    HAND_LENGTH, HAND_OFFSET, HAND_RADIUS, HEAD_RADIUS, HEAD_SPHERES, LOWER_LIMITS,
+    NEUTRAL_POSITIONS, PEDESTAL_BOX, TORSO_BOX, UPPER_LIMITS)
 import numpy as np
 
 GRID_STEP = 0.01  # m between the nodes of the robot's fixed parts' distance grid
@@ -332,6 +332,36 @@ def person_grid(boxes, voxel_size, cap):
     return DistanceGrid(low, step, np.sqrt(squared)[None].astype(np.float32))
 
 
+def _sphere_groups(weights, owners, arm):
+    """
+    Return the spheres' groups for the compiled checks: (first, centre weights, offsets).
+
+    A group is one owner's spheres (a link's, the hand's, the fingers'), consecutive in
+    the sphere arrays: ``first`` (G + 1,) indexes them. Its centre is the mean of their
+    chain-point weights (G, 12); ``offsets`` (S,) is each sphere's distance from its
+    group's centre (m). Both are fixed in the owner's frame, so the distance is the same in
+    every state: it is measured on random states, and a group whose spheres it finds
+    moving relative to the centre gets offsets of inf (never judged as a group).
+    """
+    owners = np.asarray(owners)
+    first = np.concatenate([[0], np.flatnonzero(np.diff(owners)) + 1, [len(owners)]])
+    if len(np.unique(owners)) != len(first) - 1:
+        raise ValueError("each owner's spheres must be consecutive")
+    weights = np.asarray(weights, dtype=float)
+    centre_weights = np.array([weights[a:b].mean(axis=0) for a, b in zip(first[:-1], first[1:])])
+    states = np.random.default_rng(0).uniform(LOWER_LIMITS, UPPER_LIMITS, size=(16, 7))
+    origins, hand = arm_chain_batch(np.vstack([NEUTRAL_POSITIONS, states]), arm)
+    points = np.concatenate([origins, origins[7][None] + hand], axis=0).reshape(12, -1)
+    count = origins.shape[2]
+    spheres = (weights @ points).reshape(-1, 3, count)
+    centres = (centre_weights @ points).reshape(-1, 3, count)
+    group = np.repeat(np.arange(len(first) - 1), np.diff(first))
+    distances = np.linalg.norm(spheres - centres[group], axis=1)  # (S, states)
+    rigid = np.ptp(distances, axis=1) < 1e-9
+    offsets = np.where(rigid, distances.max(axis=1) + 1e-6, np.inf)
+    return first.astype(np.int64), centre_weights, offsets
+
+
 def _same_point(a, b):
     """Return True when a and b are both None or the same point."""
     return (a is None) == (b is None) and (a is None or np.array_equal(np.asarray(a, float), b))
@@ -385,6 +415,8 @@ class SphereCollision(BatchCollision):
         # never change; the kernel's other arguments change with the person and endpoints.
         self._sparse = tuple(compiled_spheres.sparse_terms(weights) for weights in (
             self.sphere_weights, self.capsule_weights, self._own_gripper[0]))
+        self._groups = _sphere_groups(weights, self.sphere_owners, self.arm)
+        self._sparse += (compiled_spheres.sparse_terms(self._groups[1]),)
         if self.compiled:
             # Compiled (or loaded from numba's cache) now, not inside the first plan's time
             # budget: the first compile on a machine takes seconds.
@@ -454,6 +486,11 @@ class SphereCollision(BatchCollision):
         cap = (float(self.sphere_radii.max()) + self.column_radius + self.clearance
                + self.margin + ROUNDING + HALF_DIAGONAL * voxel_size / 2.0 + 0.01)
         self.person = person_grid(boxes, voxel_size, cap)
+        # The box around the columns' axes: no point nearer an axis than to the box.
+        axes = np.array([(centre[0], centre[1], centre[2] + sign * half[2])
+                         for centre, half in boxes for sign in (-1.0, 1.0)],
+                        dtype=float).reshape(-1, 3)
+        self._axes_box = ((axes.min(axis=0), axes.max(axis=0)) if len(axes) else None)
         self._person_thresholds()
         radius = np.float32(self.column_radius)
         self.column_needed = tuple(threshold + radius for threshold in self._column_base)
@@ -556,8 +593,36 @@ class SphereCollision(BatchCollision):
                                                                        dtype=np.int64),
             person is not None, more(columns[0]), more(columns[1]),
             none if head is None else wide(head), head is not None,
-            more_squared(heads[0]), more_squared(heads[1]))
+            more_squared(heads[0]), more_squared(heads[1]),
+            *self._group_arguments(more(columns[0]), more(columns[1]),
+                                   more_squared(heads[0]), more_squared(heads[1])))
         return self._kernel_arguments[band]
+
+    def _group_arguments(self, column_far, column_close, head_far, head_close):
+        """
+        Return check_states' group arguments for these (banded) per-sphere thresholds.
+
+        A group's threshold is the largest of its spheres' plus their distance from its
+        centre; the head's are squares per sphere (negative: touching allowed) and
+        distances per group (-inf: none of the group must keep away).
+        """
+        first, _, offsets = self._groups
+        starts = first[:-1]
+
+        def columns(needed):
+            return np.maximum.reduceat(needed + offsets, starts)
+
+        def heads(squares):
+            distances = np.where(squares < 0.0, -np.inf,
+                                 np.sqrt(np.maximum(squares, 0.0)) + offsets)
+            return np.maximum.reduceat(distances, starts)
+
+        if getattr(self, '_axes_box', None) is None:
+            low, high = np.zeros(3), np.zeros(3)
+        else:
+            low, high = self._axes_box
+        return (first, *self._sparse[3], columns(column_far), columns(column_close),
+                heads(head_far), heads(head_close), low, high)
 
     def move_person(self, offset):
         """Shift the person last set by ``offset`` (m, in base) from where they were set."""
