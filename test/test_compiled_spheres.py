@@ -190,9 +190,10 @@ def test_clear_by_with_the_band_is_clear_in_pybullet():
 
 def test_a_group_of_spheres_far_from_the_person_is_passed_only_when_every_sphere_is():
     """
-    Judging a link's spheres by its centre (far from the person's box and head) never
-    passes a state that pybullet finds in contact, and gives the sphere-by-sphere verdicts
-    but for states within the grids' round-off.
+    A link's spheres judged by its centre never pass a state pybullet finds in contact.
+
+    Far from the person's box and head; the verdicts are the sphere-by-sphere ones but for
+    states within the grids' round-off.
     """
     from baxter_dressing.planning import sphere_collision
     first, _, offsets = sphere_collision._sphere_groups(
