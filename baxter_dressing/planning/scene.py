@@ -160,6 +160,7 @@ class PlanningScene:
         self.checks = 0
         self.reference_checked = 0  # states valid_reference_path gave pybullet
         self.goal_position = None
+        self._start_joints = None  # the joints start_position is the tip of
         self.start_position = None
         # (start, radius, depths at the start): near it, no deeper into the person (set_escape)
         self.escape = None
@@ -349,8 +350,11 @@ class PlanningScene:
 
     def set_endpoints(self, start_positions=None, goal_position=None):
         """Say where the motion starts and ends, for the relaxed checks near both."""
-        self.start_position = (None if start_positions is None
-                               else np.asarray(self.tip_pose(start_positions).position))
+        start = None if start_positions is None else np.asarray(start_positions, dtype=float)
+        if start is None or not _same(start, self._start_joints):  # else the tip is known
+            self.start_position = None if start is None else np.asarray(
+                self.tip_pose(start).position)
+            self._start_joints = start
         self.goal_position = None if goal_position is None else np.asarray(goal_position)
         if self.batch is not None:
             self.batch.set_endpoints(self.start_position, self.goal_position)
