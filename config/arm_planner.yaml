@@ -6,7 +6,7 @@ arm_planner:
     clearance: 0.05          # m kept from the person away from the goal
     approach_radius: 0.2     # m around the goal (and start) where the margin is off
     head_clearance: 0.015    # m the links behind the hand keep from the head, even there
-    collision_backend: pybullet  # numpy or spheres (compiled): the same rules, batched
+    collision_backend: spheres  # compiled with numba; pybullet (the reference) or numpy: the same rules
     reference_recheck: true  # numpy or spheres: pybullet checks the final path once more (spheres: where near)
     time_budget: 1.0         # s to find a path
     ik_attempts: 60

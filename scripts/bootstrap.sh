@@ -75,6 +75,26 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "$want" > "$stamp"
 fi
 
+# The planner's compiled checks (numba, the spheres backend) are compiled here when their
+# sources change, and cached beside them: otherwise the first planner to start after a change
+# spends about 10 s compiling them.
+compiled="$BD_VENV/.baxter_dressing-compiled"
+want="$(cat "$BD_ROOT"/baxter_dressing/planning/*.py | sha256sum | cut -d' ' -f1)"
+if [ ! -f "$compiled" ] || [ "$(cat "$compiled")" != "$want" ]; then
+  echo "bootstrap: compiling the planner's collision checks (about 10 s the first time)"
+  # numba's cache does not notice a change in a function inlined from another module.
+  find "$BD_ROOT/baxter_dressing/planning" -name '*.nb[ic]' -delete 2>/dev/null || true
+  if (cd / && AMENT_PREFIX_PATH="$BD_VENV" "$BD_VENV/bin/python" -c \
+      'import baxter_dressing.planning.scene as s, baxter_dressing.resources as r
+s.PlanningScene(r.urdf_path(), collision_backend="spheres").close()' \
+      >"$BD_VENV/compile.log" 2>&1); then
+    echo "$want" > "$compiled"
+  else
+    echo "bootstrap: the planner's checks were not compiled now (see $BD_VENV/compile.log);" \
+      "the first planner to start compiles them" >&2
+  fi
+fi
+
 # setup.cfg installs the package's executables into lib/baxter_dressing, where ros2 run looks
 # for them; the command-line tools also go on the venv's PATH, for `source .venv/bin/activate`.
 for tool in "$BD_VENV"/lib/baxter_dressing/dressing_*; do

@@ -94,10 +94,10 @@ class ArmPlanner(GuardedNode):
             self, 'head_clearance', 0.015,
             'Margin (m) the links behind the hand keep from the head, even at the goal',
             low=0.0, high=0.2)
-        backend = declare(self, 'collision_backend', 'pybullet',
-                          'Collision checks: pybullet, numpy (the same rules batched, in '
-                          'closed form) or spheres (spheres and distance grids, compiled with '
-                          'numba)',
+        backend = declare(self, 'collision_backend', 'spheres',
+                          'Collision checks: spheres (spheres and distance grids, compiled '
+                          'with numba; the default), pybullet (the reference) or numpy (the '
+                          'same rules batched, in closed form)',
                           choices=COLLISION_BACKENDS)
         self.config = PlannerConfig(
             time_budget=declare(self, 'time_budget', 1.0, 'Seconds to find a path',
@@ -192,6 +192,11 @@ class ArmPlanner(GuardedNode):
         self._worker.start()
         self.get_logger().info(f'arm planner for the {arm} arm, {self.urdf}, '
                                f'{backend} collision checks')
+        if backend == 'spheres' and not getattr(self.scene.batch, 'compiled', False):
+            self.get_logger().warning(
+                'numba cannot be imported: the spheres backend runs its numpy path, about '
+                '100 ms a plan; install numba (requirements.txt) or set collision_backend '
+                'to pybullet')
 
     def destroy_node(self):
         """Stop the worker (a plan under way may finish), then disconnect pybullet."""

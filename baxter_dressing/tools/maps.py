@@ -64,7 +64,7 @@ def build(args):
                           float(parameters.get('clearance', 0.05)),
                           float(parameters.get('approach_radius', 0.2)),
                           float(parameters.get('head_clearance', 0.015)),
-                          str(parameters.get('collision_backend', 'pybullet')))
+                          str(parameters.get('collision_backend', 'spheres')))
     try:
         grid = Grid(resolution=float(parameters.get('reachability_resolution', 0.05)))
         signature = person_signature(parts, voxels, template.anchor_part,
