@@ -221,7 +221,9 @@ def test_a_known_limit_set_on_the_page_changes_the_pose_and_lines_show_within_a_
 
 def test_the_stop_button_halts_the_arm(session):
     """Start a second episode; press stop while the arm moves; the joints stand still."""
-    assert session.client.call('arm_sim/reset_garment').success
+    # The arm back at neutral with a new hat: left at the first episode's goal, the second
+    # would reach it at once (a straight path of no length) and never move.
+    assert session.client.call('arm_sim/reset').success
     session.joints.clear()
     reports = len(session.client.reports)
     # The executive hears the new hat on /sim/garment a moment after the reset answers; until

@@ -55,7 +55,9 @@ from visualization_msgs.msg import Marker, MarkerArray
 RESEND_SECONDS = 2.0        # unacknowledged outbox records: resent this often at first,
 RESEND_BACKOFF_SECONDS = 10.0  # then this often after RESEND_WARN_AFTER tries
 RESEND_WARN_AFTER = 3
-HAT_SETTLE_SECONDS = 6.0
+# Simulated seconds the report waits for a released hat to come to rest: one let go of
+# a little tilted rocks on the head for up to 6-7 s before it is still (seen in CI).
+HAT_SETTLE_SECONDS = 10.0
 MAP_RESEND_SECONDS = 3.0
 MAP_DEADLINE_SECONDS = 120.0
 TICK_RATE = 60.0            # Hz of the state machine's clock (how soon a bound is seen)
