@@ -332,7 +332,7 @@ def _plan(scene, start, goal, config, rng, sight=None):
         # States the compiled spheres clear with room to spare are valid in both checks;
         # the rest are checked (all of them with the other backends).
         spared = scene.spared(dense)
-        valid = scene.first_invalid(np.asarray(dense)[~spared]) < 0
+        valid = scene.first_invalid(dense[~spared]) < 0
         lap('recheck')
         if valid and scene.batch is not None and config.reference_recheck:
             valid = scene.valid_reference_path(dense, spared)
@@ -355,6 +355,6 @@ def _plan(scene, start, goal, config, rng, sight=None):
     occluded, length, dense, points = best
     times = time_path(scene, dense, config, None if points is None else points[:, 8])
     lap('timing')
-    return outcome(True, positions=[list(map(float, p)) for p in dense], times=times,
+    return outcome(True, positions=dense.tolist(), times=times,
                    length=length, occluded_fraction=occluded, paths_tried=tried,
                    sight_fractions=fractions)

@@ -668,10 +668,14 @@ class PlanningScene:
         tolerance = np.asarray(goal.tolerance, dtype=float)
         positions = (np.asarray(goal.pose.position, dtype=float)
                      + rng.uniform(-0.5, 0.5, (count, 3)) * tolerance[:3])
-        wobble = rng.normal(0.0, 0.25 * float(np.min(tolerance[3:])), (count, 3))
-        turned = np.vstack([wobble.T, np.ones(count)])
-        orientations = quaternion_multiply(turned, tuple(goal.pose.orientation)).T
-        orientations /= np.linalg.norm(orientations, axis=1, keepdims=True)
+        wobble = rng.normal(0.0, 0.25 * min(goal.tolerance[3:]), (count, 3))
+        # (wobble, 1) * orientation, the Hamilton product, as one matrix product: the
+        # orientation's right-multiplication matrix on (x, y, z) plus its column for w = 1.
+        bx, by, bz, bw = goal.pose.orientation
+        product = np.array([[bw, bz, -by, bx], [-bz, bw, bx, by], [by, -bx, bw, bz],
+                            [-bx, -by, -bz, bw]])
+        orientations = wobble @ product[:, :3].T + product[:, 3]
+        orientations /= np.sqrt(np.einsum('ij,ij->i', orientations, orientations))[:, None]
         if aim_first:
             orientations[0] = goal.pose.orientation
         return positions, orientations
@@ -747,10 +751,20 @@ class PlanningScene:
 
 
 def interpolate(path, max_step):
-    """Return the path with states inserted so no joint moves more than max_step (rad)."""
+    """
+    Return the path (N, 7) with states inserted so no joint moves more than max_step (rad).
+
+    The waypoints stay, each segment's states evenly spaced between them.
+    """
     path = np.asarray(path, dtype=float)
-    pieces = [path[:1]]
-    for a, b in zip(path[:-1], path[1:]):
-        steps = max(1, int(math.ceil(np.max(np.abs(b - a)) / max_step)))
-        pieces.append(a + (b - a) * (np.arange(1, steps + 1)[:, None] / steps))
-    return list(np.concatenate(pieces))
+    if len(path) < 2:
+        return path[:1].copy()
+    changes = np.diff(path, axis=0)
+    if not np.all(np.isfinite(changes)):
+        raise ValueError('a path to interpolate has a non-finite joint position')
+    steps = np.maximum(1, np.ceil(np.max(np.abs(changes), axis=1) / max_step).astype(int))
+    # Each segment's states at 1/steps, 2/steps, ... 1 of the way, all segments at once.
+    segment = np.repeat(np.arange(len(changes)), steps)
+    taken = np.arange(int(steps.sum())) - np.repeat(np.cumsum(steps) - steps, steps) + 1
+    inserted = path[segment] + changes[segment] * (taken / steps[segment])[:, None]
+    return np.concatenate([path[:1], inserted])
