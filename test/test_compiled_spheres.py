@@ -1,6 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """The spheres backend compiled (compiled_spheres.py) against its numpy path."""
 
+import contextlib
+
 from baxter_dressing.core.body import body_parts_from_skeleton
 from baxter_dressing.core.occupancy import occupancy_voxels
 from baxter_dressing.planning import compiled_spheres
@@ -160,14 +162,23 @@ def test_clear_by_a_band_is_valid_with_room_to_spare():
     assert not checker.clear_by(states, 0.02).any()
 
 
-def test_clear_by_with_the_band_is_clear_in_pybullet():
-    """Every state the spheres clear by RECHECK_BAND is valid in pybullet: no re-check lost."""
+@contextlib.contextmanager
+def scene_facing(x):
+    """Yield a spheres PlanningScene with a person at ``x`` and the goal above their head."""
     scene = PlanningScene(urdf_path(), collision_backend='spheres')
     try:
-        joints = facing_joints(0.75)
+        joints = facing_joints(x)
         scene.set_person_joints(joints)
         head = body_parts_from_skeleton(joints)['head'].position
         scene.set_endpoints(NEUTRAL_POSITIONS, np.asarray(head) + (0.0, 0.0, 0.12))
+        yield scene
+    finally:
+        scene.close()
+
+
+def test_clear_by_with_the_band_is_clear_in_pybullet():
+    """Every state the spheres clear by RECHECK_BAND is valid in pybullet: no re-check lost."""
+    with scene_facing(0.75) as scene:
         rng = np.random.default_rng(7)
         states = rng.uniform(scene.lower, scene.upper, size=(3000, 7))
         clear = scene.batch.clear_by(states, RECHECK_BAND)
@@ -184,8 +195,6 @@ def test_clear_by_with_the_band_is_clear_in_pybullet():
         bad = states[~scene.valid_batch(states)][:20]
         assert not scene.valid_reference_path(bad[:1])
         assert not np.any(scene.batch.clear_by(bad, RECHECK_BAND))
-    finally:
-        scene.close()
 
 
 def test_a_group_of_spheres_far_from_the_person_is_passed_only_when_every_sphere_is():
@@ -196,16 +205,10 @@ def test_a_group_of_spheres_far_from_the_person_is_passed_only_when_every_sphere
     states within the grids' round-off.
     """
     from baxter_dressing.planning import sphere_collision
-    first, _, offsets = sphere_collision._sphere_groups(
-        *(lambda spheres: (spheres[0][0], spheres[0][2]))(sphere_collision._arm_spheres()),
-        'right')
+    (weights, _, owners), _ = sphere_collision._arm_spheres()
+    first, _, offsets = sphere_collision._sphere_groups(weights, owners, 'right')
     assert np.all(np.isfinite(offsets)) and len(first) == 10  # seven links, hand, fingers
-    scene = PlanningScene(urdf_path(), collision_backend='spheres')
-    try:
-        joints = facing_joints(0.8)
-        scene.set_person_joints(joints)
-        head = body_parts_from_skeleton(joints)['head'].position
-        scene.set_endpoints(NEUTRAL_POSITIONS, np.asarray(head) + (0.0, 0.0, 0.12))
+    with scene_facing(0.8) as scene:
         states = np.random.default_rng(14).uniform(scene.lower, scene.upper, size=(20000, 7))
         grouped = scene.valid_batch(states)
         checker = scene.batch
@@ -216,5 +219,3 @@ def test_a_group_of_spheres_far_from_the_person_is_passed_only_when_every_sphere
         assert 2000 < alone.sum() < 18000
         assert np.sum(grouped != alone) <= 4
         assert all(scene.valid_reference(state) for state in states[grouped & ~alone])
-    finally:
-        scene.close()

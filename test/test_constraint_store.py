@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The SQLite constraint store: round trips, migrations, failures, concurrent readers."""
 
+import json
 import os
 import sqlite3
 import stat
@@ -62,6 +63,9 @@ def test_edit_delete_reset_export_import(tmp_path):
         store.add_episode('alice2', {'episode_id': 'e1', 'template': 'hat', 'success': True,
                                      'reason': '', 'duration': 12.0, 'interactions': 1})
         assert store.episodes('alice2')[0]['outcome'] == 'success'
+        assert [json.loads(text)['episode_id'] for text in store.episode_reports('alice2')] == [
+            'e1']
+        assert store.episode_reports('nobody') == []
 
 
 def test_caregiver_edits_are_recorded_with_who(tmp_path):

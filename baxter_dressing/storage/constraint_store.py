@@ -242,6 +242,12 @@ class ConstraintStore:
         keys = ('episode_id', 'recorded', 'template', 'outcome', 'duration', 'interactions')
         return [dict(zip(keys, row)) for row in rows]
 
+    def episode_reports(self, user_id):
+        """Return the user's logged episode reports as JSON texts (add_episode's), oldest first."""
+        rows = self._connection.execute(
+            'SELECT report FROM episodes WHERE user_id = ? ORDER BY recorded', (user_id,))
+        return [row[0] for row in rows]
+
     def edits(self, user_id, limit=None):
         """Return the caregiver edits of the user, oldest first (the newest ``limit``)."""
         rows = self._connection.execute(
