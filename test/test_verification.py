@@ -90,3 +90,22 @@ def test_frames_captured_before_the_request_are_ignored():
     assert not watcher.seen_moving
     assert watcher.update(6.0, 'moving', person_parts(x=1.2)) is None
     assert watcher.update(7.0, 'stopped', person_parts(x=1.0)).outcome == 'complied'
+
+
+def test_a_stir_where_the_person_stood_is_not_a_response():
+    """Moving for a moment and stopped a centimetre away: no verdict; a real move counts."""
+    start = person_parts(x=1.3)
+    watcher = ExpectationWatcher(record_for(MotionRequest('forwards', 'torso', 0.3), start), 0.0)
+    assert watcher.update(0.1, 'stopped', start) is None
+    assert watcher.update(0.2, 'moving', person_parts(x=1.295)) is None
+    assert watcher.update(0.7, 'stopped', person_parts(x=1.29)) is None  # not 'missed'
+    assert watcher.check_time(4.9) is None
+    assert watcher.update(2.0, 'moving', person_parts(x=1.2)) is None
+    verdict = watcher.update(3.0, 'stopped', person_parts(x=1.15))
+    assert verdict.outcome == 'missed' and abs(verdict.misses['head']['x'] - 0.15) < 1e-6
+    # Nobody moved after the stir: no response, and nothing learned from it.
+    idle = ExpectationWatcher(record_for(MotionRequest('forwards', 'torso', 0.3), start), 0.0)
+    idle.update(0.1, 'stopped', start)
+    idle.update(0.2, 'moving', person_parts(x=1.29))
+    assert idle.update(0.7, 'stopped', person_parts(x=1.29)) is None
+    assert idle.check_time(5.1).outcome == 'timeout'

@@ -12,13 +12,27 @@ Only motion that begins after the request counts as a response: frames captured 
 watch began are ignored (a lagging stream delivers them late), and a person who is moving,
 lost or just seen again when it begins is watched from their next stop. Without that, the
 end of an earlier motion read as a response, and a person who had not yet started was
-judged to have stopped short (a false limitation learned).
+judged to have stopped short (a false limitation learned). For the same reason a stir that
+leaves every expected part within MIN_RESPONSE_MOTION of where it was when the watch began
+is not a response either: a single frame judged not still holds the person "moving" for
+gamma, and a request sent the moment the last one was met had them "stop short" of it
+having not yet moved at all (seen in CI: "the torso went 0.01 of 0.20 m").
 """
+
+import math
+
 
 from baxter_dressing.core.actions import Expectation, verify_expectation
 from baxter_dressing.core.motion import LOST, MOVING, STOPPED
 from baxter_dressing.core.poses import PoseGoal
 from baxter_dressing.core.records import VerdictRecord
+
+MIN_RESPONSE_MOTION = 0.03  # m an expected part must move for a stop away from it to count
+
+
+def _positions(parts):
+    """Return {body part: position} of a frame's parts."""
+    return {part: tuple(pose.position) for part, pose in (parts or {}).items()}
 
 
 class ExpectationWatcher:
@@ -39,6 +53,18 @@ class ExpectationWatcher:
         self.seen_moving = False
         self.until_stopped = state != STOPPED  # motion seen now is not a response
         self.verdict = None
+        self.first_positions = None  # where the parts were when the watch (re)began
+
+    def _moved(self, parts):
+        """Return the farthest an expected part went since the watch began (m; inf: unknown)."""
+        farthest = 0.0
+        for expectation in self.expectations:
+            part = expectation.body_part
+            first = (self.first_positions or {}).get(part)
+            if first is None or part not in parts:
+                return math.inf
+            farthest = max(farthest, math.dist(first, parts[part].position))
+        return farthest
 
     def _decide(self, now, parts):
         result = verify_expectation(self.expectations, parts)
@@ -52,6 +78,8 @@ class ExpectationWatcher:
         """Feed the motion state and body parts of one frame; return a verdict or None."""
         if self.verdict is not None or now < self.started:
             return None
+        if self.first_positions is None and parts and not self.until_stopped:
+            self.first_positions = _positions(parts)
         if state == LOST:
             # Seen again after being lost, the person is "moving" until gamma of stillness:
             # that is not a response to the request.
@@ -62,11 +90,15 @@ class ExpectationWatcher:
             return None
         if state != STOPPED:
             return None
-        self.until_stopped = False
-        if self.seen_moving:
-            return self._decide(now, parts)
+        if self.until_stopped:  # the motion under way (or the loss) ended
+            self.until_stopped = False
+            if not self.seen_moving:  # nothing answered yet: watched from here
+                self.first_positions = _positions(parts)
         if verify_expectation(self.expectations, parts).complied:
             return self._decide(now, parts)
+        if self.seen_moving and self._moved(parts) >= MIN_RESPONSE_MOTION:
+            return self._decide(now, parts)
+        self.seen_moving = False  # a stir where they stood: still waiting for a response
         return None
 
     def check_time(self, now, parts=None):
