@@ -4,21 +4,24 @@ dressing_benchmark_planning: the arm planner's speed on a fixed, seeded set of g
 
 Plans the hat goal from the neutral pose for simulated people of both heights standing and
 one seated, on a grid of positions in front of the robot, with each collision backend
-(pybullet, numpy and spheres), and prints: the success rate on goals with an IK solution,
-median and 95th-percentile planning time of feasible goals, the median time of each stage
-(IK, the approach's pre-goal, RRT-Connect, shortening, re-checking, pybullet's re-check of a
-batched backend's path, time-parameterization), the time to declare a goal infeasible, IK
-on its own, state checks per second one at a time and in batches, path length, and the
-reachability map's build time and size. Targets on a two-core machine (issue 16): median
-<= 5 ms, p95 <= 30 ms, >= 500,000 state checks per second in batches, the 1.62 m person's
-map in < 0.5 s.
+(numpy, pybullet and spheres, each in a process of its own: run after the other two in one
+process, the spheres' median was 0.5 ms higher), and prints: the success rate on goals with
+an IK solution, median and 95th-percentile planning time of feasible goals, the median time
+of each stage (IK, the approach's pre-goal, RRT-Connect, shortening, re-checking, pybullet's
+re-check of a batched backend's path, time-parameterization), the time to declare a goal
+infeasible, IK on its own, state checks per second one at a time and in batches, path
+length, and the reachability map's build time and size. Targets on a two-core machine
+(issue 16): median <= 5 ms, p95 <= 30 ms, >= 500,000 state checks per second in batches,
+the 1.62 m person's map in < 0.5 s.
 """
 
 import argparse
 import json
 import math
 import os
+import subprocess
 import sys
+import tempfile
 import time
 
 from baxter_dressing.bringup_description import camera_pose
@@ -175,6 +178,22 @@ def rows(figures):
     ]
 
 
+def run_isolated(backend, args):
+    """Return run_backend's figures for ``backend``, measured in a process of its own."""
+    with tempfile.TemporaryDirectory(prefix='baxter_dressing_benchmark_') as folder:
+        path = os.path.join(folder, 'figures.json')
+        completed = subprocess.run(
+            [sys.executable, '-m', 'baxter_dressing.tools.benchmark_planning', '--backend',
+             backend, '--seed', str(args.seed), '--repeats', str(args.repeats),
+             '--sight-paths', str(args.sight_paths), '--json', path],
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if completed.returncode != 0:
+            raise SystemExit(f'dressing_benchmark_planning: the {backend} backend failed:\n'
+                             f'{completed.stderr[-3000:]}')
+        with open(path, encoding='utf-8') as stream:
+            return json.load(stream)[backend]
+
+
 def main(argv=None):
     """Print the benchmark's figures (and write them as JSON with --json)."""
     parser = argparse.ArgumentParser(prog='dressing_benchmark_planning',
@@ -191,13 +210,16 @@ def main(argv=None):
     args = parser.parse_args(argv)
     backends = (COLLISION_BACKENDS if args.backend in ('all', 'both')
                 else (args.backend,))
-    seed_ompl(args.seed + 1)  # once: OMPL's generator cannot be seeded again
     # On shared cores the figures depend on what else runs: the load is printed with them.
     load_before = os.getloadavg()[0]
     if args.sight_paths < 1:
         parser.error('--sight-paths must be at least 1')
-    figures = {backend: run_backend(backend, args.seed, args.repeats,
-                                    sight_paths=args.sight_paths) for backend in backends}
+    if len(backends) > 1:
+        figures = {backend: run_isolated(backend, args) for backend in backends}
+    else:
+        seed_ompl(args.seed + 1)  # once: OMPL's generator cannot be seeded again
+        figures = {backends[0]: run_backend(backends[0], args.seed, args.repeats,
+                                            sight_paths=args.sight_paths)}
     load_after = os.getloadavg()[0]
     table = {backend: rows(values) for backend, values in figures.items()}
     names = [name for name, _ in table[backends[0]]]
