@@ -292,8 +292,10 @@ def test_frames_after_a_gap_in_their_stamps_do_not_prove_the_person_still(vision
     for _ in range(4):  # a 0.5 s jump in the stamps: 1 cm a frame, within epsilon
         x -= 0.3 * FRAME
         vision.send(kinect_joints(x))
+    # The states arrive a moment after the frames are sent (seen missing at once in CI).
+    assert vision.client.spin_until(lambda: 'lost' in vision.motion[states_before:], 2), (
+        vision.motion)
     assert 'stopped' not in vision.motion[states_before:], vision.motion
-    assert 'lost' in vision.motion[states_before:], vision.motion
     assert 'no skeleton frame for' in vision.process.log()
     vision.hold(x, 0.6)
     assert vision.client.spin_until(lambda: vision.motion[-1] == 'stopped', 2)
